@@ -1,0 +1,232 @@
+"""Input conversion and checking shared by every public function.
+
+Each helper converts its argument with :func:`numpy.asarray`, checks it and returns the
+converted array, or raises :class:`~clothfold.errors.InvalidInputError` whose message names
+the argument, the expected shape or value and what it got::
+
+    points: expected shape (N, 3), got (10, 2)
+
+Shapes are written as tuples whose entries are ints (fixed size) or ``None`` (any size).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidInputError
+
+__all__ = [
+    "as_array",
+    "as_points",
+    "as_vector",
+    "as_indices",
+    "as_index",
+    "as_rotation",
+    "as_transform",
+    "as_image",
+    "as_mask",
+    "as_rng",
+    "check_positive",
+    "check_nonnegative",
+    "check_same_length",
+    "check_choice",
+    "format_shape",
+]
+
+_LETTERS = "NMKLPQRST"
+
+
+def format_shape(shape: Sequence[int | None]) -> str:
+    """Write an expected shape, naming free sizes ``N``, ``M``, ... in order."""
+    parts = []
+    free = iter(_LETTERS)
+    for s in shape:
+        parts.append(next(free) if s is None else str(s))
+    if len(parts) == 1:
+        return f"({parts[0]},)"
+    return "(" + ", ".join(parts) + ")"
+
+
+def _shape_matches(actual: tuple[int, ...], expected: Sequence[int | None]) -> bool:
+    if len(actual) != len(expected):
+        return False
+    return all(e is None or a == e for a, e in zip(actual, expected, strict=True))
+
+
+def as_array(
+    x: ArrayLike,
+    name: str,
+    shape: Sequence[int | None] | None = None,
+    *,
+    dtype: Any = np.float64,
+    finite: bool = True,
+    min_len: int = 0,
+) -> NDArray[Any]:
+    """Convert ``x`` to an array of ``dtype`` and check its shape and values.
+
+    Parameters
+    ----------
+    x : array_like
+        The argument.
+    name : str
+        The argument's name, used in the error message.
+    shape : sequence of int or None, optional
+        Expected shape; ``None`` entries accept any size.
+    dtype : numpy dtype, optional
+        Target dtype (default float64). Integer targets reject non-integral values.
+    finite : bool, optional
+        Reject NaN and infinity (floating targets only).
+    min_len : int, optional
+        Minimum size of the first axis.
+    """
+    try:
+        raw = np.asarray(x)
+    except Exception as exc:  # ragged lists and such
+        raise InvalidInputError(f"{name}: cannot be converted to an array ({exc})") from None
+    if raw.dtype == object:
+        raise InvalidInputError(f"{name}: expected a numeric array, got dtype object")
+    target = np.dtype(dtype)
+    if target.kind in "iu":
+        if raw.dtype.kind == "b" or raw.dtype.kind not in "iuf":
+            raise InvalidInputError(f"{name}: expected integer indices, got dtype {raw.dtype}")
+        if raw.dtype.kind == "f":
+            if raw.size and (not np.all(np.isfinite(raw)) or np.any(raw != np.round(raw))):
+                raise InvalidInputError(
+                    f"{name}: expected integer indices, got non-integral values"
+                )
+        arr = raw.astype(target)
+    elif target.kind == "f":
+        if raw.dtype.kind not in "iufb":
+            raise InvalidInputError(f"{name}: expected a real-valued array, got dtype {raw.dtype}")
+        arr = raw.astype(target, copy=False)
+    else:
+        arr = raw.astype(target, copy=False)
+    if shape is not None and not _shape_matches(arr.shape, shape):
+        raise InvalidInputError(
+            f"{name}: expected shape {format_shape(shape)}, got {tuple(arr.shape)}"
+        )
+    if finite and arr.dtype.kind == "f" and arr.size and not np.all(np.isfinite(arr)):
+        bad = int(np.count_nonzero(~np.isfinite(arr)))
+        raise InvalidInputError(f"{name}: contains {bad} NaN or infinite value(s)")
+    if min_len and (arr.ndim == 0 or arr.shape[0] < min_len):
+        got = 0 if arr.ndim == 0 else arr.shape[0]
+        raise InvalidInputError(f"{name}: expected at least {min_len} row(s), got {got}")
+    return arr
+
+
+def as_points(x: ArrayLike, name: str, *, dim: int = 3, min_len: int = 1) -> NDArray[np.float64]:
+    """(N, dim) finite float64 array with at least ``min_len`` rows."""
+    return as_array(x, name, (None, dim), min_len=min_len)
+
+
+def as_vector(x: ArrayLike, name: str, size: int = 3) -> NDArray[np.float64]:
+    """(size,) finite float64 vector."""
+    return as_array(x, name, (size,))
+
+
+def as_indices(
+    x: ArrayLike, name: str, upper: int | None = None, *, min_len: int = 0
+) -> NDArray[np.int64]:
+    """(N,) int64 array of indices in ``[0, upper)``."""
+    arr = as_array(x, name, (None,), dtype=np.int64, min_len=min_len)
+    if arr.size and arr.min() < 0:
+        raise InvalidInputError(f"{name}: expected indices >= 0, got {int(arr.min())}")
+    if upper is not None and arr.size and arr.max() >= upper:
+        raise InvalidInputError(
+            f"{name}: expected indices in [0, {upper}), got {int(arr.max())}"
+        )
+    return arr
+
+
+def as_index(x: Any, name: str, upper: int | None = None) -> int:
+    """A single integer index in ``[0, upper)``."""
+    if isinstance(x, bool | np.bool_):
+        raise InvalidInputError(f"{name}: expected an integer index, got bool")
+    arr = as_array(x, name, (), dtype=np.int64)
+    return int(as_indices(arr.reshape(1), name, upper)[0])
+
+
+def as_rotation(x: ArrayLike, name: str, *, atol: float = 1e-6) -> NDArray[np.float64]:
+    """(3, 3) proper rotation matrix (orthonormal, determinant +1)."""
+    R = as_array(x, name, (3, 3))
+    if not np.allclose(R.T @ R, np.eye(3), atol=atol) or np.linalg.det(R) < 0:
+        raise InvalidInputError(f"{name}: expected a rotation matrix (orthonormal, det +1)")
+    return R
+
+
+def as_transform(x: ArrayLike, name: str) -> NDArray[np.float64]:
+    """(4, 4) homogeneous rigid transform."""
+    T = as_array(x, name, (4, 4))
+    as_rotation(T[:3, :3], f"{name}[:3, :3]")
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+        raise InvalidInputError(f"{name}: expected last row (0, 0, 0, 1), got {T[3].tolist()}")
+    return T
+
+
+def as_image(x: ArrayLike, name: str, *, channels: Sequence[int] = (1, 3)) -> NDArray[np.uint8]:
+    """(H, W) grey or (H, W, 3) RGB uint8 image (given ``channels``)."""
+    img = np.asarray(x)
+    if img.dtype != np.uint8:
+        raise InvalidInputError(f"{name}: expected dtype uint8, got {img.dtype}")
+    ok = (img.ndim == 2 and 1 in channels) or (img.ndim == 3 and img.shape[2] in channels)
+    if not ok:
+        want = " or ".join("(H, W)" if c == 1 else f"(H, W, {c})" for c in channels)
+        raise InvalidInputError(f"{name}: expected shape {want}, got {tuple(img.shape)}")
+    if img.shape[0] == 0 or img.shape[1] == 0:
+        raise InvalidInputError(f"{name}: image is empty, shape {tuple(img.shape)}")
+    return img
+
+
+def as_mask(x: ArrayLike, name: str, shape: Sequence[int] | None = None) -> NDArray[np.bool_]:
+    """Boolean mask, optionally of an exact shape."""
+    m = np.asarray(x)
+    if m.dtype != np.bool_:
+        raise InvalidInputError(f"{name}: expected dtype bool, got {m.dtype}")
+    if shape is not None and tuple(m.shape) != tuple(shape):
+        raise InvalidInputError(f"{name}: expected shape {tuple(shape)}, got {tuple(m.shape)}")
+    return m
+
+
+def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
+    """``np.random.default_rng(rng)`` with a clear error for anything else."""
+    if rng is not None and not isinstance(rng, np.random.Generator | int | np.integer):
+        raise InvalidInputError(
+            f"rng: expected numpy.random.Generator, int or None, got {type(rng).__name__}"
+        )
+    return np.random.default_rng(rng)
+
+
+def check_positive(value: float, name: str) -> float:
+    """A finite number > 0."""
+    v = float(value)
+    if not np.isfinite(v) or v <= 0:
+        raise InvalidInputError(f"{name}: expected a finite value > 0, got {value!r}")
+    return v
+
+
+def check_nonnegative(value: float, name: str) -> float:
+    """A finite number >= 0."""
+    v = float(value)
+    if not np.isfinite(v) or v < 0:
+        raise InvalidInputError(f"{name}: expected a finite value >= 0, got {value!r}")
+    return v
+
+
+def check_same_length(**arrays: Any) -> int:
+    """All arguments have the same first-axis length; return it."""
+    lengths = {k: len(v) for k, v in arrays.items()}
+    if len(set(lengths.values())) > 1:
+        desc = ", ".join(f"{k} has {n}" for k, n in lengths.items())
+        raise InvalidInputError(f"mismatched lengths: {desc}")
+    return next(iter(lengths.values())) if lengths else 0
+
+
+def check_choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
+    """``value`` is one of ``choices``."""
+    if value not in choices:
+        raise InvalidInputError(f"{name}: expected one of {list(choices)}, got {value!r}")
+    return value
