@@ -136,9 +136,7 @@ def as_indices(
     if arr.size and arr.min() < 0:
         raise InvalidInputError(f"{name}: expected indices >= 0, got {int(arr.min())}")
     if upper is not None and arr.size and arr.max() >= upper:
-        raise InvalidInputError(
-            f"{name}: expected indices in [0, {upper}), got {int(arr.max())}"
-        )
+        raise InvalidInputError(f"{name}: expected indices in [0, {upper}), got {int(arr.max())}")
     return arr
 
 
