@@ -1,0 +1,16 @@
+"""MuJoCo backend of clothfold: a flex T-shirt, a table and a PR2-like bimanual robot.
+
+This is the only package of clothfold that imports :mod:`mujoco`. It sets ``MUJOCO_GL=egl``
+(headless rendering) unless the user chose another backend before importing it.
+
+Public names: :class:`SimRobot` (implements :class:`clothfold.interface.Robot`, plus
+``reset(seed)`` and ``truth()``) and :class:`SimConfig` (scene variants).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+__all__: list[str] = []
