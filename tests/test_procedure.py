@@ -1,0 +1,278 @@
+"""The folding procedure against a scripted fake robot (no simulator).
+
+The fake "shirt" is a strip of V vertices 5 cm apart (geodesic distance = 5 cm × |i − j|) with the
+shoulders at both ends. A marker sits on every vertex; a scan sees the vertices within ``reach``
+of the held one. Marker ``i`` is observed at (i + 1, 0, 0) in the gripper frame, so a grasp pose's x
+coordinate (world = gripper frame here) minus one tells the fake robot which vertex it grasps.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.interface import GraspOutcome, Robot
+from clothfold.procedure import FoldingProcedure, Observation, ProcedureConfig
+
+V = 11
+H = 0.05
+SHOULDERS = (0, 3)  # on both sides of the "neck", as on a T-shirt
+GEO = H * np.abs(np.arange(V)[:, None] - np.arange(V)[None, :]).astype(float)
+
+
+@dataclass
+class FakeRobot:
+    start: int = 10
+    reach: int = 3
+    fail_grasps: set = field(default_factory=set)  # indices of grasp attempts that fail
+    drop_on_fail: bool = False
+    reachable_turn: float | None = None  # only poses turned by this angle are reachable
+    fault_at_scan: int | None = None
+    held: dict = field(default_factory=dict)
+    n_grasps: int = 0
+    n_scans: int = 0
+    turned: list = field(default_factory=list)
+    folded: bool = False
+    _fault: str = ""
+    _time: float = 0.0
+
+    @property
+    def fault(self):
+        return self._fault
+
+    @property
+    def time(self):
+        return self._time
+
+    def pick_up_highest_point(self):
+        self._time += 10
+        self.held = {"left": self.start}
+        return "left"
+
+    def holding(self, arm):
+        return arm in self.held
+
+    def scan(self, arm, n_views):
+        self._time += 30
+        self.n_scans += 1
+        if self.fault_at_scan is not None and self.n_scans >= self.fault_at_scan:
+            self._fault = "simulation unstable"
+        return [arm] * n_views
+
+    def rotate_held(self, arm, angle):
+        self.turned.append(angle)
+
+    def reachable(self, arm, pose):
+        if self.reachable_turn is None:
+            return True
+        # a pose turned by pi about the gripper (at the origin) has negative x
+        return pose.position[0] < 0 if self.reachable_turn else pose.position[0] > 0
+
+    def grasp(self, arm, pose):
+        self._time += 20
+        k = self.n_grasps
+        self.n_grasps += 1
+        if k in self.fail_grasps:
+            if self.drop_on_fail:
+                self.held = {}
+            return GraspOutcome(success=False, reason="nothing between the pads")
+        vertex = int(round(abs(pose.position[0]))) - 1
+        self.held[arm] = vertex
+        return GraspOutcome(success=True, truth={"held_vertices": [vertex]})
+
+    def release(self, arm):
+        self._time += 5
+        self.held.pop(arm, None)
+
+    def present_for_verification(self):
+        self._time += 30
+        return ["left", "right"]
+
+    def fold(self):
+        self.folded = True
+        return True
+
+    def truth(self):
+        return {"held_vertices": {a: [v] for a, v in self.held.items()}}
+
+
+def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
+    state = {"wrong": wrong_verification}
+
+    def perceive(views, arm):
+        # views are the arm names (scan) or both arms (verification)
+        v = robot.held.get(arm)
+        if v is None:
+            return Observation(np.zeros(0, np.int64), np.zeros((0, 3)), np.eye(4))
+        ids = np.arange(max(0, v - robot.reach), min(V, v + robot.reach + 1))
+        info = {"verification": len(set(views)) == 2, "arm": arm}
+        return Observation(
+            ids, np.c_[ids + 1, np.zeros((len(ids), 2))].astype(float), np.eye(4), info=info
+        )
+
+    def estimate(obs):
+        if len(obs.marker_ids) == 0:
+            return None
+        vertex = robot.held[obs.info["arm"]]
+        if obs.info.get("verification") and state["wrong"] > 0 and vertex == SHOULDERS[1]:
+            state["wrong"] -= 1
+            vertex = V // 2  # a wrong estimate: not a shoulder
+        return type("Est", (), {"vertex": vertex})()
+
+    def plan(obs, p, rng):
+        if int(round(p[0])) - 1 in plan_empty:
+            return []
+        pose = type("P", (), {})()
+        pose.position, pose.rotation, pose.opening = np.asarray(p, float), np.eye(3), 0.05
+        return [pose]
+
+    class Greedy:
+        def rank(self, candidates, held_vertex, shoulders, geodesics):
+            d = geodesics[list(shoulders)][:, candidates].min(axis=0)
+            order = np.argsort(d, kind="stable")
+            return type("R", (), {"vertices": candidates[order], "distances": d[order]})()
+
+    return FoldingProcedure(
+        robot,
+        shoulders=SHOULDERS,
+        geodesics=GEO,
+        marker_vertices={i: i for i in range(V)},
+        perceive=perceive,
+        estimate=estimate,
+        plan=plan,
+        policy=Greedy(),
+        config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01),
+        truth=robot.truth,
+    )
+
+
+def kinds(rec):
+    return [s.kind for s in rec.steps]
+
+
+def test_fake_robot_satisfies_protocol():
+    assert isinstance(FakeRobot(), Robot)
+
+
+def test_greedy_walk_to_both_shoulders_and_fold():
+    robot = FakeRobot(start=10, reach=3)
+    rec = make_procedure(robot).run(rng=0)
+    assert rec.success and rec.reason == "folded" and robot.folded
+    # held 10 sees 7..10 -> grasps 7 -> sees 4..10 -> grasps 4 -> sees 1..7 -> grasps 3 (a
+    # shoulder) -> target the other one: sees 0..6 -> grasps 0 -> both held: verify, fold.
+    grasped = [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
+    assert grasped == [7, 4, 3, 0]
+    assert sorted(robot.held.values()) == [0, 3]
+    assert rec.grasps == 4 and rec.failed_grasps == 0
+    assert kinds(rec).count("release") == 3
+    assert kinds(rec)[0] == "pickup" and kinds(rec)[-2:] == ["verify", "fold"]
+    # every estimate is recorded with the truth
+    assert all(e["true_vertices"] == [e["vertex"]] for e in rec.estimates)
+    assert rec.robot_time == pytest.approx(robot.time)
+
+
+def test_start_at_shoulder_needs_one_grasp_when_other_shoulder_visible():
+    robot = FakeRobot(start=0, reach=V)
+    rec = make_procedure(robot).run(rng=0)
+    assert rec.success and rec.grasps == 1  # the paper's best run: one grasp
+
+
+def test_failed_grasps_are_counted_and_retried():
+    robot = FakeRobot(start=5, reach=3, fail_grasps={0, 1})
+    rec = make_procedure(robot).run(rng=0)
+    assert rec.success
+    assert rec.failed_grasps == 2
+    assert rec.failed_grasp_share == pytest.approx(2 / rec.grasps)
+    # a failed grasp is followed by a rescan
+    k = kinds(rec)
+    first_grasp = k.index("grasp")
+    assert k[first_grasp + 1] == "scan"
+
+
+def test_dropped_shirt_is_picked_up_again():
+    robot = FakeRobot(start=10, reach=3, fail_grasps={0}, drop_on_fail=True)
+    rec = make_procedure(robot).run(rng=0)
+    assert rec.pickups == 2
+    assert rec.success
+
+
+def test_verification_failure_goes_back_to_scanning():
+    robot = FakeRobot(start=5, reach=V)
+    rec = make_procedure(robot, wrong_verification=1).run(rng=0)
+    verify = [s for s in rec.steps if s.kind == "verify"]
+    assert [s.info["ok"] for s in verify] == [False, True]
+    assert rec.success
+    i = kinds(rec).index("verify")
+    assert kinds(rec)[i + 1 : i + 3] == ["release", "scan"]
+
+
+def test_verification_gives_up_after_limit():
+    robot = FakeRobot(start=5, reach=V)
+    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_verifications=2)
+    rec = make_procedure(robot, wrong_verification=10, config=cfg).run(rng=0)
+    assert not rec.success and rec.reason == "verification failed"
+    assert not robot.folded
+
+
+def test_budget_exhausted():
+    robot = FakeRobot(start=5, reach=3, fail_grasps=set(range(100)))
+    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=4)
+    rec = make_procedure(robot, config=cfg).run(rng=0)
+    assert not rec.success and rec.reason == "grasp budget exhausted"
+    assert rec.grasps == 4 and rec.failed_grasps == 4
+
+
+def test_holding_arm_turns_the_shirt_to_reach():
+    robot = FakeRobot(start=5, reach=V, reachable_turn=np.pi)
+    rec = make_procedure(robot).run(rng=0)
+    assert rec.success
+    assert robot.turned and all(a == pytest.approx(np.pi) for a in robot.turned)
+
+
+def test_no_valid_pose_falls_back_to_next_point():
+    robot = FakeRobot(start=5, reach=V)
+    rec = make_procedure(robot, plan_empty=(0,)).run(rng=0)
+    plans = [s for s in rec.steps if s.kind == "plan" and "vertex" in s.info]
+    assert plans[0].info["vertex"] == 0 and plans[0].info["n_poses"] == 0
+    assert plans[1].info["vertex"] == 3  # the next best point: the other shoulder
+
+
+def test_never_any_pose_ends_the_episode():
+    robot = FakeRobot(start=5, reach=V)
+    rec = make_procedure(robot, plan_empty=tuple(range(V))).run(rng=0)
+    assert not rec.success and rec.reason == "no reachable valid grasp pose"
+    assert rec.grasps == 0
+
+
+def test_robot_fault_ends_the_episode_with_its_reason():
+    robot = FakeRobot(start=5, reach=3, fault_at_scan=2)
+    rec = make_procedure(robot).run(rng=0)
+    assert not rec.success and rec.reason == "robot fault: simulation unstable"
+
+
+def test_record_is_json_serialisable():
+    import json
+
+    robot = FakeRobot(start=5, reach=3)
+    rec = make_procedure(robot).run(rng=0)
+    d = json.loads(json.dumps(rec.to_dict()))
+    assert d["success"] is True and d["grasps"] == rec.grasps
+
+
+def test_config_validation():
+    with pytest.raises(InvalidInputError, match="max_grasps"):
+        ProcedureConfig(max_grasps=0)
+    with pytest.raises(InvalidInputError, match="shoulder_tolerance"):
+        ProcedureConfig(shoulder_tolerance=-1)
+    with pytest.raises(InvalidInputError, match="geodesics"):
+        make_procedure(FakeRobot()).__class__(
+            FakeRobot(),
+            shoulders=SHOULDERS,
+            geodesics=np.zeros((3, 4)),
+            marker_vertices={},
+            perceive=None,
+            estimate=None,
+            plan=None,
+            policy=None,
+        )
