@@ -77,7 +77,7 @@ class FakeRobot:
             if self.drop_on_fail:
                 self.held = {}
             return GraspOutcome(success=False, reason="nothing between the pads")
-        vertex = int(round(abs(pose.position[0]))) - 1
+        vertex = round(abs(pose.position[0])) - 1
         self.held[arm] = vertex
         return GraspOutcome(success=True, truth={"held_vertices": [vertex]})
 
@@ -121,7 +121,7 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
         return type("Est", (), {"vertex": vertex})()
 
     def plan(obs, p, rng):
-        if int(round(p[0])) - 1 in plan_empty:
+        if round(p[0]) - 1 in plan_empty:
             return []
         pose = type("P", (), {})()
         pose.position, pose.rotation, pose.opening = np.asarray(p, float), np.eye(3), 0.05
