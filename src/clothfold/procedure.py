@@ -171,6 +171,10 @@ class EpisodeRecord:
     wall_time: float = 0.0
     estimates: list[dict[str, Any]] = field(default_factory=list)
     """Held-vertex estimates: arm, vertex and, where the robot has ground truth, the true ones."""
+    seed: int | None = None
+    """The episode's seed, when run by :mod:`clothfold.experiments`."""
+    fold_quality: dict[str, float] = field(default_factory=dict)
+    """Coverage / IoU of the folded shirt against the ideal outline (simulator only)."""
 
     @property
     def failed_grasp_share(self) -> float:

@@ -1,0 +1,295 @@
+"""Many folding episodes → the paper's Table I, and the field's metrics, as JSON and Markdown.
+
+The paper (Sec. VII-B, Table I) reports, over 20 runs: 18 folded; grasps per run 5.9 on average
+(1–15); a share of failed grasps of 0.14 (0.00–0.20); 19 min 6 s per run (5 min 45 s – 45 min 58 s).
+:func:`summarise_episodes` computes the same figures from episode records,
+(:class:`~clothfold.procedure.EpisodeRecord`), plus a 95 % Wilson interval on the success rate, the failure reasons, the geodesic error
+of the held-vertex estimates (where the simulator knows the truth) and the quality of the fold.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import Counter
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._validation import check_nonnegative
+from .errors import InvalidInputError
+from .procedure import EpisodeRecord
+
+__all__ = [
+    "PAPER_TABLE_I",
+    "wilson_interval",
+    "summarise_episodes",
+    "format_report_markdown",
+    "write_report",
+    "run_episodes",
+]
+
+PAPER_TABLE_I: dict[str, Any] = {
+    "episodes": 20,
+    "successes": 18,
+    "grasps_per_run": {"mean": 5.9, "min": 1, "max": 15},
+    "failed_grasp_share": {"mean": 0.14, "min": 0.00, "max": 0.20},
+    "robot_time_per_run_s": {"mean": 19 * 60 + 6, "min": 5 * 60 + 45, "max": 45 * 60 + 58},
+    "scan_time_per_grasp_s": 140.0,
+}
+"""Bersch et al. 2011, Table I and Sec. VII-B."""
+
+
+def wilson_interval(successes: int, n: int, *, confidence: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion.
+
+    Parameters
+    ----------
+    successes, n : int
+        Successes out of ``n`` trials, ``0 <= successes <= n``.
+    confidence : float
+        Two-sided confidence level in (0, 1).
+
+    Returns
+    -------
+    (lo, hi) : tuple of float
+        ``(0, 1)`` when ``n == 0``.
+
+    Examples
+    --------
+    >>> [round(x, 3) for x in wilson_interval(18, 20)]
+    [0.699, 0.972]
+    """
+    successes, n = int(successes), int(n)
+    if n < 0 or not 0 <= successes <= max(n, 0):
+        raise InvalidInputError(f"successes: expected 0 <= successes <= n, got {successes}/{n}")
+    if not 0.0 < confidence < 1.0:
+        raise InvalidInputError(f"confidence: expected a value in (0, 1), got {confidence}")
+    if n == 0:
+        return 0.0, 1.0
+    from scipy.stats import norm
+
+    z = float(norm.ppf(0.5 + confidence / 2))
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _stats(values: Sequence[float]) -> dict[str, float | None]:
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return {"mean": None, "median": None, "min": None, "max": None}
+    return {
+        "mean": float(v.mean()),
+        "median": float(np.median(v)),
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
+
+
+def _as_record(r: EpisodeRecord | Mapping[str, Any]) -> dict[str, Any]:
+    if isinstance(r, EpisodeRecord):
+        return r.to_dict()
+    if isinstance(r, Mapping):
+        return dict(r)
+    raise InvalidInputError(
+        f"records: expected EpisodeRecord or dict items, got {type(r).__name__}"
+    )
+
+
+def summarise_episodes(
+    records: Iterable[EpisodeRecord | Mapping[str, Any]],
+    *,
+    geodesics: NDArray[np.floating] | None = None,
+    hit_tolerance: float = 0.05,
+) -> dict[str, Any]:
+    """Table I of the paper (and more) from episode records.
+
+    Parameters
+    ----------
+    records : iterable of EpisodeRecord or dict
+        Episodes (``EpisodeRecord.to_dict()`` form accepted, e.g. read back from JSON).
+    geodesics : (V, V) array, optional
+        Geodesic distances of the mesh; with it, the held-vertex estimates are scored against the
+        simulator's true held vertices (error = geodesic distance to the nearest held vertex).
+    hit_tolerance : float
+        Geodesic error [m] under which an estimate counts as a hit.
+
+    Returns
+    -------
+    dict
+        JSON-friendly summary: ``episodes``, ``successes``, ``success_rate``, ``success_wilson95``,
+        ``grasps_per_run``, ``failed_grasp_share`` (per run, and ``pooled``),
+        ``robot_time_per_run_s``, ``wall_time_per_run_s``, ``scan_time_per_scan_s``,
+        ``failure_reasons``, ``estimation``, ``fold_quality``.
+    """
+    recs = [_as_record(r) for r in records]
+    check_nonnegative(hit_tolerance, "hit_tolerance")
+    n = len(recs)
+    succ = sum(bool(r["success"]) for r in recs)
+    grasps = [int(r["grasps"]) for r in recs]
+    failed = [int(r["failed_grasps"]) for r in recs]
+    shares = [f / g for f, g in zip(failed, grasps, strict=True) if g > 0]
+    scans = [s["robot_time"] for r in recs for s in r["steps"] if s["kind"] == "scan"]
+    out: dict[str, Any] = {
+        "episodes": n,
+        "successes": succ,
+        "success_rate": succ / n if n else None,
+        "success_wilson95": list(wilson_interval(succ, n)),
+        "grasps_per_run": _stats(grasps),
+        "failed_grasp_share": {
+            **_stats(shares),
+            "pooled": (sum(failed) / sum(grasps)) if sum(grasps) else None,
+        },
+        "robot_time_per_run_s": _stats([r["robot_time"] for r in recs]),
+        "wall_time_per_run_s": _stats([r["wall_time"] for r in recs]),
+        "scan_time_per_scan_s": _stats(scans),
+        "failure_reasons": dict(Counter(r["reason"] for r in recs if not r["success"])),
+        "seeds": [r.get("seed") for r in recs],
+    }
+    errors = []
+    if geodesics is not None:
+        G = np.asarray(geodesics)
+        for r in recs:
+            for e in r.get("estimates", []):
+                true = e.get("true_vertices")
+                if true:
+                    errors.append(float(np.min(G[int(e["vertex"]), np.asarray(true, dtype=int)])))
+    out["estimation"] = {
+        "n": len(errors),
+        "geodesic_error_m": _stats(errors),
+        "hit_rate": (float(np.mean(np.asarray(errors) <= hit_tolerance)) if errors else None),
+        "hit_tolerance_m": hit_tolerance,
+    }
+    quality = [r["fold_quality"] for r in recs if r.get("fold_quality")]
+    keys = sorted({k for q in quality for k in q})
+    out["fold_quality"] = {k: _stats([q[k] for q in quality if k in q]) for k in keys}
+    return out
+
+
+def _fmt_time(seconds: float | None) -> str:
+    if seconds is None:
+        return "–"
+    m, s = divmod(round(seconds), 60)
+    return f"{m} min {s:02d} s"
+
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    return "–" if x is None else f"{x:.{digits}f}"
+
+
+def format_report_markdown(summary: Mapping[str, Any], *, title: str = "clothfold") -> str:
+    """Markdown: Table I next to the paper's, then the other figures."""
+    p = PAPER_TABLE_I
+    g, f, t = (
+        summary["grasps_per_run"],
+        summary["failed_grasp_share"],
+        summary["robot_time_per_run_s"],
+    )
+    lo, hi = summary["success_wilson95"]
+    rows = [
+        "| | clothfold mean | min | max | paper mean | min | max |",
+        "|---|---|---|---|---|---|---|",
+        f"| Total number of grasps per run | {_fmt(g['mean'], 1)} | {_fmt(g['min'], 0)} | "
+        f"{_fmt(g['max'], 0)} | 5.9 | 1 | 15 |",
+        f"| Share of failed grasps | {_fmt(f['mean'])} | {_fmt(f['min'])} | {_fmt(f['max'])} | "
+        "0.14 | 0.00 | 0.20 |",
+        f"| Duration per run (robot time) | {_fmt_time(t['mean'])} | {_fmt_time(t['min'])} | "
+        f"{_fmt_time(t['max'])} | 19 min 06 s | 5 min 45 s | 45 min 58 s |",
+    ]
+    w = summary["wall_time_per_run_s"]
+    lines = [
+        f"# {title}: folding experiment",
+        "",
+        f"Folded **{summary['successes']} / {summary['episodes']}** shirts "
+        f"(95 % Wilson interval {lo:.2f}–{hi:.2f}); the paper folded {p['successes']} / "
+        f"{p['episodes']} (0.70–0.97).",
+        "",
+        "Table I (paper Sec. VII-B):",
+        "",
+        *rows,
+        "",
+        f"Wall time per run (this machine): mean {_fmt_time(w['mean'])}, median "
+        f"{_fmt_time(w['median'])}, max {_fmt_time(w['max'])}. Pooled share of failed grasps: "
+        f"{_fmt(f.get('pooled'))}.",
+        "",
+    ]
+    reasons = summary.get("failure_reasons") or {}
+    if reasons:
+        lines += ["Failures:", ""] + [f"- {k}: {v}" for k, v in sorted(reasons.items())] + [""]
+    est = summary.get("estimation") or {}
+    if est.get("n"):
+        e = est["geodesic_error_m"]
+        lines += [
+            f"Held-vertex estimates (Sec. V): {est['n']}, geodesic error median "
+            f"{100 * e['median']:.1f} cm, mean {100 * e['mean']:.1f} cm; within "
+            f"{100 * est['hit_tolerance_m']:.0f} cm: {100 * est['hit_rate']:.0f} %.",
+            "",
+        ]
+    fq = summary.get("fold_quality") or {}
+    if fq:
+        lines += [
+            "Fold quality (mean over folded runs): "
+            + ", ".join(f"{k} {_fmt(v['mean'])}" for k, v in fq.items()),
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def write_report(
+    summary: Mapping[str, Any],
+    records: Iterable[EpisodeRecord | Mapping[str, Any]],
+    out_dir: str | Path,
+    *,
+    title: str = "clothfold",
+) -> dict[str, Path]:
+    """Write ``report.json`` (summary + every episode) and ``report.md`` into ``out_dir``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    recs = [_as_record(r) for r in records]
+    paths = {"json": out / "report.json", "markdown": out / "report.md"}
+    paths["json"].write_text(json.dumps({"summary": summary, "episodes": recs}, indent=1))
+    paths["markdown"].write_text(format_report_markdown(summary, title=title))
+    return paths
+
+
+def run_episodes(
+    episode: Callable[[int], EpisodeRecord],
+    seeds: Sequence[int],
+    *,
+    jobs: int = 1,
+    progress: bool = True,
+) -> list[EpisodeRecord]:
+    """Run ``episode(seed)`` for every seed, over ``jobs`` processes, with a progress bar.
+
+    ``episode`` must be picklable (a module-level function or a :func:`functools.partial` of one)
+    when ``jobs > 1``. Results come back in the order of ``seeds``.
+    """
+    from tqdm.auto import tqdm
+
+    seeds = [int(s) for s in seeds]
+    if int(jobs) < 1:
+        raise InvalidInputError(f"jobs: expected an integer >= 1, got {jobs}")
+    bar = tqdm(total=len(seeds), desc="episodes", unit="ep", disable=not progress)
+    results: dict[int, EpisodeRecord] = {}
+    try:
+        if jobs == 1:
+            for s in seeds:
+                results[s] = episode(s)
+                bar.update()
+        else:
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
+                futures = {pool.submit(episode, s): s for s in seeds}
+                for fut in as_completed(futures):
+                    results[futures[fut]] = fut.result()
+                    bar.update()
+    finally:
+        bar.close()
+    return [results[s] for s in seeds]

@@ -1,0 +1,110 @@
+import json
+import math
+
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.experiments import (
+    format_report_markdown,
+    run_episodes,
+    summarise_episodes,
+    wilson_interval,
+    write_report,
+)
+from clothfold.procedure import EpisodeRecord, StepRecord
+
+
+def test_wilson_known_values():
+    # 18/20 (the paper): 0.699-0.972; closed form with z = 1.959964
+    lo, hi = wilson_interval(18, 20)
+    assert lo == pytest.approx(0.6990, abs=5e-4) and hi == pytest.approx(0.9721, abs=5e-4)
+    lo, hi = wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=5e-4)
+    lo, hi = wilson_interval(10, 10)
+    assert hi == pytest.approx(1.0) and lo == pytest.approx(0.7225, abs=5e-4)
+    assert wilson_interval(0, 0) == (0.0, 1.0)
+    # symmetric: k/n and (n-k)/n mirror each other
+    a, b = wilson_interval(3, 17)
+    c, d = wilson_interval(14, 17)
+    assert a == pytest.approx(1 - d) and b == pytest.approx(1 - c)
+
+
+def test_wilson_rejects_bad_input():
+    with pytest.raises(InvalidInputError, match="successes"):
+        wilson_interval(5, 3)
+    with pytest.raises(InvalidInputError, match="confidence"):
+        wilson_interval(1, 3, confidence=1.5)
+
+
+def _record(success, grasps, failed, robot_time, reason="folded", estimates=(), seed=0):
+    steps = [StepRecord("scan", 100.0, 1.0), StepRecord("scan", 140.0, 1.0)]
+    return EpisodeRecord(
+        success=success,
+        reason=reason,
+        steps=steps,
+        grasps=grasps,
+        failed_grasps=failed,
+        robot_time=robot_time,
+        wall_time=robot_time / 10,
+        estimates=list(estimates),
+        seed=seed,
+        fold_quality={"iou": 0.8} if success else {},
+    )
+
+
+def test_summary_matches_hand_computed_values():
+    geo = np.array([[0.0, 0.1, 0.2], [0.1, 0.0, 0.1], [0.2, 0.1, 0.0]])
+    recs = [
+        _record(True, 4, 1, 600.0, estimates=[{"vertex": 0, "true_vertices": [0]}]),
+        _record(True, 2, 0, 300.0, estimates=[{"vertex": 0, "true_vertices": [2, 1]}]),
+        _record(False, 6, 3, 900.0, reason="grasp budget exhausted"),
+        _record(False, 0, 0, 60.0, reason="pick-up failed"),
+    ]
+    s = summarise_episodes(recs, geodesics=geo, hit_tolerance=0.05)
+    assert s["episodes"] == 4 and s["successes"] == 2 and s["success_rate"] == 0.5
+    assert s["grasps_per_run"] == {"mean": 3.0, "median": 3.0, "min": 0.0, "max": 6.0}
+    # per-run failed share over runs with grasps: 1/4, 0, 3/6
+    assert s["failed_grasp_share"]["mean"] == pytest.approx((0.25 + 0 + 0.5) / 3)
+    assert s["failed_grasp_share"]["pooled"] == pytest.approx(4 / 12)
+    assert s["robot_time_per_run_s"]["max"] == 900.0
+    assert s["scan_time_per_scan_s"]["mean"] == pytest.approx(120.0)
+    assert s["failure_reasons"] == {"grasp budget exhausted": 1, "pick-up failed": 1}
+    assert s["estimation"]["n"] == 2
+    assert s["estimation"]["geodesic_error_m"]["max"] == pytest.approx(0.1)
+    assert s["estimation"]["hit_rate"] == 0.5
+    assert s["fold_quality"]["iou"]["mean"] == pytest.approx(0.8)
+    # dicts from JSON give the same summary
+    again = summarise_episodes([json.loads(json.dumps(r.to_dict())) for r in recs], geodesics=geo)
+    assert again == s
+
+
+def test_report_files(tmp_path):
+    recs = [_record(True, 3, 0, 400.0), _record(False, 5, 5, 800.0, reason="verification failed")]
+    s = summarise_episodes(recs)
+    md = format_report_markdown(s)
+    assert "Folded **1 / 2**" in md and "| Total number of grasps per run | 4.0 | 3 | 5 |" in md
+    assert "verification failed: 1" in md
+    paths = write_report(s, recs, tmp_path / "out")
+    data = json.loads(paths["json"].read_text())
+    assert data["summary"]["successes"] == 1 and len(data["episodes"]) == 2
+    assert paths["markdown"].read_text() == md
+
+
+def fake_episode(seed):
+    return _record(seed % 2 == 0, seed, 0, 10.0 * seed, seed=seed)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_run_episodes_keeps_seed_order(jobs):
+    recs = run_episodes(fake_episode, [3, 0, 2, 1], jobs=jobs, progress=False)
+    assert [r.seed for r in recs] == [3, 0, 2, 1]
+    assert [r.grasps for r in recs] == [3, 0, 2, 1]
+    with pytest.raises(InvalidInputError, match="jobs"):
+        run_episodes(fake_episode, [0], jobs=0)
+
+
+def test_summary_of_nothing():
+    s = summarise_episodes([])
+    assert s["episodes"] == 0 and s["success_rate"] is None
+    assert math.isclose(s["success_wilson95"][1], 1.0)
