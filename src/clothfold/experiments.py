@@ -2,9 +2,10 @@
 
 The paper (Sec. VII-B, Table I) reports, over 20 runs: 18 folded; grasps per run 5.9 on average
 (1–15); a share of failed grasps of 0.14 (0.00–0.20); 19 min 6 s per run (5 min 45 s – 45 min 58 s).
-:func:`summarise_episodes` computes the same figures from episode records,
-(:class:`~clothfold.procedure.EpisodeRecord`), plus a 95 % Wilson interval on the success rate, the failure reasons, the geodesic error
-of the held-vertex estimates (where the simulator knows the truth) and the quality of the fold.
+:func:`summarise_episodes` computes the same figures from episode records
+(:class:`~clothfold.procedure.EpisodeRecord`), plus a 95 % Wilson interval on the success rate,
+the failure reasons, the geodesic error of the held-vertex estimates (where the simulator knows
+the truth) and the quality of the fold.
 """
 
 from __future__ import annotations
