@@ -1,0 +1,366 @@
+"""Geodesic distances on the garment mesh (paper Sec. IV-A).
+
+The paper measures geodesic path lengths on a triangle mesh of the flat T-shirt with the fast
+marching method of Kimmel & Sethian [11]; they drive the grasp-point estimate (Sec. V) and the
+greedy choice of the next grasp point (Sec. III-B step 4). Two backends of potpourri3d are offered:
+
+* ``method="fmm"`` — fast marching (:class:`potpourri3d.MeshFastMarchingDistanceSolver`), the
+  paper's algorithm. Exact on tiny meshes; 0.5–1.3 % mean error on regular meshes, but 4–5 % on
+  jittered / obtuse flat triangulations, and it rejects non-manifold meshes.
+* ``method="heat"`` (default) — the heat method (:class:`potpourri3d.MeshHeatMethodDistanceSolver`,
+  intrinsic-Delaunay "robust" Laplacian). A deviation from the paper: it is faster per source, more
+  forgiving of poor triangulations, and as accurate on meshes of a few hundred vertices or more
+  (measured in ``benchmarks/bench_core.py`` against the exact MMP algorithm). Its diffusion time is
+  ``t_coef`` × (mean edge length)²; ``t_coef`` defaults to :data:`DEFAULT_T_COEF`.
+
+Both backends crash, return garbage or silently return fewer values than vertices on some
+malformed meshes (disconnected parts give a finite constant, an unreferenced trailing vertex a
+shorter array, a non-manifold edge a segfault in the exact oracle, an out-of-range source
+undefined behaviour). :func:`check_mesh` is therefore run first and raises
+:class:`~clothfold.errors.InvalidInputError` on each of those cases.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from typing import Any, Literal
+
+import numpy as np
+import potpourri3d as pp3d
+from numpy.typing import ArrayLike, NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ._validation import as_array, as_indices, check_choice, check_positive
+from .errors import InvalidInputError
+
+__all__ = [
+    "GeodesicMethod",
+    "METHODS",
+    "DEFAULT_T_COEF",
+    "check_mesh",
+    "GeodesicSolver",
+    "geodesic_distances",
+    "mesh_geodesics",
+    "geodesic_table",
+    "clear_geodesic_cache",
+]
+
+GeodesicMethod = Literal["heat", "fmm"]
+"""Name of a geodesic backend."""
+
+METHODS: tuple[str, ...] = ("heat", "fmm")
+"""The available geodesic backends."""
+
+DEFAULT_T_COEF = 1.0
+"""Default heat-method time coefficient (potpourri3d's default).
+
+On the default T-shirt mesh (~500 vertices, 3 cm edges) the mean relative error against the exact
+MMP distances is lowest near 1; ``t_coef = 2`` helps only on much finer meshes
+(notes/algorithms.md §1.2). Measured in ``benchmarks/bench_core.py``.
+"""
+
+_DEGENERATE_REL_AREA = 1e-10
+
+
+def check_mesh(
+    vertices: ArrayLike, faces: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Validate a triangle mesh for geodesic computation.
+
+    The checks are the preconditions of the geodesic backends (notes/algorithms.md §1.3): finite
+    coordinates, face indices in range, no face repeating a vertex, no zero-area face, no duplicate
+    face, every vertex referenced by a face, every edge shared by at most two faces (manifold
+    edges; boundaries are allowed), and a single connected component.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like of float
+        Vertex positions [m].
+    faces : (F, 3) array_like of int
+        Triangles as vertex indices into ``vertices``.
+
+    Returns
+    -------
+    vertices : (V, 3) ndarray of float64
+        The converted, contiguous vertices.
+    faces : (F, 3) ndarray of int64
+        The converted, contiguous faces.
+
+    Raises
+    ------
+    InvalidInputError
+        Naming the argument and the first problem found.
+    """
+    V = np.ascontiguousarray(as_array(vertices, "vertices", (None, 3), min_len=3))
+    F = np.ascontiguousarray(as_array(faces, "faces", (None, 3), dtype=np.int64, min_len=1))
+    n = V.shape[0]
+    if F.min() < 0 or F.max() >= n:
+        bad = int(F.min()) if F.min() < 0 else int(F.max())
+        raise InvalidInputError(f"faces: expected vertex indices in [0, {n}), got {bad}")
+    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
+    if repeated.any():
+        i = int(np.flatnonzero(repeated)[0])
+        raise InvalidInputError(
+            f"faces: expected three distinct vertices per face, face {i} is {F[i].tolist()}"
+        )
+    e1 = V[F[:, 1]] - V[F[:, 0]]
+    e2 = V[F[:, 2]] - V[F[:, 0]]
+    area2 = np.linalg.norm(np.cross(e1, e2), axis=1)
+    scale = max(float(np.mean(np.sum(e1 * e1, axis=1))), np.finfo(float).tiny)
+    degenerate = area2 <= _DEGENERATE_REL_AREA * scale
+    if degenerate.any():
+        i = int(np.flatnonzero(degenerate)[0])
+        raise InvalidInputError(
+            f"faces: {int(degenerate.sum())} degenerate (zero-area) face(s), "
+            f"first is face {i} = {F[i].tolist()}"
+        )
+    sorted_faces = np.sort(F, axis=1)
+    if np.unique(sorted_faces, axis=0).shape[0] != F.shape[0]:
+        raise InvalidInputError("faces: contains duplicate faces (same three vertices)")
+    referenced = np.zeros(n, dtype=bool)
+    referenced[F.ravel()] = True
+    if not referenced.all():
+        missing = np.flatnonzero(~referenced)
+        raise InvalidInputError(
+            f"vertices: {missing.size} vertex(es) not referenced by any face, "
+            f"first is vertex {int(missing[0])}; remove them before computing geodesics"
+        )
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    if counts.max() > 2:
+        i = int(np.argmax(counts))
+        raise InvalidInputError(
+            f"faces: non-manifold edge {uniq[i].tolist()} is shared by {int(counts[i])} faces "
+            "(expected at most 2)"
+        )
+    graph = coo_matrix((np.ones(len(uniq)), (uniq[:, 0], uniq[:, 1])), shape=(n, n))
+    n_parts, _ = connected_components(graph, directed=False)
+    if n_parts != 1:
+        raise InvalidInputError(
+            f"faces: expected one connected mesh, got {n_parts} disconnected parts"
+        )
+    return V, F
+
+
+class GeodesicSolver:
+    """Geodesic distance fields on one mesh, factorised once, queried many times.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like of float
+        Vertex positions [m].
+    faces : (F, 3) array_like of int
+        Triangles; validated with :func:`check_mesh`.
+    method : {"heat", "fmm"}, optional
+        Backend: heat method (default) or fast marching (the paper's [11]).
+    t_coef : float, optional
+        Heat-method diffusion time coefficient (ignored by ``"fmm"``); default
+        :data:`DEFAULT_T_COEF`.
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> m = trimesh.creation.icosphere(2)
+    >>> solver = GeodesicSolver(m.vertices, m.faces, method="fmm")
+    >>> solver.distances([0, 5]).shape
+    (2, 162)
+    """
+
+    def __init__(
+        self,
+        vertices: ArrayLike,
+        faces: ArrayLike,
+        method: GeodesicMethod = "heat",
+        *,
+        t_coef: float = DEFAULT_T_COEF,
+    ) -> None:
+        check_choice(method, "method", METHODS)
+        self.t_coef = check_positive(t_coef, "t_coef")
+        self.vertices, self.faces = check_mesh(vertices, faces)
+        self.method: str = method
+        if method == "heat":
+            self._solver: Any = pp3d.MeshHeatMethodDistanceSolver(
+                self.vertices, self.faces, t_coef=self.t_coef, use_robust=True
+            )
+        else:
+            self._solver = pp3d.MeshFastMarchingDistanceSolver(self.vertices, self.faces)
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of mesh vertices ``V``."""
+        return int(self.vertices.shape[0])
+
+    def distances(self, sources: ArrayLike) -> NDArray[np.float64]:
+        """Geodesic distance from each source vertex to every vertex.
+
+        Parameters
+        ----------
+        sources : (S,) array_like of int
+            Source vertex indices in ``[0, V)``; at least one.
+
+        Returns
+        -------
+        (S, V) ndarray of float64
+            ``out[s, v]`` = geodesic distance [m] from ``sources[s]`` to vertex ``v``.
+
+        Raises
+        ------
+        InvalidInputError
+            If a source is out of range, or the backend returns a malformed field.
+        """
+        src = as_indices(np.atleast_1d(sources), "sources", self.n_vertices, min_len=1)
+        out = np.zeros((src.size, self.n_vertices), dtype=np.float64)
+        for row, s in enumerate(src):
+            if self.method == "heat":
+                d = self._solver.compute_distance(int(s))
+            else:
+                d = self._solver.compute_distance([[(int(s), [])]])
+            d = np.asarray(d, dtype=np.float64)
+            if d.shape != (self.n_vertices,):
+                raise InvalidInputError(
+                    f"geodesic backend {self.method!r} returned shape {d.shape}, "
+                    f"expected ({self.n_vertices},): the mesh is malformed"
+                )
+            if not np.all(np.isfinite(d)):
+                raise InvalidInputError(
+                    f"geodesic backend {self.method!r} returned non-finite distances "
+                    f"from source {int(s)}: the mesh is malformed"
+                )
+            out[row] = d
+        # The heat method can return tiny negative values next to the source.
+        np.maximum(out, 0.0, out=out)
+        out[np.arange(src.size), src] = 0.0
+        return out
+
+
+def geodesic_distances(
+    vertices: ArrayLike,
+    faces: ArrayLike,
+    sources: ArrayLike,
+    method: GeodesicMethod = "heat",
+    *,
+    t_coef: float = DEFAULT_T_COEF,
+) -> NDArray[np.float64]:
+    """Geodesic distances from source vertices to all vertices (paper Sec. IV-A, [11]).
+
+    One-off convenience around :class:`GeodesicSolver`; build the solver once yourself to
+    answer many queries on the same mesh.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like of float
+        Vertex positions [m].
+    faces : (F, 3) array_like of int
+        Triangles; validated with :func:`check_mesh`.
+    sources : (S,) array_like of int
+        Source vertex indices.
+    method : {"heat", "fmm"}, optional
+        Backend; see the module docstring.
+    t_coef : float, optional
+        Heat-method time coefficient.
+
+    Returns
+    -------
+    (S, V) ndarray of float64
+        Geodesic distances [m].
+
+    Examples
+    --------
+    >>> import trimesh
+    >>> m = trimesh.creation.icosphere(3)
+    >>> d = geodesic_distances(m.vertices, m.faces, [0])
+    >>> bool(abs(d.max() - np.pi) < 0.05)  # antipode of a unit sphere
+    True
+    """
+    return GeodesicSolver(vertices, faces, method, t_coef=t_coef).distances(sources)
+
+
+_CACHE: OrderedDict[tuple[int, str, float, bool], tuple[Any, NDArray[np.float64]]] = OrderedDict()
+_CACHE_SIZE = 8
+
+
+def mesh_geodesics(
+    mesh: Any,
+    method: GeodesicMethod = "heat",
+    *,
+    t_coef: float = DEFAULT_T_COEF,
+    symmetric: bool = True,
+) -> NDArray[np.float64]:
+    """The full (V, V) geodesic distance table of a mesh, computed once and cached.
+
+    The folding procedure needs distances from arbitrary vertices (the held vertex, the shoulders,
+    every marker vertex); for the default T-shirt (~500 vertices) the whole table takes a fraction
+    of a second and 2 MB. The result is cached by the identity of ``mesh`` (the last 8 meshes are
+    kept); it is read-only.
+
+    Parameters
+    ----------
+    mesh : object with ``vertices`` (V, 3) and ``faces`` (F, 3)
+        Typically a :class:`clothfold.garment.TshirtMesh` (any such object works).
+    method : {"heat", "fmm"}, optional
+        Backend.
+    t_coef : float, optional
+        Heat-method time coefficient.
+    symmetric : bool, optional
+        Return ``(D + D.T) / 2``. Geodesic distance is symmetric, its numerical approximations are
+        not quite; averaging the two directions is an extension (not in the paper) that reduces
+        the error slightly. Default True.
+
+    Returns
+    -------
+    (V, V) ndarray of float64, read-only
+        ``D[u, v]`` = geodesic distance [m] between vertices ``u`` and ``v``; zero diagonal.
+    """
+    if not (hasattr(mesh, "vertices") and hasattr(mesh, "faces")):
+        raise InvalidInputError(
+            f"mesh: expected an object with 'vertices' and 'faces', got {type(mesh).__name__}"
+        )
+    check_choice(method, "method", METHODS)
+    key = (id(mesh), method, float(t_coef), bool(symmetric))
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is mesh:
+        _CACHE.move_to_end(key)
+        return hit[1]
+    solver = GeodesicSolver(mesh.vertices, mesh.faces, method, t_coef=t_coef)
+    table = solver.distances(np.arange(solver.n_vertices))
+    if symmetric:
+        table = 0.5 * (table + table.T)
+    table.setflags(write=False)
+    _CACHE[key] = (mesh, table)  # keeping the mesh alive keeps id(mesh) unique
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return table
+
+
+def geodesic_table(geodesics_or_mesh: Any, name: str = "geodesics") -> NDArray[np.float64]:
+    """A full (V, V) geodesic table, given one or a mesh.
+
+    Parameters
+    ----------
+    geodesics_or_mesh : (V, V) array_like of float, or a mesh
+        A square table of geodesic distances [m] (checked: finite, >= 0), or an object with
+        ``vertices`` and ``faces``, whose cached :func:`mesh_geodesics` table (heat method) is
+        returned.
+    name : str, optional
+        Argument name for error messages.
+
+    Returns
+    -------
+    (V, V) ndarray of float64
+    """
+    if hasattr(geodesics_or_mesh, "vertices") and hasattr(geodesics_or_mesh, "faces"):
+        return mesh_geodesics(geodesics_or_mesh)
+    table = as_array(geodesics_or_mesh, name, (None, None), min_len=1)
+    if table.shape[0] != table.shape[1]:
+        raise InvalidInputError(
+            f"{name}: expected a square (V, V) geodesic table or a mesh, got shape {table.shape}"
+        )
+    if table.min() < 0:
+        raise InvalidInputError(f"{name}: expected distances >= 0, got {float(table.min())}")
+    return table
+
+
+def clear_geodesic_cache() -> None:
+    """Forget every table cached by :func:`mesh_geodesics`."""
+    _CACHE.clear()
