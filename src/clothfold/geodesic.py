@@ -270,8 +270,8 @@ def geodesic_distances(
     >>> import trimesh
     >>> m = trimesh.creation.icosphere(3)
     >>> d = geodesic_distances(m.vertices, m.faces, [0])
-    >>> bool(abs(d.max() - np.pi) < 0.05)  # antipode of a unit sphere
-    True
+    >>> round(float(d.max()), 1)  # the antipode of a unit sphere is π away
+    3.1
     """
     return GeodesicSolver(vertices, faces, method, t_coef=t_coef).distances(sources)
 

@@ -1,0 +1,398 @@
+"""Estimation of the grasped mesh vertex from observed markers (paper Sec. V).
+
+While the held shirt is scanned, the 3D positions ``x_i`` of the detected markers and the position
+``x_g`` of the holding gripper's fingertips (the TCP) are recorded. Assuming infinitely flexible,
+inextensible cloth that hangs straight down, the Euclidean distance ``d_eukl,i = ‖x_i − x_g‖``
+equals the geodesic distance ``d_geod,i(v) = geodesicDistance(v_i, v)`` between the marker's mesh
+vertex ``v_i`` and the held vertex ``v``. With a Gaussian likelihood of mean ``d_geod,i`` and a
+standard deviation growing linearly with it, ``σ(d) = sigma0 + sigma_slope · d``, and the
+naive-Bayes assumption, the maximum-likelihood held vertex is (paper, Sec. V)::
+
+    v* = argmin_v  Σ_i (d_eukl,i − d_geod,i(v))² / σ(d_geod,i(v))²
+
+The same estimate, made for both grippers while the shirt hangs between them, verifies that both
+shoulders are held (Sec. III-B step 7, :func:`verify_shoulder_grasp`).
+
+This module also holds :func:`simulate_hanging_markers`, the paper's own observation model turned
+into a simulator (markers straight below the gripper, within a narrow vertical cone, at a distance
+equal to or a little less than the geodesic one, plus noise); the tests, the example and the
+benchmark use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ._validation import (
+    as_array,
+    as_index,
+    as_indices,
+    as_points,
+    as_rng,
+    as_vector,
+    check_nonnegative,
+    check_positive,
+    check_same_length,
+)
+from .errors import InvalidInputError
+from .geodesic import geodesic_table
+
+__all__ = [
+    "DEFAULT_SIGMA0",
+    "DEFAULT_SIGMA_SLOPE",
+    "DEFAULT_SHRINK",
+    "DEFAULT_SHOULDER_TOLERANCE",
+    "VertexEstimate",
+    "estimate_grasped_vertex",
+    "ShoulderGraspCheck",
+    "verify_shoulder_grasp",
+    "HangingObservation",
+    "simulate_hanging_markers",
+]
+
+DEFAULT_SIGMA0 = 0.01
+"""Default ``sigma0`` [m]: the standard deviation of a marker at geodesic distance 0.
+
+Chosen from a grid search on the hanging-shirt model (:func:`simulate_hanging_markers` with its
+defaults) on the default T-shirt mesh; see ``benchmarks/bench_core.py``.
+"""
+
+DEFAULT_SIGMA_SLOPE = 0.05
+"""Default ``sigma_slope`` [m/m]: growth of σ per metre of geodesic distance (see above)."""
+
+DEFAULT_SHRINK = 0.075
+"""Default ``shrink``: expected relative shortening of the Euclidean marker distance.
+
+An extension of the paper (whose model is ``shrink = 0``): hanging cloth bends but does not
+stretch, so ``‖x_i − x_g‖`` is at most, and on average a little less than, the geodesic distance;
+a zero-mean residual biases the estimate towards the markers. 0.075 is the mean of the default
+slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`; see ``benchmarks/bench_core.py``.
+"""
+
+DEFAULT_SHOULDER_TOLERANCE = 0.05
+"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 5 cm, about two edge
+lengths of the default mesh (3 cm edges) — the estimate cannot be finer than a vertex."""
+
+
+@dataclass(frozen=True, eq=False)
+class VertexEstimate:
+    """Maximum-likelihood estimate of the mesh vertex held by a gripper (paper Sec. V).
+
+    The paper keeps only the arg-min; the whole cost field is kept here as well (an extension),
+    so callers can see the uncertainty (:meth:`best`, :meth:`posterior`).
+    """
+
+    vertex: int
+    """The estimated held vertex ``v*`` (index into the mesh's vertices)."""
+    cost: NDArray[np.float64]
+    """(V,) float64 negative log-likelihood of every vertex, up to a constant (read-only):
+    ``½ Σ_i r_i²/σ_i²`` — half the paper's objective — plus ``Σ_i log σ_i`` when the estimate was
+    made with ``log_sigma_term=True``."""
+    n_markers: int
+    """Number of observed markers ``K`` the estimate used."""
+
+    def best(self, k: int = 5) -> NDArray[np.int64]:
+        """The ``k`` most likely vertices, best first.
+
+        Parameters
+        ----------
+        k : int, optional
+            How many; at most ``V``.
+
+        Returns
+        -------
+        (k,) ndarray of int64
+            Vertex ids in ascending cost (ties broken by the lower vertex id); the first is
+            :attr:`vertex`.
+        """
+        n = self.cost.shape[0]
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or not 1 <= k <= n:
+            raise InvalidInputError(f"k: expected an integer in [1, {n}], got {k!r}")
+        return np.argsort(self.cost, kind="stable")[: int(k)].astype(np.int64)
+
+    def posterior(self) -> NDArray[np.float64]:
+        """Normalised posterior over the vertices under a uniform prior (an extension).
+
+        Returns
+        -------
+        (V,) ndarray of float64
+            ``exp(−(cost − min cost))`` normalised to sum to 1.
+        """
+        w = np.exp(-(self.cost - self.cost.min()))
+        return w / w.sum()
+
+
+def estimate_grasped_vertex(
+    marker_positions: ArrayLike,
+    marker_vertices: ArrayLike,
+    gripper_position: ArrayLike,
+    geodesics: ArrayLike,
+    *,
+    sigma0: float = DEFAULT_SIGMA0,
+    sigma_slope: float = DEFAULT_SIGMA_SLOPE,
+    shrink: float = DEFAULT_SHRINK,
+    log_sigma_term: bool = False,
+) -> VertexEstimate:
+    """Maximum-likelihood estimate of the held mesh vertex from observed markers (paper Sec. V).
+
+    Evaluates, for every vertex ``v`` at once,
+    ``cost(v) = ½ Σ_i (‖x_i − x_g‖ − (1 − shrink) · D[i, v])² / σ(D[i, v])²`` with
+    ``σ(d) = sigma0 + sigma_slope · d`` and returns its arg-min. With ``shrink = 0`` this is
+    the paper's objective exactly (halved).
+
+    Parameters
+    ----------
+    marker_positions : (K, 3) array_like of float
+        Observed marker positions ``x_i`` [m], any frame (the same as ``gripper_position``).
+    marker_vertices : (K,) array_like of int
+        Mesh vertex ``v_i`` of each observed marker (``TshirtMesh.marker_vertex_array(ids)``).
+        Repeated vertices are allowed.
+    gripper_position : (3,) array_like of float
+        Position ``x_g`` of the holding gripper's TCP [m].
+    geodesics : (K, V) array_like of float
+        ``geodesics[i, v]`` = geodesic distance [m] from marker ``i``'s vertex to vertex ``v``:
+        one row per observed marker, in the order of ``marker_vertices``. From a full (V, V)
+        table ``D`` (:func:`clothfold.geodesic.mesh_geodesics`) pass ``D[marker_vertices]``; a
+        full table itself is refused unless ``K == V`` (it would be ambiguous). Each row must be
+        zero (≤ 1 % of its maximum) at its own marker vertex — this catches misaligned rows.
+    sigma0 : float, optional
+        σ at geodesic distance 0 [m], > 0. Default :data:`DEFAULT_SIGMA0`.
+    sigma_slope : float, optional
+        Growth of σ with geodesic distance [m/m], >= 0. Default :data:`DEFAULT_SIGMA_SLOPE`.
+    shrink : float, optional
+        Expected relative shortening of the Euclidean distance, in ``[0, 1)``: the Gaussian's
+        mean is ``(1 − shrink) · d_geod``. The paper uses ``0`` (mean ``d_geod``); the default
+        :data:`DEFAULT_SHRINK` is an extension measured on the hanging model (hanging cloth
+        bends but does not stretch, so its markers are on average a little closer than
+        ``d_geod``; without it the estimate is biased towards the markers).
+    log_sigma_term : bool, optional
+        Add the Gaussian normalisation ``Σ_i log σ(D[i, v])`` to the cost. The paper's equation
+        drops it (default False, faithful); True is the exact negative log-likelihood.
+
+    Returns
+    -------
+    VertexEstimate
+        The arg-min vertex, the (V,) cost and ``K``.
+
+    Raises
+    ------
+    InvalidInputError
+        On NaN / infinite values, wrong shapes, mismatched lengths, no markers, marker vertices
+        outside ``[0, V)``, negative distances, misaligned rows or non-positive ``sigma0``.
+
+    Examples
+    --------
+    A straight strip of vertices 0.1 m apart, held at vertex 2; markers at vertices 0 and 4 hang
+    0.2 m below the gripper:
+
+    >>> D = np.abs(np.subtract.outer(np.arange(5), np.arange(5))) * 0.1
+    >>> est = estimate_grasped_vertex([[0, 0, -0.2], [0, 0, -0.2]], [0, 4], [0, 0, 0], D[[0, 4]])
+    >>> est.vertex
+    2
+    """
+    X = as_points(marker_positions, "marker_positions", min_len=1)
+    G = as_array(geodesics, "geodesics", (None, None), min_len=1)
+    n_vertices = G.shape[1]
+    mv = as_indices(marker_vertices, "marker_vertices", n_vertices, min_len=1)
+    xg = as_vector(gripper_position, "gripper_position")
+    check_same_length(marker_positions=X, marker_vertices=mv)
+    k = X.shape[0]
+    if G.shape[0] != k:
+        raise InvalidInputError(
+            f"geodesics: expected shape (K, V) with K = {k} rows, one per observed marker "
+            f"(from a full table D pass D[marker_vertices]), got {G.shape}"
+        )
+    if n_vertices == 0:
+        raise InvalidInputError("geodesics: expected at least one vertex column, got 0")
+    if G.min() < 0:
+        raise InvalidInputError(f"geodesics: expected distances >= 0, got {float(G.min())}")
+    own = G[np.arange(k), mv]
+    bad = own > 1e-9 + 0.01 * G.max(axis=1)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise InvalidInputError(
+            f"geodesics: row {i} is not the distance field of marker vertex {int(mv[i])} "
+            f"(geodesics[{i}, {int(mv[i])}] = {float(own[i]):.4g}, expected 0); rows must follow "
+            "the order of marker_vertices"
+        )
+    s0 = check_positive(sigma0, "sigma0")
+    s1 = check_nonnegative(sigma_slope, "sigma_slope")
+    c = check_nonnegative(shrink, "shrink")
+    if c >= 1.0:
+        raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
+
+    d_eukl = np.linalg.norm(X - xg, axis=1)
+    sigma = s0 + s1 * G
+    r = (d_eukl[:, None] - (1.0 - c) * G) / sigma
+    cost = 0.5 * np.einsum("kv,kv->v", r, r)
+    if log_sigma_term:
+        cost += np.log(sigma).sum(axis=0)
+    cost.setflags(write=False)
+    return VertexEstimate(vertex=int(np.argmin(cost)), cost=cost, n_markers=k)
+
+
+@dataclass(frozen=True)
+class ShoulderGraspCheck:
+    """Result of the shoulder-grasp verification (paper Sec. III-B step 7)."""
+
+    ok: bool
+    """Both grippers hold a shoulder, and not the same one."""
+    shoulder_of: tuple[int, int]
+    """For gripper a and gripper b, the index (0 = left, 1 = right, order of
+    ``shoulder_vertices``) of the shoulder it is matched with."""
+    distances: tuple[float, float]
+    """Geodesic distance [m] from gripper a's and gripper b's estimated vertex to its shoulder."""
+    vertices: tuple[int, int]
+    """The estimated held vertices of gripper a and gripper b."""
+    tolerance: float
+    """The tolerance [m] that was applied."""
+
+
+def _vertex_of(estimate: Any, name: str, n_vertices: int) -> int:
+    if isinstance(estimate, VertexEstimate):
+        if estimate.cost.shape[0] != n_vertices:
+            raise InvalidInputError(
+                f"{name}: estimate over {estimate.cost.shape[0]} vertices, "
+                f"the geodesic table has {n_vertices}"
+            )
+        return estimate.vertex
+    return as_index(estimate, name, n_vertices)
+
+
+def verify_shoulder_grasp(
+    estimate_a: VertexEstimate | int,
+    estimate_b: VertexEstimate | int,
+    shoulder_vertices: ArrayLike,
+    geodesics_or_mesh: Any,
+    *,
+    tolerance: float = DEFAULT_SHOULDER_TOLERANCE,
+) -> ShoulderGraspCheck:
+    """Are the two grippers at the two different shoulders? (paper Sec. III-B step 7).
+
+    The grippers are matched to the shoulders by the assignment (a→left, b→right or a→right,
+    b→left) with the smaller summed geodesic distance; the grasp is verified when both matched
+    distances are within ``tolerance``. Two grippers on the same shoulder therefore fail.
+
+    Parameters
+    ----------
+    estimate_a, estimate_b : VertexEstimate or int
+        Held-vertex estimates (or vertex ids) of the two grippers.
+    shoulder_vertices : (2,) array_like of int
+        The (left, right) shoulder vertices (``TshirtMesh.shoulder_vertices``).
+    geodesics_or_mesh : (V, V) array_like of float, or a mesh
+        Full geodesic table [m], or an object with ``vertices`` / ``faces`` whose cached
+        :func:`~clothfold.geodesic.mesh_geodesics` table is used.
+    tolerance : float, optional
+        Largest geodesic distance [m] between an estimate and its shoulder, > 0. Default
+        :data:`DEFAULT_SHOULDER_TOLERANCE` (5 cm ≈ two edges of the default mesh).
+
+    Returns
+    -------
+    ShoulderGraspCheck
+    """
+    D = geodesic_table(geodesics_or_mesh, "geodesics_or_mesh")
+    n = D.shape[0]
+    sh = as_indices(shoulder_vertices, "shoulder_vertices", n)
+    if sh.shape != (2,) or sh[0] == sh[1]:
+        raise InvalidInputError(
+            f"shoulder_vertices: expected two different vertices (left, right), got {sh.tolist()}"
+        )
+    tol = check_positive(tolerance, "tolerance")
+    va = _vertex_of(estimate_a, "estimate_a", n)
+    vb = _vertex_of(estimate_b, "estimate_b", n)
+    straight = (float(D[va, sh[0]]), float(D[vb, sh[1]]))
+    crossed = (float(D[va, sh[1]]), float(D[vb, sh[0]]))
+    if sum(straight) <= sum(crossed):
+        shoulder_of, dist = (0, 1), straight
+    else:
+        shoulder_of, dist = (1, 0), crossed
+    ok = bool(dist[0] <= tol and dist[1] <= tol)
+    return ShoulderGraspCheck(
+        ok=ok, shoulder_of=shoulder_of, distances=dist, vertices=(va, vb), tolerance=tol
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class HangingObservation:
+    """Simulated marker observation of a shirt hanging from one gripper (paper Sec. V model)."""
+
+    marker_positions: NDArray[np.float64]
+    """(K, 3) observed marker positions [m] (world frame, z up)."""
+    marker_vertices: NDArray[np.int64]
+    """(K,) mesh vertex of each marker."""
+    gripper_position: NDArray[np.float64]
+    """(3,) TCP of the holding gripper [m]."""
+    held_vertex: int
+    """The vertex the gripper truly holds (ground truth)."""
+
+
+def simulate_hanging_markers(
+    geodesics_or_mesh: Any,
+    held_vertex: int,
+    marker_vertices: ArrayLike,
+    *,
+    gripper_position: ArrayLike = (0.0, 0.0, 1.0),
+    rng: np.random.Generator | int | None = None,
+    slack: tuple[float, float] = (0.0, 0.15),
+    noise: float = 0.005,
+    cone: float = np.deg2rad(10.0),
+) -> HangingObservation:
+    """Marker positions of a shirt hanging from ``held_vertex`` under the paper's model (Sec. V).
+
+    Each marker ``i`` hangs below the gripper in a direction drawn uniformly (by solid angle) from
+    the vertical cone of half-angle ``cone`` around −z, at the Euclidean distance
+    ``(1 − u_i) · D[held, v_i]`` with ``u_i ~ U(slack)`` (cloth never stretches, it may bend:
+    "equal to, or a little less than" the geodesic distance), plus isotropic Gaussian noise of
+    standard deviation ``noise`` per axis.
+
+    Parameters
+    ----------
+    geodesics_or_mesh : (V, V) array_like of float, or a mesh
+        Full geodesic table [m], or a mesh (its cached :func:`mesh_geodesics` table is used).
+    held_vertex : int
+        The vertex held by the gripper.
+    marker_vertices : (K,) array_like of int
+        Vertices of the markers to observe (e.g. ``mesh.marker_vertex_array(ids)``), K >= 1.
+    gripper_position : (3,) array_like of float, optional
+        TCP position [m].
+    rng : numpy.random.Generator, int or None
+        Randomness.
+    slack : (2,) tuple of float, optional
+        Range ``[lo, hi]`` of the relative shortening ``u``, ``0 <= lo <= hi < 1``.
+    noise : float, optional
+        Position noise [m], >= 0.
+    cone : float, optional
+        Half-angle of the vertical cone [rad], in ``[0, π/2]``.
+
+    Returns
+    -------
+    HangingObservation
+    """
+    D = geodesic_table(geodesics_or_mesh, "geodesics_or_mesh")
+    n = D.shape[0]
+    v = as_index(held_vertex, "held_vertex", n)
+    mv = as_indices(marker_vertices, "marker_vertices", n, min_len=1)
+    xg = as_vector(gripper_position, "gripper_position")
+    sl = as_array(slack, "slack", (2,))
+    if not (0.0 <= sl[0] <= sl[1] < 1.0):
+        raise InvalidInputError(f"slack: expected 0 <= lo <= hi < 1, got {sl.tolist()}")
+    sd = check_nonnegative(noise, "noise")
+    half = check_nonnegative(cone, "cone")
+    if half > np.pi / 2:
+        raise InvalidInputError(f"cone: expected a half-angle in [0, pi/2] rad, got {cone!r}")
+    rng = as_rng(rng)
+    k = mv.size
+    u = rng.uniform(sl[0], sl[1], k)
+    cos_t = rng.uniform(np.cos(half), 1.0, k)
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t**2))
+    phi = rng.uniform(0.0, 2.0 * np.pi, k)
+    direction = np.stack([sin_t * np.cos(phi), sin_t * np.sin(phi), -cos_t], axis=1)
+    dist = (1.0 - u) * D[v, mv]
+    X = xg + dist[:, None] * direction + rng.normal(0.0, sd, (k, 3))
+    return HangingObservation(
+        marker_positions=X, marker_vertices=mv.copy(), gripper_position=xg.copy(), held_vertex=v
+    )

@@ -1,0 +1,258 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from clothfold.errors import InvalidInputError
+from clothfold.estimation import (
+    DEFAULT_SHRINK,
+    ShoulderGraspCheck,
+    VertexEstimate,
+    estimate_grasped_vertex,
+    simulate_hanging_markers,
+    verify_shoulder_grasp,
+)
+from clothfold.geodesic import GeodesicSolver
+
+
+def flat_grid(n=13, size=0.6):
+    t = np.linspace(0.0, size, n)
+    X, Z = np.meshgrid(t, t, indexing="ij")
+    V = np.stack([X.ravel(), np.zeros(n * n), Z.ravel()], axis=1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
+    c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    F = np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return V, F
+
+
+@pytest.fixture(scope="module")
+def grid_table():
+    V, F = flat_grid()
+    D = GeodesicSolver(V, F).distances(np.arange(len(V)))
+    return V, 0.5 * (D + D.T)
+
+
+def strip(n=5, step=0.1):
+    return np.abs(np.subtract.outer(np.arange(n), np.arange(n))) * step
+
+
+# --- known answers -------------------------------------------------------------------------------
+
+
+def test_strip_known_answer_and_cost_formula():
+    D = strip()
+    X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19]]
+    est = estimate_grasped_vertex(X, [0, 4], [0, 0, 0], D[[0, 4]], sigma0=0.01, sigma_slope=0.1)
+    assert isinstance(est, VertexEstimate)
+    assert est.vertex == 2 and est.n_markers == 2
+    e = np.linalg.norm(np.asarray(X), axis=1)
+    G = D[[0, 4]]
+    r = (e[:, None] - (1 - DEFAULT_SHRINK) * G) / (0.01 + 0.1 * G)
+    np.testing.assert_allclose(est.cost, 0.5 * (r**2).sum(0))
+    paper = estimate_grasped_vertex(X, [0, 4], [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0)
+    r0 = (e[:, None] - G) / (0.01 + 0.1 * G)
+    np.testing.assert_allclose(paper.cost, 0.5 * (r0**2).sum(0))
+    logged = estimate_grasped_vertex(
+        X, [0, 4], [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0, log_sigma_term=True
+    )
+    np.testing.assert_allclose(logged.cost - paper.cost, np.log(0.01 + 0.1 * G).sum(0))
+    with pytest.raises(ValueError):
+        est.cost[0] = 0.0
+
+
+def test_exact_observation_recovers_every_vertex(grid_table):
+    V, D = grid_table
+    markers = np.array([0, 12, 84, 156, 168, 40, 130])
+    for held in range(0, len(V), 7):
+        obs = simulate_hanging_markers(D, held, markers, rng=held, slack=(0, 0), noise=0.0)
+        est = estimate_grasped_vertex(
+            obs.marker_positions, markers, obs.gripper_position, D[markers], shrink=0.0
+        )
+        assert est.vertex == held
+
+
+def test_best_and_posterior(grid_table):
+    V, D = grid_table
+    markers = np.array([0, 12, 156, 168])
+    obs = simulate_hanging_markers(D, 60, markers, rng=1)
+    est = estimate_grasped_vertex(obs.marker_positions, markers, obs.gripper_position, D[markers])
+    top = est.best(6)
+    assert top.shape == (6,) and top[0] == est.vertex
+    assert np.all(np.diff(est.cost[top]) >= 0)
+    assert np.all(est.cost[top[-1]] <= np.delete(est.cost, top))
+    p = est.posterior()
+    assert p.shape == (len(V),) and np.isclose(p.sum(), 1.0) and np.argmax(p) == est.vertex
+    with pytest.raises(InvalidInputError, match=r"k: expected an integer in \[1, 169\]"):
+        est.best(0)
+    with pytest.raises(InvalidInputError, match="k: expected an integer"):
+        est.best(170)
+
+
+def test_hit_rate_on_flat_grid(grid_table):
+    V, D = grid_table
+    rng = np.random.default_rng(0)
+    markers = rng.choice(len(V), 25, replace=False)
+    hits = 0
+    trials = 150
+    for _ in range(trials):
+        held = int(rng.integers(len(V)))
+        seen = rng.choice(markers, int(rng.integers(4, 9)), replace=False)
+        obs = simulate_hanging_markers(D, held, seen, rng=rng)
+        est = estimate_grasped_vertex(obs.marker_positions, seen, obs.gripper_position, D[seen])
+        hits += D[held, est.vertex] <= 0.05 + 1e-9  # one edge of the grid
+    assert hits / trials >= 0.95  # measured 0.987; the paper's shrink=0 gives 0.87
+
+
+# --- invariances ---------------------------------------------------------------------------------
+
+
+def test_rigid_motion_and_permutation_invariance(grid_table):
+    _, D = grid_table
+    markers = np.array([3, 30, 77, 100, 150, 161])
+    obs = simulate_hanging_markers(D, 90, markers, rng=5)
+    base = estimate_grasped_vertex(obs.marker_positions, markers, obs.gripper_position, D[markers])
+    R = Rotation.random(random_state=np.random.default_rng(2)).as_matrix()
+    t = np.array([0.3, -1.0, 2.0])
+    moved = estimate_grasped_vertex(
+        obs.marker_positions @ R.T + t, markers, R @ obs.gripper_position + t, D[markers]
+    )
+    np.testing.assert_allclose(moved.cost, base.cost, rtol=1e-9, atol=1e-9)
+    assert moved.vertex == base.vertex
+    p = np.random.default_rng(4).permutation(len(markers))
+    perm = estimate_grasped_vertex(
+        obs.marker_positions[p], markers[p], obs.gripper_position, D[markers[p]]
+    )
+    np.testing.assert_allclose(perm.cost, base.cost, rtol=1e-12)
+    assert perm.vertex == base.vertex
+
+
+# --- validation ----------------------------------------------------------------------------------
+
+
+def test_estimate_errors():
+    D = strip()
+    X = np.array([[0.0, 0.0, -0.2], [0.0, 0.0, -0.2]])
+    G = D[[0, 4]]
+    ok = dict(marker_positions=X, marker_vertices=[0, 4], gripper_position=[0, 0, 0], geodesics=G)
+
+    def call(**kw):
+        return estimate_grasped_vertex(**{**ok, **kw})
+
+    assert call().vertex == 2
+    Xn = X.copy()
+    Xn[1, 2] = np.nan
+    with pytest.raises(InvalidInputError, match="marker_positions: contains 1 NaN"):
+        call(marker_positions=Xn)
+    with pytest.raises(InvalidInputError, match="gripper_position: contains"):
+        call(gripper_position=[0, np.inf, 0])
+    with pytest.raises(InvalidInputError, match=r"marker_positions: expected shape \(N, 3\)"):
+        call(marker_positions=X[:, :2])
+    with pytest.raises(InvalidInputError, match=r"gripper_position: expected shape \(3,\)"):
+        call(gripper_position=[0, 0])
+    with pytest.raises(InvalidInputError, match="mismatched lengths"):
+        call(marker_vertices=[0, 4, 1])
+    with pytest.raises(InvalidInputError, match=r"marker_vertices: expected indices in \[0, 5\)"):
+        call(marker_vertices=[0, 5])
+    with pytest.raises(InvalidInputError, match="marker_vertices: expected indices >= 0"):
+        call(marker_vertices=[-1, 4])
+    with pytest.raises(InvalidInputError, match="marker_positions: expected at least 1 row"):
+        call(marker_positions=np.zeros((0, 3)), marker_vertices=[], geodesics=np.zeros((0, 5)))
+    with pytest.raises(InvalidInputError, match=r"geodesics: expected shape \(K, V\) with K = 2"):
+        call(geodesics=D)
+    with pytest.raises(InvalidInputError, match="geodesics: row 0 is not the distance field"):
+        call(geodesics=G[::-1])
+    Gn = G.copy()
+    Gn[0, 2] = np.nan
+    with pytest.raises(InvalidInputError, match="geodesics: contains 1 NaN"):
+        call(geodesics=Gn)
+    with pytest.raises(InvalidInputError, match="geodesics: expected distances >= 0"):
+        call(geodesics=G - 1.0)
+    with pytest.raises(InvalidInputError, match="sigma0: expected a finite value > 0"):
+        call(sigma0=0.0)
+    with pytest.raises(InvalidInputError, match="sigma_slope: expected a finite value >= 0"):
+        call(sigma_slope=-0.1)
+    with pytest.raises(InvalidInputError, match=r"shrink: expected a value in \[0, 1\)"):
+        call(shrink=1.0)
+
+
+# --- shoulder verification -----------------------------------------------------------------------
+
+
+def test_verify_shoulder_grasp_known_answers():
+    D = strip(9, 0.03)  # 3 cm edges, shoulders at the ends
+    sh = (0, 8)
+    res = verify_shoulder_grasp(0, 8, sh, D)
+    assert isinstance(res, ShoulderGraspCheck)
+    assert res.ok and res.shoulder_of == (0, 1) and res.distances == (0.0, 0.0)
+    res = verify_shoulder_grasp(7, 1, sh, D)  # swapped, one edge off each
+    assert res.ok and res.shoulder_of == (1, 0)
+    np.testing.assert_allclose(res.distances, (0.03, 0.03))
+    res = verify_shoulder_grasp(0, 6, sh, D)  # b two edges (6 cm) off: beyond 5 cm
+    assert not res.ok and res.shoulder_of == (0, 1)
+    np.testing.assert_allclose(res.distances, (0.0, 0.06))
+    assert verify_shoulder_grasp(0, 6, sh, D, tolerance=0.07).ok
+    res = verify_shoulder_grasp(0, 1, sh, D)  # both at the left shoulder
+    assert not res.ok
+    assert max(res.distances) >= 0.21
+    est = VertexEstimate(vertex=8, cost=np.zeros(9), n_markers=3)
+    assert verify_shoulder_grasp(est, 0, sh, D).shoulder_of == (1, 0)
+
+
+def test_verify_shoulder_grasp_errors():
+    D = strip(9, 0.03)
+    with pytest.raises(InvalidInputError, match="shoulder_vertices: expected two different"):
+        verify_shoulder_grasp(0, 8, (0, 0), D)
+    with pytest.raises(InvalidInputError, match=r"shoulder_vertices: expected indices in \[0, 9\)"):
+        verify_shoulder_grasp(0, 8, (0, 9), D)
+    with pytest.raises(InvalidInputError, match=r"estimate_a: expected indices in \[0, 9\)"):
+        verify_shoulder_grasp(12, 8, (0, 8), D)
+    with pytest.raises(InvalidInputError, match="estimate_b: estimate over 5 vertices"):
+        verify_shoulder_grasp(0, VertexEstimate(1, np.zeros(5), 2), (0, 8), D)
+    with pytest.raises(InvalidInputError, match=r"geodesics_or_mesh: expected a square"):
+        verify_shoulder_grasp(0, 8, (0, 8), D[:4])
+    with pytest.raises(InvalidInputError, match="tolerance: expected a finite value > 0"):
+        verify_shoulder_grasp(0, 8, (0, 8), D, tolerance=-1)
+
+
+# --- the hanging-observation simulator -----------------------------------------------------------
+
+
+def test_simulate_hanging_markers_model(grid_table):
+    V, D = grid_table
+    markers = np.arange(0, len(V), 5)
+    g = np.array([0.2, -0.1, 1.5])
+    obs = simulate_hanging_markers(
+        D, 84, markers, gripper_position=g, rng=3, slack=(0.0, 0.15), noise=0.0, cone=0.2
+    )
+    rel = obs.marker_positions - g
+    dist = np.linalg.norm(rel, axis=1)
+    d = D[84, markers]
+    assert np.all(dist <= d + 1e-12) and np.all(dist >= 0.85 * d - 1e-12)
+    far = dist > 1e-9
+    angle = np.arccos(-rel[far, 2] / dist[far])
+    assert np.all(angle <= 0.2 + 1e-9) and angle.max() > 0.1
+    assert obs.held_vertex == 84
+    np.testing.assert_array_equal(obs.marker_vertices, markers)
+    again = simulate_hanging_markers(
+        D, 84, markers, gripper_position=g, rng=3, slack=(0.0, 0.15), noise=0.0, cone=0.2
+    )
+    np.testing.assert_array_equal(again.marker_positions, obs.marker_positions)
+    straight = simulate_hanging_markers(D, 84, markers, rng=0, slack=(0, 0), noise=0.0, cone=0.0)
+    np.testing.assert_allclose(straight.marker_positions[:, :2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(1.0 - straight.marker_positions[:, 2], d, atol=1e-12)
+
+
+def test_simulate_hanging_markers_errors(grid_table):
+    _, D = grid_table
+    with pytest.raises(InvalidInputError, match=r"held_vertex: expected indices in \[0, 169\)"):
+        simulate_hanging_markers(D, 169, [0, 1], rng=0)
+    with pytest.raises(InvalidInputError, match="marker_vertices: expected at least 1 row"):
+        simulate_hanging_markers(D, 0, [], rng=0)
+    with pytest.raises(InvalidInputError, match="slack: expected 0 <= lo <= hi < 1"):
+        simulate_hanging_markers(D, 0, [1], rng=0, slack=(0.2, 0.1))
+    with pytest.raises(InvalidInputError, match="noise: expected a finite value >= 0"):
+        simulate_hanging_markers(D, 0, [1], rng=0, noise=np.nan)
+    with pytest.raises(InvalidInputError, match="cone: expected a half-angle"):
+        simulate_hanging_markers(D, 0, [1], rng=0, cone=2.0)
+    with pytest.raises(InvalidInputError, match=r"rng: expected numpy\.random\.Generator"):
+        simulate_hanging_markers(D, 0, [1], rng="seed")
