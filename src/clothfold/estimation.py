@@ -10,6 +10,17 @@ naive-Bayes assumption, the maximum-likelihood held vertex is (paper, Sec. V)::
 
     v* = argmin_v  Σ_i (d_eukl,i − d_geod,i(v))² / σ(d_geod,i(v))²
 
+Deviations / extensions, each a keyword of :func:`estimate_grasped_vertex`:
+
+* ``shrink`` (default :data:`DEFAULT_SHRINK`; the paper's model is 0): the Gaussian's mean is
+  ``(1 − shrink) · d_geod``. The paper notes that the Euclidean distance is *at most* the geodesic
+  one, so a zero-mean residual pulls the estimate towards the markers; on the hanging model the
+  hit rate (within one edge of the truth) rises from ~0.87 to ~0.99 with the shift.
+* ``log_sigma_term`` (default False, as the paper's equation): add ``Σ_i log σ_i``, which makes
+  the cost the exact Gaussian negative log-likelihood. Off by default; it did not help in our
+  measurements (it favours vertices near the markers, where σ is small).
+* The whole (V,) cost is returned, not only the arg-min.
+
 The same estimate, made for both grippers while the shirt hangs between them, verifies that both
 shoulders are held (Sec. III-B step 7, :func:`verify_shoulder_grasp`).
 

@@ -13,6 +13,12 @@ greedy choice of the next grasp point (Sec. III-B step 4). Two backends of potpo
   (measured in ``benchmarks/bench_core.py`` against the exact MMP algorithm). Its diffusion time is
   ``t_coef`` × (mean edge length)²; ``t_coef`` defaults to :data:`DEFAULT_T_COEF`.
 
+Both are run, by default, on a copy of the mesh refined once by midpoint subdivision (every
+triangle split into four; ``refine`` levels, :data:`DEFAULT_REFINE`) and read back at the original
+vertices. This is an extension: the default T-shirt mesh is coarse (4.3 cm edges, the panels joined
+at sharp seams), where both PDE-based backends are 2–3 % off the exact distances; one refinement
+brings them to ~1.4 % (heat) / ~1.6 % (fast marching) for about 4× the time.
+
 Both backends crash, return garbage or silently return fewer values than vertices on some
 malformed meshes (disconnected parts give a finite constant, an unreferenced trailing vertex a
 shorter array, a non-manifold edge a segfault in the exact oracle, an out-of-range source
@@ -38,6 +44,7 @@ __all__ = [
     "GeodesicMethod",
     "METHODS",
     "DEFAULT_T_COEF",
+    "DEFAULT_REFINE",
     "check_mesh",
     "GeodesicSolver",
     "geodesic_distances",
@@ -52,13 +59,17 @@ GeodesicMethod = Literal["heat", "fmm"]
 METHODS: tuple[str, ...] = ("heat", "fmm")
 """The available geodesic backends."""
 
-DEFAULT_T_COEF = 1.0
-"""Default heat-method time coefficient (potpourri3d's default).
+DEFAULT_T_COEF = 0.5
+"""Default heat-method time coefficient (potpourri3d's own default is 1).
 
-On the default T-shirt mesh (~500 vertices, 3 cm edges) the mean relative error against the exact
-MMP distances is lowest near 1; ``t_coef = 2`` helps only on much finer meshes
-(notes/algorithms.md §1.2). Measured in ``benchmarks/bench_core.py``.
+Measured on the default T-shirt mesh refined once, against the exact MMP distances (vertices more
+than three edges from the source): mean relative error 1.48 % / 1.35 % / 1.46 % / 1.62 % / 2.22 %
+for ``t_coef`` = 0.25 / 0.5 / 0.75 / 1 / 2. (``t_coef = 2`` helps only on much finer meshes,
+notes/algorithms.md §1.2.)
 """
+
+DEFAULT_REFINE = 1
+"""Default number of midpoint-subdivision levels the solvers work on (see the module docstring)."""
 
 _DEGENERATE_REL_AREA = 1e-10
 
@@ -143,6 +154,28 @@ def check_mesh(
     return V, F
 
 
+def _subdivide(
+    vertices: NDArray[np.float64], faces: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """One level of midpoint subdivision; the original vertices keep their indices."""
+    n = vertices.shape[0]
+    half = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    edges, inverse = np.unique(np.sort(half, axis=1), axis=0, return_inverse=True)
+    mid = n + inverse.reshape(3, -1).T  # (F, 3): midpoints of edges 01, 12, 20
+    a, b, c = faces.T
+    ab, bc, ca = mid.T
+    new_faces = np.concatenate(
+        [
+            np.stack([a, ab, ca], 1),
+            np.stack([ab, b, bc], 1),
+            np.stack([ca, bc, c], 1),
+            np.stack([ab, bc, ca], 1),
+        ]
+    )
+    new_vertices = np.concatenate([vertices, 0.5 * (vertices[edges[:, 0]] + vertices[edges[:, 1]])])
+    return new_vertices, new_faces
+
+
 class GeodesicSolver:
     """Geodesic distance fields on one mesh, factorised once, queried many times.
 
@@ -157,6 +190,10 @@ class GeodesicSolver:
     t_coef : float, optional
         Heat-method diffusion time coefficient (ignored by ``"fmm"``); default
         :data:`DEFAULT_T_COEF`.
+    refine : int, optional
+        Solve on a copy of the mesh subdivided this many times (each level splits every triangle
+        into four at its edge midpoints, 0–3); distances are returned at the original vertices
+        only. Default :data:`DEFAULT_REFINE`.
 
     Examples
     --------
@@ -174,17 +211,29 @@ class GeodesicSolver:
         method: GeodesicMethod = "heat",
         *,
         t_coef: float = DEFAULT_T_COEF,
+        refine: int = DEFAULT_REFINE,
     ) -> None:
         check_choice(method, "method", METHODS)
         self.t_coef = check_positive(t_coef, "t_coef")
+        if (
+            isinstance(refine, bool)
+            or not isinstance(refine, int | np.integer)
+            or not (0 <= refine <= 3)
+        ):
+            raise InvalidInputError(f"refine: expected an integer in [0, 3], got {refine!r}")
+        self.refine = int(refine)
         self.vertices, self.faces = check_mesh(vertices, faces)
         self.method: str = method
+        V, F = self.vertices, self.faces
+        for _ in range(self.refine):
+            V, F = _subdivide(V, F)
+        self._n_solver_vertices = V.shape[0]
         if method == "heat":
             self._solver: Any = pp3d.MeshHeatMethodDistanceSolver(
-                self.vertices, self.faces, t_coef=self.t_coef, use_robust=True
+                V, F, t_coef=self.t_coef, use_robust=True
             )
         else:
-            self._solver = pp3d.MeshFastMarchingDistanceSolver(self.vertices, self.faces)
+            self._solver = pp3d.MeshFastMarchingDistanceSolver(V, F)
 
     @property
     def n_vertices(self) -> int:
@@ -217,11 +266,12 @@ class GeodesicSolver:
             else:
                 d = self._solver.compute_distance([[(int(s), [])]])
             d = np.asarray(d, dtype=np.float64)
-            if d.shape != (self.n_vertices,):
+            if d.shape != (self._n_solver_vertices,):
                 raise InvalidInputError(
                     f"geodesic backend {self.method!r} returned shape {d.shape}, "
-                    f"expected ({self.n_vertices},): the mesh is malformed"
+                    f"expected ({self._n_solver_vertices},): the mesh is malformed"
                 )
+            d = d[: self.n_vertices]
             if not np.all(np.isfinite(d)):
                 raise InvalidInputError(
                     f"geodesic backend {self.method!r} returned non-finite distances "
@@ -241,6 +291,7 @@ def geodesic_distances(
     method: GeodesicMethod = "heat",
     *,
     t_coef: float = DEFAULT_T_COEF,
+    refine: int = DEFAULT_REFINE,
 ) -> NDArray[np.float64]:
     """Geodesic distances from source vertices to all vertices (paper Sec. IV-A, [11]).
 
@@ -259,6 +310,8 @@ def geodesic_distances(
         Backend; see the module docstring.
     t_coef : float, optional
         Heat-method time coefficient.
+    refine : int, optional
+        Midpoint-subdivision levels to solve on (see :class:`GeodesicSolver`).
 
     Returns
     -------
@@ -273,10 +326,10 @@ def geodesic_distances(
     >>> round(float(d.max()), 1)  # the antipode of a unit sphere is π away
     3.1
     """
-    return GeodesicSolver(vertices, faces, method, t_coef=t_coef).distances(sources)
+    return GeodesicSolver(vertices, faces, method, t_coef=t_coef, refine=refine).distances(sources)
 
 
-_CACHE: OrderedDict[tuple[int, str, float, bool], tuple[Any, NDArray[np.float64]]] = OrderedDict()
+_CACHE: OrderedDict[tuple[Any, ...], tuple[Any, NDArray[np.float64]]] = OrderedDict()
 _CACHE_SIZE = 8
 
 
@@ -285,6 +338,7 @@ def mesh_geodesics(
     method: GeodesicMethod = "heat",
     *,
     t_coef: float = DEFAULT_T_COEF,
+    refine: int = DEFAULT_REFINE,
     symmetric: bool = True,
 ) -> NDArray[np.float64]:
     """The full (V, V) geodesic distance table of a mesh, computed once and cached.
@@ -302,6 +356,8 @@ def mesh_geodesics(
         Backend.
     t_coef : float, optional
         Heat-method time coefficient.
+    refine : int, optional
+        Midpoint-subdivision levels to solve on (see :class:`GeodesicSolver`).
     symmetric : bool, optional
         Return ``(D + D.T) / 2``. Geodesic distance is symmetric, its numerical approximations are
         not quite; averaging the two directions is an extension (not in the paper) that reduces
@@ -317,12 +373,12 @@ def mesh_geodesics(
             f"mesh: expected an object with 'vertices' and 'faces', got {type(mesh).__name__}"
         )
     check_choice(method, "method", METHODS)
-    key = (id(mesh), method, float(t_coef), bool(symmetric))
+    key = (id(mesh), method, float(t_coef), refine, bool(symmetric))
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is mesh:
         _CACHE.move_to_end(key)
         return hit[1]
-    solver = GeodesicSolver(mesh.vertices, mesh.faces, method, t_coef=t_coef)
+    solver = GeodesicSolver(mesh.vertices, mesh.faces, method, t_coef=t_coef, refine=refine)
     table = solver.distances(np.arange(solver.n_vertices))
     if symmetric:
         table = 0.5 * (table + table.T)
