@@ -34,6 +34,14 @@ def random_q(kin, arm, rng):
     return rng.uniform(np.where(CONTINUOUS, -np.pi, lo), np.where(CONTINUOUS, np.pi, hi))
 
 
+def random_free_q(kin, arm, rng):
+    """A random configuration within the limits that does not hit the robot's body."""
+    while True:
+        q = random_q(kin, arm, rng)
+        if not kin.collides(arm, q):
+            return q
+
+
 def rot_angle(R):
     return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
 
@@ -92,7 +100,22 @@ def test_model_compiles_in_radians():
         assert m.site(f"{arm}/tcp").id >= 0
         assert m.camera(f"{arm}/forearm_cam").id >= 0
     assert m.camera("head_rgbd").id >= 0
-    assert m.ngeom > 0 and not np.any(m.geom_contype) and not np.any(m.geom_conaffinity)
+    assert m.ngeom > 0
+
+
+def test_collision_model(kin):
+    for arm in ARMS:
+        assert not kin.collides(arm, kin.home_q(arm), other_q=kin.home_q(ARMS[1 - ARMS.index(arm)]))
+        assert not kin.collides(arm, np.zeros(7))
+    down = np.array([0.0, 1.3963, 0.0, 0.0, 0.0, 0.0, 0.0])  # straight arm pointing down
+    assert kin.fk("right", down)[2, 3] < 0.33  # ... into the base
+    assert kin.collides("right", down)
+    # both arms panned inwards: they cross in front of the chest
+    q_left = np.array([-0.71, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    q_right = -q_left
+    assert not kin.collides("left", q_left)
+    assert kin.collides("left", q_left, other_q=q_right)
+    assert kin.collides("right", q_right, other_q=q_left)
 
 
 def test_limits_and_speeds_from_urdf(kin):
@@ -219,12 +242,13 @@ def test_ik_round_trip_random_configurations(kin, arm):
     rng = np.random.default_rng(11)
     hits = 0
     for i in range(50):
-        T = kin.fk(arm, random_q(kin, arm, rng))
+        T = kin.fk(arm, random_free_q(kin, arm, rng))
         res = kin.solve_ik(arm, T[:3, 3], T[:3, :3], rng=i)
         if res.success:
             assert res.q is not None
             lo, hi = kin.joint_limits(arm)
             assert np.all(res.q >= lo) and np.all(res.q <= hi)
+            assert not kin.collides(arm, res.q)
             F = kin.fk(arm, res.q)
             pos_ok = np.linalg.norm(F[:3, 3] - T[:3, 3]) <= 1e-3
             rot_ok = rot_angle(F[:3, :3].T @ T[:3, :3]) <= np.deg2rad(0.6)
@@ -236,7 +260,7 @@ def test_ik_position_only(kin):
     rng = np.random.default_rng(5)
     hits = 0
     for i in range(30):
-        p = kin.fk("right", random_q(kin, "right", rng))[:3, 3]
+        p = kin.fk("right", random_free_q(kin, "right", rng))[:3, 3]
         res = kin.solve_ik("right", p, rng=i)
         hits += res.success and np.linalg.norm(kin.fk("right", res.q)[:3, 3] - p) <= 1e-3
         assert res.rotation_error == 0.0

@@ -356,7 +356,9 @@ class PR2Kinematics:
 
     Notes
     -----
-    The model has no collision geometry: IK does not check arm-body or arm-arm collisions.
+    IK rejects configurations in which the arm's primitive geoms intersect the base, torso or
+    head (and the other arm when its configuration is passed); motions between key
+    configurations are not collision-checked, and nothing here knows about the cloth or table.
     """
 
     ARMS = ARMS
@@ -406,6 +408,10 @@ class PR2Kinematics:
         self._cam_ids = {name: int(m.camera(name).id) for name in HEAD_CAMERAS}
         for arm in ARMS:
             self._cam_ids[f"{arm}/forearm_cam"] = int(m.camera(f"{arm}/forearm_cam").id)
+        # which part each geom belongs to: 0 body (base, torso, head), 1 left arm, 2 right arm
+        self._geom_part = np.zeros(m.ngeom, dtype=np.int64)
+        for i, arm in enumerate(ARMS, start=1):
+            self._geom_part[np.isin(m.geom_bodyid, self._chains[arm].body_ids)] = i
         self._jacp = np.zeros((3, m.nv))
         self._jacr = np.zeros((3, m.nv))
         pan, tilt = m.numeric("head/default").data
@@ -866,6 +872,51 @@ class PR2Kinematics:
         hi = np.where(_CONTINUOUS, np.pi, hi)
         return rng.uniform(lo, hi)
 
+    def _collides(self, arm: str, q: NDArray, other_q: NDArray | None) -> bool:
+        m, d = self._model, self._data
+        other = "right" if arm == "left" else "left"
+        saved = d.qpos[self._qadr[other]].copy()
+        d.qpos[self._qadr[arm]] = q
+        if other_q is not None:
+            d.qpos[self._qadr[other]] = other_q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        d.qpos[self._qadr[other]] = saved
+        if d.ncon == 0:
+            return False
+        pairs = self._geom_part[np.array(d.contact.geom[: d.ncon])]
+        me = ARMS.index(arm) + 1
+        mine = (pairs == me).any(axis=1)
+        against = (pairs == 0).any(axis=1)
+        if other_q is not None:
+            against |= (pairs == 3 - me).any(axis=1)
+        return bool(np.any(mine & against))
+
+    def collides(self, arm: str, q: ArrayLike, *, other_q: ArrayLike | None = None) -> bool:
+        """Whether ``arm`` at ``q`` intersects the base, torso or head (or the other arm).
+
+        Uses the primitive geoms of ``pr2.xml`` as a coarse collision model (MuJoCo
+        ``mj_collision``); the pairs that overlap by construction at the joints are excluded
+        there. A clothfold addition: the paper's planner is not described at this level.
+
+        Parameters
+        ----------
+        arm : {"left", "right"}
+        q : (7,) array_like of float
+            Joint angles of ``arm`` [rad].
+        other_q : (7,) array_like of float, optional
+            Joint angles of the other arm; when given, arm-arm contacts count too.
+
+        Returns
+        -------
+        bool
+        """
+        arm = self._arm(arm)
+        q = self._q(arm, q)
+        other = "right" if arm == "left" else "left"
+        oq = None if other_q is None else self._q(other, other_q, "other_q")
+        return self._collides(arm, q, oq)
+
     def solve_ik(
         self,
         arm: str,
@@ -877,6 +928,8 @@ class PR2Kinematics:
         restarts: int = 20,
         n_solutions: int = 3,
         roll_symmetric: bool = False,
+        avoid_collisions: bool = True,
+        other_q: ArrayLike | None = None,
         tol_pos: float = 1e-3,
         tol_rot: float = 1e-2,
         max_iterations: int = 100,
@@ -909,6 +962,11 @@ class PR2Kinematics:
         roll_symmetric : bool, optional
             Also accept ``rotation @ diag(1, -1, -1)`` (the gripper turned 180° about its approach
             axis; a parallel-jaw grasp is symmetric under it) and keep the better solution.
+        avoid_collisions : bool, optional
+            Reject solutions where :meth:`collides` (arm against base, torso, head, and against
+            the other arm at ``other_q`` if given); default True.
+        other_q : (7,) array_like of float, optional
+            Configuration of the other arm for the collision check.
         tol_pos : float, optional
             Position tolerance [m].
         tol_rot : float, optional
@@ -932,6 +990,8 @@ class PR2Kinematics:
         tol_pos = check_positive(tol_pos, "tol_pos")
         tol_rot = check_positive(tol_rot, "tol_rot")
         max_iterations = int(check_positive(max_iterations, "max_iterations"))
+        other = "right" if arm == "left" else "left"
+        oq = None if other_q is None else self._q(other, other_q, "other_q")
         targets: list[tuple[NDArray[np.float64] | None, bool]] = [(R, False)]
         if roll_symmetric and R is not None:
             targets.append((R @ np.diag([1.0, -1.0, -1.0]), True))
@@ -949,7 +1009,10 @@ class PR2Kinematics:
                     q, ep, er, it = self._dls(arm, p, R_t, start, tol_pos, tol_rot, max_iterations)
                     iterations += it
                     attempts += 1
-                    if ep <= tol_pos and er <= tol_rot:
+                    reached = ep <= tol_pos and er <= tol_rot
+                    if reached and avoid_collisions and self._collides(arm, q, oq):
+                        reached = False
+                    if reached:
                         q = self._unwrap(arm, q, q_ref)
                         cost = self._motion_cost(arm, q_ref, q)
                         solutions.append((cost, q, ep, er, flipped))
@@ -957,11 +1020,12 @@ class PR2Kinematics:
                         if a == 0 or found >= n_solutions:
                             break
                     else:
-                        score = max(ep / tol_pos, er / tol_rot)
+                        score = max(ep / tol_pos, er / tol_rot, 1.0)
                         if score < best_fail[0]:
                             best_fail = (score, ep, er)
         finally:
             self._data.qpos[self._qadr[arm]] = saved
+            self._forward()
         if not solutions:
             return IKResult(
                 None, False, float(best_fail[1]), float(best_fail[2]), iterations, attempts
@@ -978,9 +1042,14 @@ class PR2Kinematics:
         q_init: ArrayLike | None = None,
         rng: np.random.Generator | int | None = None,
         roll_symmetric: bool = False,
+        avoid_collisions: bool = True,
+        other_q: ArrayLike | None = None,
         restarts: int = 20,
     ) -> bool:
-        """Whether IK finds a configuration of ``arm`` for the TCP pose (see :meth:`solve_ik`)."""
+        """Whether IK finds a (collision-free) configuration of ``arm`` for the TCP pose.
+
+        See :meth:`solve_ik` for the parameters.
+        """
         res = self.solve_ik(
             arm,
             position,
@@ -988,6 +1057,8 @@ class PR2Kinematics:
             q_init=q_init,
             rng=rng,
             roll_symmetric=roll_symmetric,
+            avoid_collisions=avoid_collisions,
+            other_q=other_q,
             restarts=restarts,
             n_solutions=1,
         )
@@ -1068,6 +1139,8 @@ class PR2Kinematics:
         via: Sequence[tuple[ArrayLike, ArrayLike | None]] | None = None,
         rng: np.random.Generator | int | None = None,
         roll_symmetric: bool = False,
+        avoid_collisions: bool = True,
+        other_q: ArrayLike | None = None,
         restarts: int = 20,
         dt: float = 0.002,
     ) -> MotionPlan | None:
@@ -1094,8 +1167,9 @@ class PR2Kinematics:
         roll_symmetric : bool, optional
             Passed to :meth:`solve_ik`; the flip chosen at the first key pose is kept for the
             others.
-        restarts : int, optional
-            Passed to :meth:`solve_ik`.
+        avoid_collisions, other_q, restarts
+            Passed to :meth:`solve_ik` (the key configurations are checked, not the motion
+            between them).
         dt : float, optional
             Sampling step [s].
 
@@ -1132,6 +1206,8 @@ class PR2Kinematics:
                 rng=rng,
                 restarts=restarts,
                 roll_symmetric=roll_symmetric and flip is None,
+                avoid_collisions=avoid_collisions,
+                other_q=other_q,
             )
             if not res.success or res.q is None:
                 return None

@@ -31,7 +31,9 @@
 
   Deviations (clothfold's choices, not PR2 data):
     * Primitive geoms only; their sizes approximate the PR2 link shapes by eye (no meshes).
-      All geoms are visual only (contype = conaffinity = 0).
+      The geoms double as a coarse collision model for PR2Kinematics.collides (arm against
+      base / torso / head and against the other arm); the pairs that overlap by construction at
+      the joints are excluded in <contact>. Nothing is simulated.
     * The wrist_roll link carries a mount geom that ends 0.095 m beyond the wrist, i.e. 0.085 m
       behind the TCP, where clothfold.grasping.gripper.GripperModel's palm (depth 0.04) begins.
       The fingers and palm belong to the scene's mocap gripper, not to this model.
@@ -65,7 +67,7 @@
   </custom>
 
   <default>
-    <geom contype="0" conaffinity="0" density="500" rgba="0.82 0.82 0.8 1"/>
+    <geom contype="1" conaffinity="1" density="500" rgba="0.82 0.82 0.8 1"/>
     <joint damping="1" armature="0.01"/>
     <site group="4"/>
     <default class="dark">
@@ -176,4 +178,19 @@
       </body>
     </body>
   </worldbody>
+
+  <contact>
+    <!-- geoms that overlap by construction next to a joint -->
+    <exclude body1="base" body2="torso"/>
+    <exclude body1="base" body2="left/shoulder_pan_link"/>
+    <exclude body1="torso" body2="left/shoulder_lift_link"/>
+    <exclude body1="left/shoulder_pan_link" body2="left/upper_arm_link"/>
+    <exclude body1="left/upper_arm_link" body2="left/forearm_link"/>
+    <exclude body1="left/forearm_link" body2="left/wrist_roll_link"/>
+    <exclude body1="base" body2="right/shoulder_pan_link"/>
+    <exclude body1="torso" body2="right/shoulder_lift_link"/>
+    <exclude body1="right/shoulder_pan_link" body2="right/upper_arm_link"/>
+    <exclude body1="right/upper_arm_link" body2="right/forearm_link"/>
+    <exclude body1="right/forearm_link" body2="right/wrist_roll_link"/>
+  </contact>
 </mujoco>
