@@ -1,0 +1,169 @@
+"""Geometric grasp features for the SVM score function (paper Sec. VI-C).
+
+The paper computes the features from the positions and normals of the cloud points inside the
+space box of the gripper model. :data:`FEATURE_NAMES` fixes their order:
+
+``space_points``
+    Total number of points in the space box.
+``left_margin_points``, ``right_margin_points``
+    Space-box points within ``margin`` of the left (``+y``) / right (``-y``) finger's pad, i.e.
+    ``y >= opening/2 - margin`` / ``y <= -opening/2 + margin`` in the gripper frame. When
+    ``opening < 2 * margin`` the two regions overlap and a point may count for both.
+``left_normal_alignment``, ``right_normal_alignment``
+    Mean dot product between the unit surface normals in that region and the direction from the
+    space box towards the finger pad (``+y`` for the left finger, ``-y`` for the right one): a
+    normal pointing at the pad scores +1. **Deviation:** estimated cloth normals are
+    sign-ambiguous (both sides of a sheet are visible), so by default the absolute value
+    ``|n · d|`` is averaged (range [0, 1]); ``signed_normals=True`` gives the paper's signed mean
+    (range [-1, 1]) for consistently oriented normals. An empty region gives 0.
+``palm_gap``
+    Distance [m] along the approach axis from the fingertips (``x = 0``) to the space-box point
+    closest to the palm, ``-min(x)`` over the space box, in ``[0, finger_length]``: how deep the
+    cloth reaches into the gripper. 0 for an empty space box.
+``opening``
+    The opening width [m].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from clothfold._validation import as_points, check_nonnegative, check_positive, check_same_length
+from clothfold.errors import InvalidInputError
+from clothfold.interface import PoseLike
+
+from .gripper import GripperModel, _chunk_local_coordinates
+
+__all__ = ["FEATURE_NAMES", "grasp_features"]
+
+FEATURE_NAMES: tuple[str, ...] = (
+    "space_points",
+    "left_margin_points",
+    "right_margin_points",
+    "left_normal_alignment",
+    "right_normal_alignment",
+    "palm_gap",
+    "opening",
+)
+"""The grasp features in column order (paper Sec. VI-C; see the module docstring)."""
+
+
+def _pose_arrays(
+    poses: Sequence[PoseLike], gripper: GripperModel, name: str = "poses"
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Stack ``poses`` into positions (P, 3), rotations (P, 3, 3), openings (P,), validated."""
+    if isinstance(poses, PoseLike) or not isinstance(poses, Sequence):
+        raise InvalidInputError(f"{name}: expected a sequence of poses, got {type(poses).__name__}")
+    P = len(poses)
+    pos = np.zeros((P, 3))
+    rot = np.zeros((P, 3, 3))
+    opening = np.zeros(P)
+    for i, p in enumerate(poses):
+        if not isinstance(p, PoseLike):
+            raise InvalidInputError(
+                f"{name}[{i}]: expected a pose with position, rotation and opening, "
+                f"got {type(p).__name__}"
+            )
+        try:
+            pos[i] = np.asarray(p.position, dtype=np.float64)
+            rot[i] = np.asarray(p.rotation, dtype=np.float64)
+            opening[i] = float(p.opening)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInputError(f"{name}[{i}]: malformed pose ({exc})") from None
+    if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rot)) and np.all(np.isfinite(opening))):
+        raise InvalidInputError(f"{name}: contains NaN or infinite values")
+    if P and not np.allclose(np.einsum("pji,pjk->pik", rot, rot), np.eye(3), atol=1e-6):
+        raise InvalidInputError(f"{name}: rotations must be rotation matrices (orthonormal)")
+    if P and np.any(np.linalg.det(rot) < 0):
+        raise InvalidInputError(f"{name}: rotations must have determinant +1")
+    gripper.check_opening(opening, f"{name}.opening")
+    return pos, rot, opening
+
+
+def grasp_features(
+    points: ArrayLike,
+    normals: ArrayLike,
+    poses: Sequence[PoseLike],
+    *,
+    gripper: GripperModel | None = None,
+    margin: float = 0.01,
+    signed_normals: bool = False,
+    tree: cKDTree | None = None,
+    chunk_size: int = 64,
+) -> NDArray[np.float64]:
+    """The paper's grasp features (Sec. VI-C) of many poses, vectorised.
+
+    Parameters
+    ----------
+    points : (N, 3) array_like of float
+        Point cloud [m] (the segmented cloth part the poses were sampled on).
+    normals : (N, 3) array_like of float
+        Non-zero surface normals (normalised here).
+    poses : sequence of PoseLike
+        Gripper poses (``position``, ``rotation``, ``opening``) in the frame of ``points``; an
+        empty sequence gives a (0, F) array.
+    gripper : GripperModel, optional
+        Box model; default :class:`~clothfold.grasping.GripperModel` ().
+    margin : float
+        Width of the region next to each finger pad [m].
+    signed_normals : bool
+        Average the signed dot products instead of their absolute values (see module docstring).
+    tree : scipy.spatial.cKDTree, optional
+        A tree built on ``points``.
+    chunk_size : int
+        Poses processed together.
+
+    Returns
+    -------
+    (P, F) ndarray of float64
+        Columns in :data:`FEATURE_NAMES` order.
+    """
+    pts = as_points(points, "points")
+    nrm = as_points(normals, "normals")
+    check_same_length(points=pts, normals=nrm)
+    lengths = np.linalg.norm(nrm, axis=1)
+    if np.any(lengths < 1e-12):
+        raise InvalidInputError(
+            f"normals: expected non-zero vectors, got {int(np.sum(lengths < 1e-12))} zero row(s)"
+        )
+    nrm = nrm / lengths[:, None]
+    g = GripperModel() if gripper is None else gripper
+    if not isinstance(g, GripperModel):
+        raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
+    m = check_nonnegative(margin, "margin")
+    chunk = int(check_positive(chunk_size, "chunk_size"))
+    pos, rot, opening = _pose_arrays(poses, g)
+    P = pos.shape[0]
+    out = np.zeros((P, len(FEATURE_NAMES)))
+    if P == 0:
+        return out
+    if tree is None:
+        tree = cKDTree(pts)
+    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
+        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
+    L, h = g.finger_length, g.finger_height
+    radius = float(np.linalg.norm([L, g.max_opening / 2, h / 2]))
+    for sl, idx, local in _chunk_local_coordinates(pts, tree, pos, rot, radius, chunk):
+        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+        ho = (opening[sl] / 2)[:, None]
+        space = (x >= -L) & (x <= 0.0) & (np.abs(y) <= ho) & (np.abs(z) <= h / 2)
+        left = space & (y >= ho - m)
+        right = space & (y <= -ho + m)
+        n_y = rot[sl, :, 1] @ nrm[idx].T  # (Pc, M) normal component along the closing axis
+        d_left, d_right = (n_y, -n_y) if signed_normals else (np.abs(n_y), np.abs(n_y))
+        n_space = np.count_nonzero(space, axis=1)
+        n_left = np.count_nonzero(left, axis=1)
+        n_right = np.count_nonzero(right, axis=1)
+        out[sl, 0] = n_space
+        out[sl, 1] = n_left
+        out[sl, 2] = n_right
+        out[sl, 3] = np.where(left, d_left, 0.0).sum(axis=1) / np.maximum(n_left, 1)
+        out[sl, 4] = np.where(right, d_right, 0.0).sum(axis=1) / np.maximum(n_right, 1)
+        xmin = np.where(space, x, 0.0).min(axis=1) if x.shape[1] else np.zeros(x.shape[0])
+        out[sl, 5] = -xmin
+        out[sl, 6] = opening[sl]
+    return out

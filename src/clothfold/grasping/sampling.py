@@ -1,0 +1,471 @@
+"""Grasp-pose generation with random trees and local adjustment (paper Sec. VI-B).
+
+Given a desired grasp point, the paper samples gripper positions and orientations around it with a
+rapidly-exploring random tree (RRT, its ref. [15]) initialised from the closest cloud point and its
+normal, and, for points near the cloth's natural border, a second tree whose approach is
+orthogonal to the normal. Every sample is adjusted locally: rotated about its roll (approach) axis
+so that it is out of collision while the number of points between the fingers is maximal, shifted
+laterally so that it is centred between the outermost points in the space box, and its opening set
+so that the fingers touch them. A pose is valid when no cloud point lies in a finger or the palm box
+and the space box holds points.
+
+Implementation choices (extensions / details the paper leaves open):
+
+* A tree configuration is ``(c, a)``: ``c`` the centre of the space box, ``a`` the approach axis;
+  the TCP is ``c + a * finger_length / 2``. Random targets ``c`` are drawn uniformly in a ball of
+  ``search_radius`` around the closest cloud point, ``a`` uniformly on the sphere; the nearest node
+  (metric ``|Δc| / step_size + angle(Δa) / angle_step``) is extended towards the target by at most
+  one step; a new node joins the tree when it is collision-free. The trees grow in batches of
+  ``batch_size`` nodes per iteration.
+* Roots: ``c`` = the closest cloud point; ``a = -normal`` (normal tree), or ``a`` = the in-plane
+  direction from the point towards its neighbourhood's centroid (border tree: approach from the
+  free side, orthogonal to the normal). Since estimated normals are sign-ambiguous, the normal
+  tree's root uses the sign as given; the tree explores all directions from it.
+* "Near the border" (paper: "markers close to the natural border") is decided from the cloud: the
+  neighbours within ``border_radius`` are one-sided, i.e. their centroid lies more than
+  ``border_ratio × border_radius`` from the point in the tangent plane (a half disc gives 0.42, a
+  full disc 0), or fewer than 3 neighbours; the ``near_border`` flag overrides it.
+* Roll: ``n_roll`` angles in ``[0, π)`` (the gripper is symmetric under a half turn).
+  Lateral centring and opening: the outermost points (along the closing axis) of the space box at
+  full opening set the centre; the opening is their spread plus ``opening_margin`` on each side
+  (at most ``max_opening``).
+* Valid: no point in either finger or the palm, at least ``min_space_points`` in the space box.
+* Ranking (best first), ``heuristic = n_space / opening * align * exp(-(d / search_radius)²)``:
+  points between the fingers per metre of opening (how densely the cloth fills the grip, cf.
+  GraspNet's count per box volume; the opening is floored at 1 mm here), times ``align``, the mean
+  ``|normal · closing axis|`` over the space-box points (1 when the pads press on the cloth
+  face-on, the idea of the paper's normal feature), times a Gaussian weight of ``d``, the
+  distance from the closest cloud point to the space-box centre. A sheet crossing the space box
+  obliquely at full opening thus ranks below a tight pinch.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from clothfold._validation import (
+    as_points,
+    as_rng,
+    as_vector,
+    check_nonnegative,
+    check_positive,
+    check_same_length,
+)
+from clothfold.errors import InvalidInputError
+
+from .gripper import BOX_NAMES, GraspPose, GripperModel, _count_local, _local_coordinates
+
+__all__ = ["GraspSearch", "sample_grasp_poses"]
+
+
+@dataclass(frozen=True, eq=False)
+class GraspSearch:
+    """The result of :func:`sample_grasp_poses`: valid poses (best first) and search statistics."""
+
+    poses: list[GraspPose]
+    """Valid, collision-free poses sorted by the sampler heuristic (best first); may be empty."""
+    grasp_point: NDArray[np.float64]
+    """(3,) the requested grasp point [m]."""
+    closest_index: int
+    """Index of the cloud point closest to ``grasp_point`` (the trees' root)."""
+    closest_point: NDArray[np.float64]
+    """(3,) that cloud point [m]."""
+    closest_normal: NDArray[np.float64]
+    """(3,) its unit normal."""
+    near_border: bool
+    """Whether the border tree (approach orthogonal to the normal) was grown."""
+    n_samples: int
+    """Tree samples drawn (roots included); each is adjusted over ``n_roll`` roll angles."""
+    n_evaluations: int
+    """Box-count evaluations (samples × roll angles)."""
+    n_collisions: int
+    """Samples with a point in a finger or the palm at every roll angle."""
+    n_empty: int
+    """Collision-free samples with fewer than ``min_space_points`` in the space box."""
+    n_valid: int
+    """Valid samples (``len(poses)`` unless capped by ``max_poses``)."""
+    tree_sizes: dict[str, int] = field(default_factory=dict)
+    """Nodes per tree (``"normal"``, ``"border"``)."""
+    time_s: float = 0.0
+    """Wall-clock time of the search [s]."""
+
+    @property
+    def success(self) -> bool:
+        """Whether at least one valid pose was found."""
+        return bool(self.poses)
+
+    @property
+    def best(self) -> GraspPose | None:
+        """The first pose, or ``None`` when none was found."""
+        return self.poses[0] if self.poses else None
+
+    def __len__(self) -> int:
+        return len(self.poses)
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
+def _perpendicular(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(S, 3) unit vectors orthogonal to the unit vectors ``a`` (S, 3), deterministic."""
+    helper = np.zeros_like(a)
+    helper[np.arange(a.shape[0]), np.argmin(np.abs(a), axis=1)] = 1.0
+    return _unit(np.cross(a, helper))
+
+
+def _slerp(
+    a0: NDArray[np.float64], a1: NDArray[np.float64], max_angle: float
+) -> NDArray[np.float64]:
+    """Rotate unit vectors ``a0`` towards ``a1`` by at most ``max_angle`` [rad]."""
+    cos = np.clip(np.einsum("ij,ij->i", a0, a1), -1.0, 1.0)
+    omega = np.arccos(cos)
+    step = np.minimum(omega, max_angle)
+    # direction of motion in the plane of a0, a1 (any perpendicular when antipodal / equal)
+    ortho = a1 - cos[:, None] * a0
+    norm = np.linalg.norm(ortho, axis=1)
+    bad = norm < 1e-9
+    if np.any(bad):
+        ortho[bad] = _perpendicular(a0[bad])
+        norm[bad] = 1.0
+    ortho /= norm[:, None]
+    return _unit(np.cos(step)[:, None] * a0 + np.sin(step)[:, None] * ortho)
+
+
+@dataclass(frozen=True)
+class _Adjusted:
+    position: NDArray[np.float64]  # (S, 3) TCP
+    rotation: NDArray[np.float64]  # (S, 3, 3)
+    opening: NDArray[np.float64]  # (S,)
+    n_space: NDArray[np.int64]  # (S,) points in the space box
+    n_collision: NDArray[np.int64]  # (S,) points in the fingers and the palm
+    centre: NDArray[np.float64]  # (S, 3) adjusted space-box centre
+
+    @property
+    def collision(self) -> NDArray[np.bool_]:
+        return self.n_collision > 0
+
+
+def _adjust(
+    crop: NDArray[np.float64],
+    c: NDArray[np.float64],
+    a: NDArray[np.float64],
+    g: GripperModel,
+    rolls: NDArray[np.float64],
+    margin: float,
+) -> _Adjusted:
+    """Roll, lateral and opening adjustment of samples ``(c, a)`` on the cropped cloud.
+
+    The points are transformed once per sample; only those that can fall in a box at some roll
+    angle (``-finger_length - palm_depth <= x <= 0`` and within the boxes' radius about the
+    approach axis) are kept, padded per sample, and re-tested for every roll angle in float32.
+    The final poses are re-counted exactly (float64) by the caller.
+    """
+    S = c.shape[0]
+    L, t, h = g.finger_length, g.finger_thickness, g.finger_height
+    omax, wp, hp, D = g.max_opening, g.palm_width_m, g.palm_height, g.palm_depth
+    y0 = _perpendicular(a)
+    z0 = np.cross(a, y0)
+    R0 = np.stack([a, y0, z0], axis=2)
+    tcp = c + a * (L / 2)
+    local = _local_coordinates(crop, tcp, R0)  # (S, 3, M)
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    r_max = max(np.hypot(wp / 2, hp / 2), np.hypot(omax / 2 + t, h / 2))
+    keep = (x >= -L - D) & (x <= 0.0) & (y * y + z * z <= r_max * r_max)
+    n_keep = np.count_nonzero(keep, axis=1)
+    Mk = max(int(n_keep.max()) if S else 0, 1)
+    order = np.argsort(~keep, axis=1, kind="stable")[:, :Mk]
+    valid_slot = np.arange(Mk)[None, :] < n_keep[:, None]
+    far = np.float32(1e3)  # padding: outside every box
+    xs = np.where(valid_slot, np.take_along_axis(x, order, 1), far).astype(np.float32)
+    ys = np.where(valid_slot, np.take_along_axis(y, order, 1), far).astype(np.float32)
+    zs = np.where(valid_slot, np.take_along_axis(z, order, 1), far).astype(np.float32)
+    xband = (xs >= -L) & (xs <= 0.0)
+    xpalm = (xs >= -L - D) & (xs <= -L)
+    K = rolls.shape[0]
+    n_space = np.zeros((K, S), dtype=np.int64)
+    n_coll = np.zeros((K, S), dtype=np.int64)
+    ctrs = np.zeros((K, S))
+    opens = np.zeros((K, S))
+    inf = np.float32(np.inf)
+    for k, th in enumerate(rolls):
+        cs, sn = np.float32(np.cos(th)), np.float32(np.sin(th))
+        yk = cs * ys + sn * zs
+        azk = np.abs(cs * zs - sn * ys)
+        band = xband & (azk <= h / 2)
+        inner = band & (np.abs(yk) <= omax / 2)
+        has = inner.any(axis=1)
+        ymin = np.where(has, np.where(inner, yk, inf).min(axis=1).astype(np.float64), 0.0)
+        ymax = np.where(has, np.where(inner, yk, -inf).max(axis=1).astype(np.float64), 0.0)
+        ctr = 0.5 * (ymin + ymax)
+        o = np.where(has, np.minimum(ymax - ymin + 2 * margin, omax), omax)
+        ayc = np.abs(yk - ctr[:, None].astype(np.float32))
+        ho = (o / 2)[:, None].astype(np.float32)
+        n_space[k] = np.count_nonzero(band & (ayc <= ho), axis=1)
+        fingers = band & (ayc >= ho) & (ayc <= ho + np.float32(t))
+        palm = xpalm & (ayc <= wp / 2) & (azk <= hp / 2)
+        n_coll[k] = np.count_nonzero(fingers, axis=1) + np.count_nonzero(palm, axis=1)
+        ctrs[k] = ctr
+        opens[k] = o
+    key = np.where(n_coll == 0, n_space, -1 - n_coll)  # (K, S)
+    best = np.argmax(key, axis=0)  # first best roll on ties
+    idx = np.arange(S)
+    th = rolls[best]
+    cs2, sn2 = np.cos(th)[:, None], np.sin(th)[:, None]
+    ynew = cs2 * y0 + sn2 * z0
+    znew = -sn2 * y0 + cs2 * z0
+    R = np.stack([a, ynew, znew], axis=2)
+    shift = ctrs[best, idx][:, None] * ynew
+    return _Adjusted(
+        position=tcp + shift,
+        rotation=R,
+        opening=opens[best, idx],
+        n_space=n_space[best, idx],
+        n_collision=n_coll[best, idx],
+        centre=c + shift,
+    )
+
+
+def _random_ball(rng: np.random.Generator, k: int) -> NDArray[np.float64]:
+    d = _unit(rng.standard_normal((k, 3)))
+    r = rng.random(k) ** (1.0 / 3.0)
+    return d * r[:, None]
+
+
+def sample_grasp_poses(
+    points: ArrayLike,
+    normals: ArrayLike,
+    grasp_point: ArrayLike,
+    *,
+    gripper: GripperModel | None = None,
+    rng: np.random.Generator | int | None = None,
+    max_samples: int = 256,
+    batch_size: int = 32,
+    search_radius: float = 0.03,
+    step_size: float = 0.01,
+    angle_step: float = float(np.deg2rad(25.0)),
+    n_roll: int = 8,
+    min_space_points: int = 10,
+    opening_margin: float = 0.005,
+    near_border: bool | None = None,
+    border_radius: float = 0.02,
+    border_ratio: float = 0.2,
+    max_poses: int | None = None,
+    tree: cKDTree | None = None,
+) -> GraspSearch:
+    """Sample valid gripper poses around a desired grasp point (paper Sec. VI-B).
+
+    Parameters
+    ----------
+    points : (N, 3) array_like of float
+        Cloud of the cloth part to grasp (already segmented, Sec. VI-A) [m].
+    normals : (N, 3) array_like of float
+        Surface normals of ``points`` (any non-zero length; the sign may be arbitrary).
+    grasp_point : (3,) array_like of float
+        The desired grasp point [m]; the search starts at the closest cloud point.
+    gripper : GripperModel, optional
+        Box model; default :class:`GripperModel` ().
+    rng : numpy.random.Generator or int or None
+        Source of randomness; the same seed gives the same poses.
+    max_samples : int
+        Tree samples to draw in all trees (roots included).
+    batch_size : int
+        Nodes expanded per tree-growing iteration.
+    search_radius : float
+        Space-box centres stay within this distance of the closest cloud point [m].
+    step_size, angle_step : float
+        Largest extension of a tree node per step: position [m] and approach angle [rad].
+    n_roll : int
+        Roll angles tried per sample, evenly spaced in ``[0, π)``.
+    min_space_points : int
+        Points the space box must hold for a valid pose.
+    opening_margin : float
+        Clearance between each finger pad and the outermost point it touches [m].
+    near_border : bool or None
+        Grow the border tree (approach orthogonal to the normal): ``None`` decides from the cloud.
+    border_radius, border_ratio : float
+        The one-sidedness test for ``near_border=None`` (see the module docstring).
+    max_poses : int or None
+        Keep at most this many poses (the best ones); ``None`` keeps all.
+    tree : scipy.spatial.cKDTree, optional
+        A tree built on ``points``, to reuse across calls.
+
+    Returns
+    -------
+    GraspSearch
+        ``poses`` (best first; an empty list when no valid pose exists) and search statistics.
+    """
+    t_start = time.perf_counter()
+    pts = as_points(points, "points")
+    nrm = as_points(normals, "normals")
+    check_same_length(points=pts, normals=nrm)
+    lengths = np.linalg.norm(nrm, axis=1)
+    if np.any(lengths < 1e-12):
+        raise InvalidInputError(
+            f"normals: expected non-zero vectors, got {int(np.sum(lengths < 1e-12))} zero row(s)"
+        )
+    gp = as_vector(grasp_point, "grasp_point")
+    g = GripperModel() if gripper is None else gripper
+    if not isinstance(g, GripperModel):
+        raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
+    rng = as_rng(rng)
+    n_max = _check_int(max_samples, "max_samples", 1)
+    batch = _check_int(batch_size, "batch_size", 1)
+    K = _check_int(n_roll, "n_roll", 1)
+    min_space = _check_int(min_space_points, "min_space_points", 1)
+    radius = check_nonnegative(search_radius, "search_radius")
+    step = check_positive(step_size, "step_size")
+    astep = check_positive(angle_step, "angle_step")
+    margin = check_nonnegative(opening_margin, "opening_margin")
+    b_radius = check_positive(border_radius, "border_radius")
+    b_ratio = check_nonnegative(border_ratio, "border_ratio")
+    cap = None if max_poses is None else _check_int(max_poses, "max_poses", 1)
+    if near_border is not None and not isinstance(near_border, bool | np.bool_):
+        raise InvalidInputError(f"near_border: expected bool or None, got {near_border!r}")
+    if tree is None:
+        tree = cKDTree(pts)
+    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
+        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
+
+    _, i0 = tree.query(gp)
+    i0 = int(i0)
+    p0 = pts[i0]
+    n0 = nrm[i0] / lengths[i0]
+
+    # Border test: one-sided neighbourhood in the tangent plane.
+    nb = np.asarray(tree.query_ball_point(p0, b_radius), dtype=np.int64)
+    off = pts[nb].mean(axis=0) - p0
+    tang = off - (off @ n0) * n0
+    tlen = float(np.linalg.norm(tang))
+    auto_border = nb.size < 3 or tlen > b_ratio * b_radius
+    is_border = auto_border if near_border is None else bool(near_border)
+
+    root_c = [p0]
+    root_a = [-n0]
+    names = ["normal"]
+    if is_border:
+        a_b = tang / tlen if tlen > 1e-12 else _perpendicular(n0[None])[0]
+        root_c.append(p0)
+        root_a.append(a_b)
+        names.append("border")
+    n_trees = len(names)
+
+    centre_local = np.array([-g.finger_length / 2, 0.0, 0.0])
+    crop_r = radius + g.bounding_radius(centre_local) + margin
+    crop_idx = np.sort(np.asarray(tree.query_ball_point(p0, crop_r), dtype=np.int64))
+    crop = pts[crop_idx]
+    crop_n = nrm[crop_idx] / lengths[crop_idx, None]
+    rolls = np.arange(K) * (np.pi / K)
+
+    node_c = np.array(root_c)
+    node_a = np.array(root_a)
+    node_tree = np.arange(n_trees)
+    results: list[tuple[_Adjusted, NDArray[np.int64]]] = []
+
+    res = _adjust(crop, node_c, node_a, g, rolls, margin)
+    results.append((res, node_tree.copy()))
+    free = ~res.collision
+    node_c = np.where(free[:, None], res.centre, node_c)  # roots stay in the trees
+    n_drawn = n_trees
+    while n_drawn < n_max:
+        k = min(batch, n_max - n_drawn)
+        tid = np.arange(n_drawn, n_drawn + k) % n_trees
+        qc = p0 + radius * _random_ball(rng, k)
+        qa = _unit(rng.standard_normal((k, 3)))
+        dpos = np.linalg.norm(qc[:, None] - node_c[None], axis=2) / step
+        dang = np.arccos(np.clip(qa @ node_a.T, -1.0, 1.0)) / astep
+        dist = np.where(tid[:, None] == node_tree[None], dpos + dang, np.inf)
+        j = np.argmin(dist, axis=1)
+        dc = qc - node_c[j]
+        dl = np.linalg.norm(dc, axis=1, keepdims=True)
+        new_c = node_c[j] + dc * np.minimum(1.0, step / np.maximum(dl, 1e-12))
+        off_c = new_c - p0
+        r_c = np.linalg.norm(off_c, axis=1, keepdims=True)
+        new_c = np.where(r_c > radius, p0 + off_c * (radius / np.maximum(r_c, 1e-12)), new_c)
+        new_a = _slerp(node_a[j], qa, astep)
+        res = _adjust(crop, new_c, new_a, g, rolls, margin)
+        results.append((res, tid))
+        free = ~res.collision
+        node_c = np.concatenate([node_c, res.centre[free]])
+        node_a = np.concatenate([node_a, new_a[free]])
+        node_tree = np.concatenate([node_tree, tid[free]])
+        n_drawn += k
+
+    position = np.concatenate([r.position for r, _ in results])
+    rotation = np.concatenate([r.rotation for r, _ in results])
+    opening = np.concatenate([r.opening for r, _ in results])
+    n_space = np.concatenate([r.n_space for r, _ in results])
+    collision = np.concatenate([r.collision for r, _ in results])
+    centre = np.concatenate([r.centre for r, _ in results])
+    origin = np.concatenate([t for _, t in results])
+    valid = ~collision & (n_space >= min_space)
+    n_empty = int(np.count_nonzero(~collision & ~valid))
+
+    vi = np.flatnonzero(valid)
+    poses: list[GraspPose] = []
+    if vi.size:
+        # Independent re-count with the generic box test (guards the fused roll arithmetic).
+        C, H = g.box_arrays(opening[vi])
+        recount = np.zeros((vi.size, len(BOX_NAMES)), dtype=np.int64)
+        align = np.zeros(vi.size)
+        for s in range(0, vi.size, 64):
+            sl = slice(s, s + 64)
+            local = _local_coordinates(crop, position[vi[sl]], rotation[vi[sl]])
+            recount[sl] = _count_local(local, C[sl], H[sl])
+            inside = np.ones(local.shape[::2], dtype=bool)
+            for k in range(3):
+                inside &= np.abs(local[:, k] - C[sl, 3, k : k + 1]) <= H[sl, 3, k : k + 1]
+            n_close = np.abs(rotation[vi[sl], :, 1] @ crop_n.T)  # |normal · closing axis|
+            align[sl] = (n_close * inside).sum(axis=1) / np.maximum(inside.sum(axis=1), 1)
+        keep = (recount[:, :3].sum(axis=1) == 0) & (recount[:, 3] >= min_space)
+        vi, recount, align = vi[keep], recount[keep], align[keep]
+        d = np.linalg.norm(centre[vi] - p0, axis=1)
+        scale = radius if radius > 0 else 1.0
+        density = recount[:, 3] / np.maximum(opening[vi], 1e-3)
+        heur = density * align * np.exp(-((d / scale) ** 2))
+        order = np.argsort(-heur, kind="stable")
+        if cap is not None:
+            order = order[:cap]
+        for o in order:
+            s = vi[o]
+            poses.append(
+                GraspPose(
+                    position=position[s],
+                    rotation=rotation[s],
+                    opening=float(opening[s]),
+                    counts=dict(zip(BOX_NAMES, recount[o].tolist(), strict=True)),
+                    heuristic=float(heur[o]),
+                    tree=names[int(origin[s])],
+                )
+            )
+    tree_sizes = {nm: int(np.count_nonzero(node_tree == i)) for i, nm in enumerate(names)}
+    return GraspSearch(
+        poses=poses,
+        grasp_point=gp,
+        closest_index=i0,
+        closest_point=p0.copy(),
+        closest_normal=n0.copy(),
+        near_border=is_border,
+        n_samples=n_drawn,
+        n_evaluations=n_drawn * K,
+        n_collisions=int(np.count_nonzero(collision)),
+        n_empty=n_empty,
+        n_valid=int(vi.size),
+        tree_sizes=tree_sizes,
+        time_s=time.perf_counter() - t_start,
+    )
+
+
+def _check_int(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
