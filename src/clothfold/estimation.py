@@ -14,8 +14,9 @@ Deviations / extensions, each a keyword of :func:`estimate_grasped_vertex`:
 
 * ``shrink`` (default :data:`DEFAULT_SHRINK`; the paper's model is 0): the Gaussian's mean is
   ``(1 − shrink) · d_geod``. The paper notes that the Euclidean distance is *at most* the geodesic
-  one, so a zero-mean residual pulls the estimate towards the markers; on the hanging model the
-  hit rate (within one edge of the truth) rises from ~0.87 to ~0.99 with the shift.
+  one, so a zero-mean residual pulls the estimate towards the markers. On the hanging model on the
+  default T-shirt mesh (4–12 markers seen) the hit rate within one edge of the truth rises from
+  ~0.81 to ~0.94 with the shift (6–12 markers: 0.85 → 0.96; ``benchmarks/bench_core.py``).
 * ``log_sigma_term`` (default False, as the paper's equation): add ``Σ_i log σ_i``, which makes
   the cost the exact Gaussian negative log-likelihood. Off by default; it did not help in our
   measurements (it favours vertices near the markers, where σ is small).
@@ -65,11 +66,14 @@ __all__ = [
     "simulate_hanging_markers",
 ]
 
-DEFAULT_SIGMA0 = 0.01
+DEFAULT_SIGMA0 = 0.005
 """Default ``sigma0`` [m]: the standard deviation of a marker at geodesic distance 0.
 
-Chosen from a grid search on the hanging-shirt model (:func:`simulate_hanging_markers` with its
-defaults) on the default T-shirt mesh; see ``benchmarks/bench_core.py``.
+Matched to the hanging model's defaults (:func:`simulate_hanging_markers`: 5 mm marker noise,
+slack ``U(0, 0.15)`` whose standard deviation is 0.043 · d). Measured on the default T-shirt mesh
+(1500 trials, 4–12 markers seen, ``shrink = 0.075``): the hit rate within one edge is flat over
+``sigma0`` ∈ [0.005, 0.01] m and ``sigma_slope`` ∈ [0.045, 0.12] (0.950–0.952), so the
+model-matched values are kept; ``benchmarks/bench_core.py`` repeats the measurement.
 """
 
 DEFAULT_SIGMA_SLOPE = 0.05
