@@ -8,26 +8,27 @@ from clothfold.grasping import GripperModel
 
 
 def brute_box_counts(points, position, rotation, opening, gripper=None):
-    """Counts per box for one pose, written from the box definitions, one point at a time."""
+    """Counts per box for one pose, written directly from the box definitions (one pose)."""
     g = gripper or GripperModel()
     L, t, h = g.finger_length, g.finger_thickness, g.finger_height
-    out = {"left_finger": 0, "right_finger": 0, "palm": 0, "space": 0}
-    for p in np.asarray(points):
-        x, y, z = np.asarray(rotation).T @ (p - position)
-        in_len = -L <= x <= 0.0 and abs(z) <= h / 2
-        if in_len and opening / 2 <= y <= opening / 2 + t:
-            out["left_finger"] += 1
-        if in_len and -opening / 2 - t <= y <= -opening / 2:
-            out["right_finger"] += 1
-        if in_len and abs(y) <= opening / 2:
-            out["space"] += 1
-        if (
-            -L - g.palm_depth <= x <= -L
-            and abs(y) <= g.palm_width_m / 2
-            and abs(z) <= g.palm_height / 2
-        ):
-            out["palm"] += 1
-    return out
+    local = (np.asarray(points) - position) @ np.asarray(rotation)
+    x, y, z = local.T
+    in_len = (x >= -L) & (x <= 0.0) & (np.abs(z) <= h / 2)
+    left = in_len & (y >= opening / 2) & (y <= opening / 2 + t)
+    right = in_len & (y <= -opening / 2) & (y >= -opening / 2 - t)
+    space = in_len & (np.abs(y) <= opening / 2)
+    palm = (
+        (x >= -L - g.palm_depth)
+        & (x <= -L)
+        & (np.abs(y) <= g.palm_width_m / 2)
+        & (np.abs(z) <= g.palm_height / 2)
+    )
+    return {
+        "left_finger": int(left.sum()),
+        "right_finger": int(right.sum()),
+        "palm": int(palm.sum()),
+        "space": int(space.sum()),
+    }
 
 
 def random_rotation(rng):

@@ -407,6 +407,7 @@ def sample_grasp_poses(
     origin = np.concatenate([t for _, t in results])
     valid = ~collision & (n_space >= min_space)
     n_empty = int(np.count_nonzero(~collision & ~valid))
+    n_collisions = int(np.count_nonzero(collision))
 
     vi = np.flatnonzero(valid)
     poses: list[GraspPose] = []
@@ -424,7 +425,10 @@ def sample_grasp_poses(
                 inside &= np.abs(local[:, k] - C[sl, 3, k : k + 1]) <= H[sl, 3, k : k + 1]
             n_close = np.abs(rotation[vi[sl], :, 1] @ crop_n.T)  # |normal · closing axis|
             align[sl] = (n_close * inside).sum(axis=1) / np.maximum(inside.sum(axis=1), 1)
-        keep = (recount[:, :3].sum(axis=1) == 0) & (recount[:, 3] >= min_space)
+        re_coll = recount[:, :3].sum(axis=1) > 0
+        keep = ~re_coll & (recount[:, 3] >= min_space)
+        n_collisions += int(np.count_nonzero(re_coll))  # float32 boundary cases, re-classified
+        n_empty += int(np.count_nonzero(~re_coll & ~keep))
         vi, recount, align = vi[keep], recount[keep], align[keep]
         d = np.linalg.norm(centre[vi] - p0, axis=1)
         scale = radius if radius > 0 else 1.0
@@ -455,7 +459,7 @@ def sample_grasp_poses(
         near_border=is_border,
         n_samples=n_drawn,
         n_evaluations=n_drawn * K,
-        n_collisions=int(np.count_nonzero(collision)),
+        n_collisions=n_collisions,
         n_empty=n_empty,
         n_valid=int(vi.size),
         tree_sizes=tree_sizes,

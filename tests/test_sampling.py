@@ -1,0 +1,172 @@
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.grasping import (
+    GripperModel,
+    flat_sheet_cloud,
+    hairpin_fold_cloud,
+    sample_grasp_poses,
+)
+from grasp_helpers import brute_box_counts, random_transform
+
+MIN_SPACE = 10
+
+
+@pytest.fixture(scope="module")
+def fold():
+    return hairpin_fold_cloud()
+
+
+@pytest.fixture(scope="module")
+def sheet():
+    return flat_sheet_cloud(size=0.3, spacing=0.003)
+
+
+@pytest.fixture(scope="module")
+def fold_search(fold):
+    return sample_grasp_poses(fold.points, fold.normals, fold.grasp_point, rng=4)
+
+
+def _assert_all_valid(points, search, gripper=None, limit=None):
+    for pose in search.poses[:limit]:
+        ref = brute_box_counts(points, pose.position, pose.rotation, pose.opening, gripper)
+        assert ref["left_finger"] == ref["right_finger"] == ref["palm"] == 0
+        assert ref["space"] >= MIN_SPACE
+        assert ref == dict(pose.counts)
+        assert 0 < pose.opening <= (gripper or GripperModel()).max_opening
+
+
+def test_fold_yields_a_pinching_pose(fold, fold_search):
+    s = fold_search
+    assert s.success and s.n_valid >= len(s.poses) > 0
+    assert s.n_samples == 256 and s.n_evaluations == 256 * 8
+    assert s.n_collisions + s.n_empty + s.n_valid == s.n_samples
+    best = s.best
+    # pinches the fold: closes across the two sheets, approaches the ridge from outside
+    assert abs(best.closing @ fold.truth["closing"]) > 0.9
+    assert best.approach @ fold.truth["approach"] > 0.5
+    # the ridge apex and both sheets are between the fingers
+    local = (fold.points - best.position) @ best.rotation
+    g = GripperModel()
+    inside = (
+        (local[:, 0] >= -g.finger_length)
+        & (local[:, 0] <= 0)
+        & (np.abs(local[:, 1]) <= best.opening / 2)
+        & (np.abs(local[:, 2]) <= g.finger_height / 2)
+    )
+    canon_y = fold.points[:, 1]  # identity transform: canonical frame
+    assert np.any(inside & (canon_y > 0.003)) and np.any(inside & (canon_y < -0.003))
+    apex_local = (fold.truth["apex"] - best.position) @ best.rotation
+    assert -g.finger_length <= apex_local[0] <= 0
+    # a pinch is tight: far below the full opening
+    assert best.opening < 0.04
+    # sorted best first by the documented heuristic
+    h = [p.heuristic for p in s.poses]
+    assert h == sorted(h, reverse=True)
+
+
+def test_every_fold_pose_is_collision_free_by_independent_check(fold, fold_search):
+    _assert_all_valid(fold.points, fold_search)
+
+
+def test_flat_sheet_middle_has_no_valid_pose(sheet):
+    s = sample_grasp_poses(sheet.points, sheet.normals, sheet.grasp_point, rng=0)
+    assert s.poses == [] and not s.success and s.best is None
+    assert s.n_valid == 0 and s.n_collisions + s.n_empty == s.n_samples
+    assert s.n_collisions > 0
+    assert not s.near_border  # interior point: only the normal tree
+    np.testing.assert_allclose(s.closest_point, sheet.grasp_point, atol=1e-12)
+
+
+def test_free_edge_yields_edge_grasp_orthogonal_to_normal(sheet):
+    s = sample_grasp_poses(sheet.points, sheet.normals, sheet.truth["edge_point"], rng=2)
+    assert s.near_border and set(s.tree_sizes) == {"normal", "border"}
+    assert s.success
+    n, inward = sheet.truth["normal"], sheet.truth["edge_inward"]
+    best = s.best
+    assert abs(best.approach @ n) < 0.3  # approach (nearly) orthogonal to the normal
+    assert best.approach @ inward > 0.5  # from the free side into the cloth
+    assert any(p.tree == "border" for p in s.poses)
+    _assert_all_valid(sheet.points, s)
+
+
+def test_near_border_flag_overrides_detection(sheet):
+    s = sample_grasp_poses(
+        sheet.points,
+        sheet.normals,
+        sheet.truth["edge_point"],
+        rng=2,
+        near_border=False,
+        max_samples=64,
+    )
+    assert not s.near_border and set(s.tree_sizes) == {"normal"}
+    assert all(p.tree == "normal" for p in s.poses)
+    s2 = sample_grasp_poses(
+        sheet.points, sheet.normals, sheet.grasp_point, rng=2, near_border=True, max_samples=64
+    )
+    assert s2.near_border and set(s2.tree_sizes) == {"normal", "border"}
+    assert s2.poses == []  # flat interior: no valid pose from any tree
+
+
+def test_same_rng_same_poses_different_rng_differs(fold):
+    a = sample_grasp_poses(fold.points, fold.normals, fold.grasp_point, rng=11, max_samples=96)
+    b = sample_grasp_poses(
+        fold.points, fold.normals, fold.grasp_point, rng=np.random.default_rng(11), max_samples=96
+    )
+    c = sample_grasp_poses(fold.points, fold.normals, fold.grasp_point, rng=12, max_samples=96)
+    assert len(a.poses) == len(b.poses) > 0
+    for p, q in zip(a.poses, b.poses, strict=True):
+        np.testing.assert_array_equal(p.position, q.position)
+        np.testing.assert_array_equal(p.rotation, q.rotation)
+        assert p.opening == q.opening
+    assert [tuple(p.position) for p in a.poses] != [tuple(p.position) for p in c.poses]
+
+
+def test_fold_pinch_found_in_any_frame(fold):
+    rng = np.random.default_rng(8)
+    T = random_transform(rng)
+    moved = hairpin_fold_cloud(transform=T)
+    s = sample_grasp_poses(moved.points, moved.normals, moved.grasp_point, rng=4)
+    assert s.success
+    assert abs(s.best.closing @ moved.truth["closing"]) > 0.9
+    assert s.best.approach @ moved.truth["approach"] > 0.5
+
+
+def test_max_poses_and_custom_gripper(fold):
+    g = GripperModel(max_opening=0.06, finger_length=0.03)
+    s = sample_grasp_poses(
+        fold.points,
+        fold.normals,
+        fold.grasp_point,
+        rng=1,
+        gripper=g,
+        max_poses=5,
+        max_samples=96,
+    )
+    assert 0 < len(s.poses) <= 5 and s.n_valid >= len(s.poses)
+    _assert_all_valid(fold.points, s, gripper=g)
+
+
+def test_sampling_bad_inputs(fold):
+    P, N, gp = fold.points, fold.normals, fold.grasp_point
+    with pytest.raises(InvalidInputError, match="mismatched lengths"):
+        sample_grasp_poses(P, N[:-1], gp)
+    with pytest.raises(InvalidInputError, match="normals: expected non-zero vectors"):
+        sample_grasp_poses(P, np.zeros_like(N), gp)
+    with pytest.raises(InvalidInputError, match="grasp_point: contains 1 NaN"):
+        sample_grasp_poses(P, N, [0.0, np.nan, 0.0])
+    with pytest.raises(InvalidInputError, match=r"grasp_point: expected shape \(3,\), got \(2,\)"):
+        sample_grasp_poses(P, N, [0.0, 0.0])
+    with pytest.raises(InvalidInputError, match="points: expected at least 1 row"):
+        sample_grasp_poses(np.zeros((0, 3)), np.zeros((0, 3)), gp)
+    with pytest.raises(InvalidInputError, match="max_samples: expected an integer >= 1"):
+        sample_grasp_poses(P, N, gp, max_samples=0)
+    with pytest.raises(InvalidInputError, match=r"rng: expected numpy\.random\.Generator"):
+        sample_grasp_poses(P, N, gp, rng="seed")
+    with pytest.raises(InvalidInputError, match="gripper: expected a GripperModel"):
+        sample_grasp_poses(P, N, gp, gripper={"max_opening": 0.1})
+    with pytest.raises(InvalidInputError, match="search_radius"):
+        sample_grasp_poses(P, N, gp, search_radius=-1.0)
+    with pytest.raises(InvalidInputError, match="near_border"):
+        sample_grasp_poses(P, N, gp, near_border="yes")
