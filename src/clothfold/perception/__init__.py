@@ -1,0 +1,85 @@
+"""Perception (paper Sec. IV and VI-A): markers, point clouds, fold lines, segmentation.
+
+Pure numpy / OpenCV / scipy; nothing here imports the simulator. Synthetic test scenes with
+ground truth live in :mod:`clothfold.perception.synthetic` (imported explicitly).
+"""
+
+from __future__ import annotations
+
+from clothfold.perception.cloud import (
+    PointCloud,
+    VoxelDownsample,
+    depth_to_points,
+    estimate_normals,
+    pixel_rays,
+    project_points,
+    register_views,
+    remove_outliers,
+    valid_depth,
+    voxel_downsample,
+)
+from clothfold.perception.folds import (
+    FoldLine2D,
+    FoldLine3D,
+    PlaneFit,
+    detect_fold_lines,
+    fit_plane_ransac,
+    fold_ridge_response,
+    lift_fold_lines,
+)
+from clothfold.perception.markers import (
+    DEFAULT_DICTIONARY,
+    FusedMarkers,
+    MarkerDetections,
+    MarkerPositions,
+    aruco_dictionary,
+    detect_markers,
+    fuse_marker_observations,
+    marker_positions_3d,
+    markers_from_views,
+)
+from clothfold.perception.segmentation import (
+    CutLines,
+    as_lines3d,
+    perpendiculars,
+    segment_by_fold_lines,
+    select_cut_lines,
+)
+
+__all__ = [
+    # markers (Sec. IV-A)
+    "DEFAULT_DICTIONARY",
+    "MarkerDetections",
+    "MarkerPositions",
+    "FusedMarkers",
+    "aruco_dictionary",
+    "detect_markers",
+    "marker_positions_3d",
+    "fuse_marker_observations",
+    "markers_from_views",
+    # point clouds (Sec. IV-B, VI-B)
+    "PointCloud",
+    "VoxelDownsample",
+    "depth_to_points",
+    "valid_depth",
+    "project_points",
+    "pixel_rays",
+    "register_views",
+    "voxel_downsample",
+    "remove_outliers",
+    "estimate_normals",
+    # fold lines (Sec. VI-A)
+    "FoldLine2D",
+    "FoldLine3D",
+    "PlaneFit",
+    "fold_ridge_response",
+    "detect_fold_lines",
+    "fit_plane_ransac",
+    "lift_fold_lines",
+    # segmentation (Sec. VI-A)
+    "CutLines",
+    "as_lines3d",
+    "perpendiculars",
+    "select_cut_lines",
+    "segment_by_fold_lines",
+]

@@ -1,0 +1,497 @@
+"""Fiducial markers: detection, 3D positions from depth, fusion over a scan (paper Sec. IV-A).
+
+The paper prints ARTag-style markers on the shirt and detects them with a modified ARToolKitPlus;
+here the markers are ArUco (OpenCV 5 :class:`cv2.aruco.ArucoDetector`, default dictionary
+``DICT_4X4_100``, the one the shirt texture uses). During the 360° scan (Sec. IV-B) the 3D marker
+positions of all views are collected in the holding gripper's frame, since the shirt turns with
+the gripper, and fused per id; Sec. V turns them into the grasped-vertex estimate.
+
+OpenCV 5 notes: ``ids`` comes back as (K,) (4.x: (K, 1)) and ``corners`` as a tuple of (1, 4, 2)
+float32 arrays; corner order is the marker's top-left, top-right, bottom-right, bottom-left.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, NamedTuple
+
+import cv2
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from clothfold._validation import (
+    as_array,
+    as_image,
+    as_indices,
+    as_mask,
+    as_transform,
+)
+from clothfold.errors import InvalidInputError
+from clothfold.perception.cloud import _as_depth, _as_intrinsics, _as_max_range, pixel_rays
+
+__all__ = [
+    "DEFAULT_DICTIONARY",
+    "MarkerDetections",
+    "MarkerPositions",
+    "FusedMarkers",
+    "aruco_dictionary",
+    "detect_markers",
+    "marker_positions_3d",
+    "fuse_marker_observations",
+    "markers_from_views",
+]
+
+DEFAULT_DICTIONARY = "DICT_4X4_100"
+"""The ArUco dictionary printed on the shirt texture."""
+
+
+# ----------------------------------------------------------------------------------------------
+# detection
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class MarkerDetections:
+    """ArUco markers found in one image."""
+
+    ids: NDArray[np.int64]
+    """(K,) marker ids (only ids in ``known_ids`` when that was given)."""
+    corners: NDArray[np.float64]
+    """(K, 4, 2) corner pixels ``(u, v)``: top-left, top-right, bottom-right, bottom-left."""
+    centres: NDArray[np.float64]
+    """(K, 2) marker centre pixels (intersection of the diagonals, perspective-correct)."""
+    rejected_ids: NDArray[np.int64]
+    """(R,) decoded ids that are not on the shirt (not in ``known_ids``); ignored."""
+    rejected_corners: NDArray[np.float64]
+    """(R, 4, 2) corners of the rejected-id detections."""
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    @property
+    def side_lengths(self) -> NDArray[np.float64]:
+        """(K,) mean side length of each quadrilateral [px]."""
+        c = self.corners
+        return np.linalg.norm(c - np.roll(c, -1, axis=1), axis=2).mean(axis=1)
+
+
+def aruco_dictionary(name: str = DEFAULT_DICTIONARY) -> cv2.aruco.Dictionary:
+    """The predefined OpenCV ArUco dictionary called ``name`` (e.g. ``"DICT_4X4_100"``)."""
+    return _dictionary(_check_dictionary(name))
+
+
+def _check_dictionary(name: Any) -> str:
+    choices = sorted(n for n in dir(cv2.aruco) if n.startswith("DICT_"))
+    if not isinstance(name, str) or name not in choices:
+        raise InvalidInputError(f"dictionary: expected one of {choices}, got {name!r}")
+    return name
+
+
+@lru_cache(maxsize=16)
+def _dictionary(name: str) -> cv2.aruco.Dictionary:
+    return cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, name))
+
+
+@lru_cache(maxsize=32)
+def _detector(name: str, params: tuple[tuple[str, Any], ...]) -> cv2.aruco.ArucoDetector:
+    p = cv2.aruco.DetectorParameters()
+    for key, value in params:
+        setattr(p, key, value)
+    return cv2.aruco.ArucoDetector(_dictionary(name), p)
+
+
+def _params_key(parameters: Mapping[str, Any] | None, refine: bool) -> tuple[tuple[str, Any], ...]:
+    items: dict[str, Any] = {}
+    if refine:
+        items["cornerRefinementMethod"] = int(cv2.aruco.CORNER_REFINE_SUBPIX)
+    if parameters is not None:
+        if not isinstance(parameters, Mapping):
+            raise InvalidInputError(
+                "parameters: expected a mapping of cv2.aruco.DetectorParameters attributes, "
+                f"got {type(parameters).__name__}"
+            )
+        valid = {n for n in dir(cv2.aruco.DetectorParameters()) if not n.startswith("_")}
+        for key, value in parameters.items():
+            if key not in valid:
+                raise InvalidInputError(
+                    f"parameters: unknown DetectorParameters attribute {key!r}; "
+                    f"expected one of {sorted(valid)}"
+                )
+            items[key] = value
+    try:
+        key = tuple(sorted(items.items()))
+        hash(key)
+    except TypeError as exc:
+        raise InvalidInputError(f"parameters: values must be hashable scalars ({exc})") from None
+    return key
+
+
+def _quad_centres(corners: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Intersection of the diagonals 0-2 and 1-3 of each (4, 2) quadrilateral."""
+    p0, p1, p2, p3 = (corners[:, i] for i in range(4))
+    d1, d2 = p2 - p0, p3 - p1
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    rel = p1 - p0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (rel[:, 0] * d2[:, 1] - rel[:, 1] * d2[:, 0]) / den
+    centre = p0 + t[:, None] * d1
+    bad = ~np.isfinite(centre).all(axis=1)
+    centre[bad] = corners[bad].mean(axis=1)
+    return centre
+
+
+def _as_known_ids(known_ids: Iterable[int] | ArrayLike | None) -> NDArray[np.int64] | None:
+    if known_ids is None:
+        return None
+    if isinstance(known_ids, set | frozenset | Mapping):
+        known_ids = sorted(known_ids)
+    return as_indices(np.asarray(list(np.ravel(known_ids))), "known_ids")
+
+
+def detect_markers(
+    image: ArrayLike,
+    *,
+    dictionary: str = DEFAULT_DICTIONARY,
+    known_ids: Iterable[int] | ArrayLike | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    refine_corners: bool = True,
+) -> MarkerDetections:
+    """Detect ArUco markers in an image (Sec. IV-A).
+
+    Parameters
+    ----------
+    image : (H, W) or (H, W, 3) array_like of uint8
+        Grey or RGB image.
+    dictionary : str
+        Name of an OpenCV predefined dictionary (``cv2.aruco.DICT_*``), default ``"DICT_4X4_100"``.
+    known_ids : iterable of int, optional
+        The ids printed on the shirt. Detections of other ids are not errors: they are left out of
+        ``ids`` and reported in ``rejected_ids``. ``None`` accepts every id of the dictionary.
+    parameters : mapping, optional
+        Overrides of :class:`cv2.aruco.DetectorParameters` attributes (e.g.
+        ``{"adaptiveThreshWinSizeMax": 33}``). Detectors are cached per dictionary and parameters.
+    refine_corners : bool
+        Sub-pixel corner refinement (``CORNER_REFINE_SUBPIX``), unless ``parameters`` overrides it.
+
+    Returns
+    -------
+    MarkerDetections
+        Sorted by id (stable: duplicates keep their detection order).
+    """
+    img = as_image(image, "image")
+    name = _check_dictionary(dictionary)
+    known = _as_known_ids(known_ids)
+    detector = _detector(name, _params_key(parameters, bool(refine_corners)))
+    grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else np.ascontiguousarray(img)
+    corners, ids, _ = detector.detectMarkers(grey)
+    if ids is None or len(corners) == 0:
+        ids_arr = np.zeros(0, dtype=np.int64)
+        c_arr = np.zeros((0, 4, 2))
+    else:
+        ids_arr = np.asarray(ids).reshape(-1).astype(np.int64)
+        c_arr = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    order = np.argsort(ids_arr, kind="stable")
+    ids_arr, c_arr = ids_arr[order], c_arr[order]
+    keep = np.ones(len(ids_arr), bool) if known is None else np.isin(ids_arr, known)
+    return MarkerDetections(
+        ids=ids_arr[keep],
+        corners=c_arr[keep],
+        centres=_quad_centres(c_arr[keep]),
+        rejected_ids=ids_arr[~keep],
+        rejected_corners=c_arr[~keep],
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# 3D positions
+# ----------------------------------------------------------------------------------------------
+
+
+class MarkerPositions(NamedTuple):
+    """Result of :func:`marker_positions_3d`."""
+
+    positions: NDArray[np.float64]
+    """(K, 3) marker centres, world frame [m]; NaN rows where ``valid`` is False."""
+    valid: NDArray[np.bool_]
+    """(K,) whether the marker had enough valid depth pixels."""
+
+
+def _as_corners(corners: ArrayLike, name: str) -> NDArray[np.float64]:
+    c = as_array(corners, name)
+    if c.ndim != 3 or c.shape[1:] != (4, 2):
+        raise InvalidInputError(f"{name}: expected shape (K, 4, 2), got {tuple(c.shape)}")
+    return c
+
+
+def _inside_quad(
+    corners: NDArray[np.float64], shape: tuple[int, int]
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Pixel (row, col) indices whose centres lie inside the (convex) quadrilateral."""
+    h, w = shape
+    u0 = max(int(np.floor(corners[:, 0].min())), 0)
+    u1 = min(int(np.ceil(corners[:, 0].max())), w - 1)
+    v0 = max(int(np.floor(corners[:, 1].min())), 0)
+    v1 = min(int(np.ceil(corners[:, 1].max())), h - 1)
+    if u1 < u0 or v1 < v0:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    vv, uu = np.mgrid[v0 : v1 + 1, u0 : u1 + 1]
+    uu, vv = uu.ravel(), vv.ravel()
+    e = np.roll(corners, -1, axis=0) - corners  # (4, 2) edges
+    cross = e[:, 0, None] * (vv[None] - corners[:, 1, None]) - e[:, 1, None] * (
+        uu[None] - corners[:, 0, None]
+    )
+    inside = np.all(cross >= 0, axis=0) | np.all(cross <= 0, axis=0)
+    return vv[inside], uu[inside]
+
+
+def marker_positions_3d(
+    detections: MarkerDetections | ArrayLike,
+    depth: ArrayLike,
+    intrinsics: ArrayLike,
+    camera_pose: ArrayLike,
+    *,
+    max_range: float | None = 10.0,
+    min_valid_fraction: float = 0.25,
+    min_pixels: int = 4,
+    mask: ArrayLike | None = None,
+) -> MarkerPositions:
+    """3D marker centres from a depth image (Sec. IV-B), robust to holes and edges.
+
+    The marker's depth is the median of the valid depth values of the pixels inside its
+    quadrilateral (0, NaN, inf and depths beyond ``max_range`` are invalid); its position is the
+    viewing ray through the marker centre at that depth.
+
+    Parameters
+    ----------
+    detections : MarkerDetections or (K, 4, 2) array_like of float
+        Detected markers (or just their corners [px]).
+    depth : (H, W) array_like of float
+        Depth along the optical axis [m].
+    intrinsics : (3, 3) array_like of float
+        Pinhole matrix [px].
+    camera_pose : (4, 4) array_like of float
+        Camera-to-world transform.
+    max_range : float, optional
+        Largest valid depth [m].
+    min_valid_fraction : float
+        A marker is valid when at least this fraction of its pixels (and ``min_pixels``) has
+        valid depth, in (0, 1].
+    min_pixels : int
+        Minimum number of valid depth pixels, >= 1.
+    mask : (H, W) array_like of bool, optional
+        Only depth of these pixels counts (e.g. the cloth mask).
+
+    Returns
+    -------
+    MarkerPositions
+        ``positions`` (K, 3) world frame [m] and ``valid`` (K,).
+    """
+    if isinstance(detections, MarkerDetections):
+        corners, centres = detections.corners, detections.centres
+    else:
+        corners = _as_corners(detections, "detections")
+        centres = _quad_centres(corners)
+    d = _as_depth(depth)
+    K = _as_intrinsics(intrinsics)
+    T = as_transform(camera_pose, "camera_pose")
+    r = _as_max_range(max_range)
+    frac = float(min_valid_fraction)
+    if not (np.isfinite(frac) and 0 < frac <= 1):
+        raise InvalidInputError(f"min_valid_fraction: expected a value in (0, 1], got {frac!r}")
+    if isinstance(min_pixels, bool) or not isinstance(min_pixels, int | np.integer):
+        raise InvalidInputError(f"min_pixels: expected an integer >= 1, got {min_pixels!r}")
+    if min_pixels < 1:
+        raise InvalidInputError(f"min_pixels: expected an integer >= 1, got {min_pixels!r}")
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(d) & (d > 0) & (d <= r)
+    if mask is not None:
+        ok &= as_mask(mask, "mask", d.shape)
+    n = len(corners)
+    z = np.full(n, np.nan)
+    for i in range(n):
+        vv, uu = _inside_quad(corners[i], d.shape)
+        if len(vv) == 0:
+            continue
+        good = ok[vv, uu]
+        n_good = int(good.sum())
+        if n_good >= min_pixels and n_good >= frac * len(vv):
+            z[i] = float(np.median(d[vv[good], uu[good]]))
+    valid = np.isfinite(z)
+    positions = np.full((n, 3), np.nan)
+    if valid.any():
+        _, dirs_c = pixel_rays(centres[valid], K)
+        t = z[valid] / -dirs_c[:, 2]
+        p_cam = dirs_c * t[:, None]
+        positions[valid] = p_cam @ T[:3, :3].T + T[:3, 3]
+    return MarkerPositions(positions, valid)
+
+
+# ----------------------------------------------------------------------------------------------
+# fusion over a scan
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, eq=False)
+class FusedMarkers:
+    """Marker positions fused over the views of a scan, in the holding gripper's frame."""
+
+    ids: NDArray[np.int64]
+    """(K,) marker ids, ascending, unique."""
+    positions: NDArray[np.float64]
+    """(K, 3) fused position of each marker, gripper frame [m] (per-axis median)."""
+    counts: NDArray[np.int64]
+    """(K,) number of observations fused per marker."""
+    spread: NDArray[np.float64]
+    """(K,) median distance of the observations from the fused position [m]."""
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+
+def fuse_marker_observations(
+    ids: ArrayLike,
+    positions: ArrayLike,
+    gripper_poses: ArrayLike,
+    *,
+    view_index: ArrayLike | None = None,
+    valid: ArrayLike | None = None,
+    min_count: int = 1,
+) -> FusedMarkers:
+    """Fuse marker observations of many views into one position per id (Sec. IV-B, V).
+
+    The shirt turns with the holding gripper during the scan, so each observation (world frame)
+    is first mapped into the gripper frame of its own view, ``inv(gripper_pose) @ x``; the
+    observations of each id are then fused by the per-axis median (robust to a bad view).
+
+    Parameters
+    ----------
+    ids : (M,) array_like of int
+        Marker id of each observation.
+    positions : (M, 3) array_like of float
+        Observed marker centres, world frame [m]. Rows with NaN must be marked invalid.
+    gripper_poses : (M, 4, 4) or (V, 4, 4) array_like of float
+        Holding-gripper pose of each observation, or of each view together with ``view_index``.
+    view_index : (M,) array_like of int, optional
+        View of each observation (indexes ``gripper_poses``).
+    valid : (M,) array_like of bool, optional
+        Observations to use (e.g. :attr:`MarkerPositions.valid`).
+    min_count : int
+        Ids seen fewer times are dropped, >= 1.
+
+    Returns
+    -------
+    FusedMarkers
+        ``ids``, ``positions`` (gripper frame), ``counts``, ``spread``.
+    """
+    ids_a = as_indices(ids, "ids")
+    m = len(ids_a)
+    P = as_array(positions, "positions", (m, 3), finite=False)
+    G = as_array(gripper_poses, "gripper_poses")
+    if G.ndim != 3 or G.shape[1:] != (4, 4):
+        raise InvalidInputError(
+            f"gripper_poses: expected shape (M, 4, 4) or (V, 4, 4), got {tuple(G.shape)}"
+        )
+    for j in range(len(G)):
+        as_transform(G[j], f"gripper_poses[{j}]")
+    if view_index is None:
+        if len(G) != m:
+            raise InvalidInputError(
+                f"gripper_poses: expected shape ({m}, 4, 4) without view_index, got {G.shape}"
+            )
+        vi = np.arange(m)
+    else:
+        vi = as_indices(view_index, "view_index", len(G))
+        if len(vi) != m:
+            raise InvalidInputError(f"view_index: expected shape ({m},), got {tuple(vi.shape)}")
+    ok = np.ones(m, bool) if valid is None else as_mask(valid, "valid", (m,)).copy()
+    bad = ok & ~np.isfinite(P).all(axis=1)
+    if bad.any():
+        raise InvalidInputError(
+            f"positions: {int(bad.sum())} observation(s) marked valid contain NaN or infinity"
+        )
+    if isinstance(min_count, bool) or not isinstance(min_count, int | np.integer) or min_count < 1:
+        raise InvalidInputError(f"min_count: expected an integer >= 1, got {min_count!r}")
+    ids_a, P, vi = ids_a[ok], P[ok], vi[ok]
+    R = G[vi, :3, :3]
+    t = G[vi, :3, 3]
+    local = np.einsum("nji,nj->ni", R, P - t)  # R^T (p - t)
+    order = np.argsort(ids_a, kind="stable")
+    ids_s, local = ids_a[order], local[order]
+    uniq, start, counts = np.unique(ids_s, return_index=True, return_counts=True)
+    fused = np.zeros((len(uniq), 3))
+    spread = np.zeros(len(uniq))
+    for j, (s, c) in enumerate(zip(start, counts, strict=True)):
+        group = local[s : s + c]
+        fused[j] = np.median(group, axis=0)
+        spread[j] = np.median(np.linalg.norm(group - fused[j], axis=1))
+    keep = counts >= min_count
+    return FusedMarkers(uniq[keep], fused[keep], counts[keep].astype(np.int64), spread[keep])
+
+
+def markers_from_views(
+    views: Sequence[Any],
+    *,
+    dictionary: str = DEFAULT_DICTIONARY,
+    known_ids: Iterable[int] | ArrayLike | None = None,
+    parameters: Mapping[str, Any] | None = None,
+    max_range: float | None = 10.0,
+    use_mask: bool = False,
+    min_count: int = 1,
+) -> FusedMarkers:
+    """Detect, locate and fuse the markers of a scan (Sec. IV-A/B): one position per marker id.
+
+    Parameters
+    ----------
+    views : sequence of :class:`clothfold.interface.View`
+        Each needs ``rgb``, ``depth``, ``intrinsics``, ``camera_pose``, ``gripper_pose`` (and
+        ``mask`` when ``use_mask``).
+    dictionary, known_ids, parameters
+        As :func:`detect_markers`.
+    max_range : float, optional
+        As :func:`marker_positions_3d`.
+    use_mask : bool
+        Use only depth of cloth pixels (``view.mask``).
+    min_count : int
+        As :func:`fuse_marker_observations`.
+
+    Returns
+    -------
+    FusedMarkers
+        Marker positions in the holding gripper's frame.
+    """
+    views = list(views)
+    if not views:
+        raise InvalidInputError("views: expected at least 1 view, got 0")
+    all_ids, all_pos, all_valid, all_view, poses = [], [], [], [], []
+    for i, v in enumerate(views):
+        for attr in ("rgb", "depth", "intrinsics", "camera_pose", "gripper_pose"):
+            if not hasattr(v, attr):
+                raise InvalidInputError(
+                    f"views[{i}]: expected a View with attribute {attr!r}, got {type(v).__name__}"
+                )
+        det = detect_markers(
+            v.rgb, dictionary=dictionary, known_ids=known_ids, parameters=parameters
+        )
+        mp = marker_positions_3d(
+            det,
+            v.depth,
+            v.intrinsics,
+            v.camera_pose,
+            max_range=max_range,
+            mask=v.mask if use_mask else None,
+        )
+        all_ids.append(det.ids)
+        all_pos.append(mp.positions)
+        all_valid.append(mp.valid)
+        all_view.append(np.full(len(det), i, dtype=np.int64))
+        poses.append(as_transform(v.gripper_pose, f"views[{i}].gripper_pose"))
+    return fuse_marker_observations(
+        np.concatenate(all_ids),
+        np.concatenate(all_pos),
+        np.stack(poses),
+        view_index=np.concatenate(all_view),
+        valid=np.concatenate(all_valid),
+        min_count=min_count,
+    )
