@@ -75,7 +75,7 @@ _DEGENERATE_REL_AREA = 1e-10
 
 
 def check_mesh(
-    vertices: ArrayLike, faces: ArrayLike
+    vertices: ArrayLike, faces: ArrayLike, *, consistent_winding: bool = False
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Validate a triangle mesh for geodesic computation.
 
@@ -90,6 +90,10 @@ def check_mesh(
         Vertex positions [m].
     faces : (F, 3) array_like of int
         Triangles as vertex indices into ``vertices``.
+    consistent_winding : bool, optional
+        Also require consistently oriented faces (no directed edge used twice). Fast marching
+        needs it (its error doubles on a mesh with every other face flipped); the heat method
+        does not. Default False.
 
     Returns
     -------
@@ -145,6 +149,13 @@ def check_mesh(
             f"faces: non-manifold edge {uniq[i].tolist()} is shared by {int(counts[i])} faces "
             "(expected at most 2)"
         )
+    if consistent_winding:
+        directed = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+        if np.unique(directed, axis=0).shape[0] != directed.shape[0]:
+            raise InvalidInputError(
+                "faces: inconsistent winding (a directed edge is used by two faces); reorient "
+                "the faces (e.g. trimesh.repair.fix_winding) or use method='heat'"
+            )
     graph = coo_matrix((np.ones(len(uniq)), (uniq[:, 0], uniq[:, 1])), shape=(n, n))
     n_parts, _ = connected_components(graph, directed=False)
     if n_parts != 1:
@@ -184,7 +195,8 @@ class GeodesicSolver:
     vertices : (V, 3) array_like of float
         Vertex positions [m].
     faces : (F, 3) array_like of int
-        Triangles; validated with :func:`check_mesh`.
+        Triangles; validated with :func:`check_mesh` (``"fmm"`` also requires consistent
+        winding).
     method : {"heat", "fmm"}, optional
         Backend: heat method (default) or fast marching (the paper's [11]).
     t_coef : float, optional
@@ -222,7 +234,9 @@ class GeodesicSolver:
         ):
             raise InvalidInputError(f"refine: expected an integer in [0, 3], got {refine!r}")
         self.refine = int(refine)
-        self.vertices, self.faces = check_mesh(vertices, faces)
+        self.vertices, self.faces = check_mesh(
+            vertices, faces, consistent_winding=(method == "fmm")
+        )
         self.method: str = method
         V, F = self.vertices, self.faces
         for _ in range(self.refine):
