@@ -256,3 +256,64 @@ def test_simulate_hanging_markers_errors(grid_table):
         simulate_hanging_markers(D, 0, [1], rng=0, cone=2.0)
     with pytest.raises(InvalidInputError, match=r"rng: expected numpy\.random\.Generator"):
         simulate_hanging_markers(D, 0, [1], rng="seed")
+
+
+# --- the default T-shirt mesh: the paper's hanging model -----------------------------------------
+
+
+@pytest.fixture(scope="module")
+def tshirt_table():
+    from clothfold.garment import load_tshirt_mesh
+    from clothfold.geodesic import mesh_geodesics
+
+    mesh = load_tshirt_mesh()
+    return mesh, mesh_geodesics(mesh)
+
+
+def _hit_rate(mesh, D, n_seen, trials, seed, **kw):
+    rng = np.random.default_rng(seed)
+    markers = mesh.marker_vertex_array(mesh.marker_ids)
+    hits = 0
+    for _ in range(trials):
+        held = int(rng.integers(mesh.n_vertices))
+        seen = rng.choice(markers, int(rng.integers(*n_seen)), replace=False)
+        obs = simulate_hanging_markers(D, held, seen, rng=rng)
+        est = estimate_grasped_vertex(
+            obs.marker_positions, seen, obs.gripper_position, D[seen], **kw
+        )
+        hits += D[held, est.vertex] <= mesh.edge_length + 1e-9
+    return hits / trials
+
+
+def test_default_mesh_hit_rate(tshirt_table):
+    mesh, D = tshirt_table
+    # 6–12 markers seen: measured 0.96–0.97 (benchmarks/bench_core.py)
+    assert _hit_rate(mesh, D, (6, 13), 300, seed=0) >= 0.95
+
+
+def test_default_mesh_hit_rate_four_markers(tshirt_table):
+    mesh, D = tshirt_table
+    # exactly 4 markers: ~0.83–0.86, the information limit of the model (the exact likelihood
+    # of the simulated observation does no better); the paper's zero-shift model gets ~0.57
+    ours = _hit_rate(mesh, D, (4, 5), 200, seed=1)
+    paper = _hit_rate(mesh, D, (4, 5), 200, seed=1, shrink=0.0)
+    assert ours >= 0.75
+    assert ours >= paper + 0.15
+
+
+def test_default_mesh_shoulder_verification(tshirt_table):
+    mesh, D = tshirt_table
+    rng = np.random.default_rng(5)
+    markers = mesh.marker_vertex_array(mesh.marker_ids)
+    left, right = mesh.shoulder_vertices
+
+    def estimate(held):
+        seen = rng.choice(markers, 10, replace=False)
+        obs = simulate_hanging_markers(D, held, seen, rng=rng)
+        return estimate_grasped_vertex(obs.marker_positions, seen, obs.gripper_position, D[seen])
+
+    ok = verify_shoulder_grasp(estimate(right), estimate(left), mesh.shoulder_vertices, mesh)
+    assert ok.ok and ok.shoulder_of == (1, 0)
+    hem = int(mesh.openings["hem"][0])
+    bad = verify_shoulder_grasp(estimate(left), estimate(hem), mesh.shoulder_vertices, D)
+    assert not bad.ok and bad.distances[1] > 0.3

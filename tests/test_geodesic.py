@@ -224,3 +224,61 @@ def test_refine_argument():
     for bad in (-1, 4, 1.5, True):
         with pytest.raises(InvalidInputError, match=r"refine: expected an integer in \[0, 3\]"):
             GeodesicSolver(V, F, refine=bad)
+
+
+# --- the default T-shirt mesh --------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def tshirt():
+    from clothfold.garment import load_tshirt_mesh
+
+    return load_tshirt_mesh()
+
+
+@pytest.fixture(scope="module")
+def tshirt_exact(tshirt):
+    from pygeodesic.geodesic import PyGeodesicAlgorithmExact
+
+    rng = np.random.default_rng(11)
+    sources = np.concatenate(
+        [list(tshirt.shoulder_vertices), rng.choice(tshirt.n_vertices, 4, replace=False)]
+    )
+    oracle = PyGeodesicAlgorithmExact(tshirt.vertices, tshirt.faces)
+    exact = np.stack([oracle.geodesicDistances(np.array([s]), None)[0] for s in sources])
+    return sources, exact
+
+
+@pytest.mark.parametrize("method", ["heat", "fmm"])
+def test_default_mesh_accuracy_against_exact(tshirt, tshirt_exact, method):
+    sources, exact = tshirt_exact
+    D = geodesic_distances(tshirt.vertices, tshirt.faces, sources, method=method)
+    far = exact > 3 * tshirt.edge_length
+    rel = np.abs(D - exact)[far] / exact[far]
+    assert rel.mean() <= 0.02
+
+
+def test_default_mesh_table(tshirt, tshirt_exact):
+    check_mesh(tshirt.vertices, tshirt.faces)
+    T = mesh_geodesics(tshirt)
+    n = tshirt.n_vertices
+    assert T.shape == (n, n) and T.dtype == np.float64
+    assert mesh_geodesics(tshirt) is T
+    sources, exact = tshirt_exact
+    far = exact > 3 * tshirt.edge_length
+    assert np.mean(np.abs(T[sources] - exact)[far] / exact[far]) <= 0.02
+    left, right = tshirt.shoulder_vertices
+    assert sources[0] == left
+    np.testing.assert_allclose(T[left, right], exact[0, right], rtol=0.02)
+
+
+def test_inconsistent_winding_rejected_by_fmm_only():
+    V, F = sphere(2)
+    flipped = F.copy()
+    flipped[::2] = flipped[::2, ::-1]
+    with pytest.raises(InvalidInputError, match="inconsistent winding"):
+        GeodesicSolver(V, flipped, "fmm")
+    with pytest.raises(InvalidInputError, match="inconsistent winding"):
+        check_mesh(V, flipped, consistent_winding=True)
+    heat = geodesic_distances(V, flipped, [0], method="heat")
+    np.testing.assert_allclose(heat, geodesic_distances(V, F, [0], method="heat"), atol=1e-9)

@@ -113,3 +113,22 @@ def test_errors():
         rank_grasp_points([3], [0, 10], D, near_tolerance=-0.1)
     with pytest.raises(InvalidInputError, match="min_separation: expected a finite value >= 0"):
         GreedyPolicy(min_separation=np.inf)
+
+
+def test_default_mesh_greedy_choice():
+    from clothfold.garment import load_tshirt_mesh
+    from clothfold.geodesic import mesh_geodesics
+
+    mesh = load_tshirt_mesh()
+    D = mesh_geodesics(mesh)
+    left, right = mesh.shoulder_vertices
+    cands = mesh.marker_vertex_array(mesh.marker_ids)
+    r = GreedyPolicy().rank(cands, left, mesh.shoulder_vertices, D)
+    assert r.held_shoulder == 0 and r.targets.tolist() == [right]
+    assert r.best == cands[np.argmin(D[right, cands])]
+    np.testing.assert_allclose(r.distances, np.sort(D[right, cands]))
+    # held at the hem: the candidate nearest to either shoulder comes first
+    hem = int(mesh.openings["hem"][0])
+    r = GreedyPolicy().rank(cands, hem, mesh.shoulder_vertices, D)
+    assert r.held_shoulder is None
+    assert r.best == cands[np.argmin(np.minimum(D[left, cands], D[right, cands]))]
