@@ -78,7 +78,7 @@ def _check_xy(
         ya = as_array(ya_raw, "y", (None,), dtype=np.int64)
     bad = ~np.isin(ya, [0, 1])
     if np.any(bad):
-        raise InvalidInputError(f"y: expected labels 0 or 1, got {ya[bad][0]!r}")
+        raise InvalidInputError(f"y: expected labels 0 or 1, got {int(ya[bad][0])}")
     return Xa, ya
 
 
@@ -468,7 +468,7 @@ def load_training_csv(path: str | os.PathLike[str]) -> TrainingData:
             )
     cols = {name: [r[j] for r in body] for j, name in enumerate(header)}
     try:
-        X = np.array([[float(v) for v in cols[c]] for c in FEATURE_NAMES]).T
+        X = np.ascontiguousarray(np.array([[float(v) for v in cols[c]] for c in FEATURE_NAMES]).T)
         y_f = np.array([float(v) for v in cols["label"]])
     except ValueError as exc:
         raise InvalidInputError(f"path: non-numeric feature or label ({exc})") from None

@@ -1,0 +1,165 @@
+import numpy as np
+import pytest
+
+from clothfold.errors import ClothfoldError, InvalidInputError
+from clothfold.grasping import (
+    FEATURE_NAMES,
+    PAPER_OPERATING_POINT,
+    GraspPose,
+    GraspScorer,
+    ScorerReport,
+    evaluate_scorer,
+    grasp_features,
+    hairpin_fold_cloud,
+    load_training_csv,
+    plot_roc,
+    sample_grasp_poses,
+    save_training_csv,
+    synthetic_feature_table,
+)
+
+
+@pytest.fixture(scope="module")
+def separable():
+    return synthetic_feature_table(300, informative=True, separation=5.0, rng=0)
+
+
+@pytest.fixture(scope="module")
+def separable_report(separable):
+    return evaluate_scorer(*separable, rng=1)
+
+
+def test_separable_set_high_f_measure(separable_report):
+    r = separable_report
+    assert isinstance(r, ScorerReport) and r.n_splits == 10 and r.n_samples == 300
+    assert r.f_measure >= 0.9 and r.auc >= 0.95
+    assert r.fpr[0] == 0 and r.tpr[-1] == 1 and np.all(np.diff(r.fpr) >= 0)
+    assert r.decision.shape == (300,)
+
+
+def test_noise_set_is_at_chance():
+    X, y = synthetic_feature_table(400, informative=False, rng=3)
+    r = evaluate_scorer(X, y, rng=4)
+    assert 0.4 <= r.auc <= 0.6
+
+
+def test_operating_point_maximises_out_of_fold_f(separable_report):
+    r = separable_report
+    best = 0.0
+    for t in np.unique(r.decision):
+        pred = r.decision >= t
+        tp = np.sum(pred & (r.y == 1))
+        if tp == 0:
+            continue
+        p, rec = tp / pred.sum(), tp / r.y.sum()
+        best = max(best, 2 * p * rec / (p + rec))
+    assert r.f_measure == pytest.approx(best)
+    pred = r.decision >= r.threshold
+    tp = np.sum(pred & (r.y == 1))
+    assert r.precision == pytest.approx(tp / pred.sum())
+    assert r.recall == pytest.approx(tp / r.y.sum())
+    assert r.operating_fpr == pytest.approx(np.sum(pred & (r.y == 0)) / np.sum(r.y == 0))
+
+
+def test_same_rng_same_report(separable):
+    a = evaluate_scorer(*separable, rng=7, n_splits=5)
+    b = evaluate_scorer(*separable, rng=7, n_splits=5)
+    np.testing.assert_array_equal(a.decision, b.decision)
+    assert a.threshold == b.threshold and a.seed == b.seed
+
+
+def test_scorer_fit_predict_threshold(separable):
+    X, y = separable
+    s = GraspScorer().fit(X, y, rng=0)
+    assert s.report_ is not None and s.threshold_ == s.report_.threshold
+    d = s.decision_function(X)
+    assert d.shape == (300,)
+    np.testing.assert_array_equal(s.predict(X), d >= s.threshold_)
+    assert np.mean(s.predict(X) == (y == 1)) > 0.95
+    fixed = GraspScorer(threshold=0.25).fit(X, y)
+    assert fixed.threshold_ == 0.25 and fixed.report_ is None
+    np.testing.assert_allclose(fixed.decision_function(X), d)  # threshold does not change the SVM
+
+
+def test_score_poses_ranks_by_decision_value(separable):
+    fold = hairpin_fold_cloud()
+    search = sample_grasp_poses(fold.points, fold.normals, fold.grasp_point, rng=0, max_samples=64)
+    scorer = GraspScorer().fit(*separable, rng=0)
+    ranked = scorer.score_poses(fold.points, fold.normals, search.poses)
+    assert len(ranked) == len(search.poses) > 1
+    scores = [p.score for p in ranked]
+    assert scores == sorted(scores, reverse=True)
+    X = grasp_features(fold.points, fold.normals, search.poses)
+    np.testing.assert_allclose(sorted(scores), np.sort(scorer.decision_function(X)))
+    assert all(isinstance(p, GraspPose) for p in ranked)
+    assert scorer.score_poses(fold.points, fold.normals, []) == []
+
+
+def test_csv_round_trip_and_refit(tmp_path, separable):
+    X, y = separable
+    path = tmp_path / "train.csv"
+    seeds = np.arange(len(y))
+    save_training_csv(path, X, y, {"seed": seeds, "version": "0.1.0"})
+    header = path.read_text().splitlines()[0].split(",")
+    assert header == [*FEATURE_NAMES, "label", "seed", "version"]
+    data = load_training_csv(path)
+    np.testing.assert_array_equal(data.X, X)  # repr() of floats round-trips exactly
+    np.testing.assert_array_equal(data.y, y)
+    np.testing.assert_array_equal(data.extra["seed"], seeds)
+    assert data.extra["version"].tolist() == ["0.1.0"] * len(y)
+    a = GraspScorer.from_csv(path, rng=0)
+    b = GraspScorer().fit(X, y, rng=0)
+    np.testing.assert_array_equal(a.decision_function(X[:20]), b.decision_function(X[:20]))
+    assert a.threshold_ == b.threshold_
+
+
+def test_csv_errors(tmp_path, separable):
+    X, y = separable
+    bad = tmp_path / "bad.csv"
+    bad.write_text("space_points,label\n1,0\n")
+    with pytest.raises(InvalidInputError, match="missing column"):
+        load_training_csv(bad)
+    with pytest.raises(InvalidInputError, match="cannot read"):
+        load_training_csv(tmp_path / "nope.csv")
+    with pytest.raises(InvalidInputError, match="reserved column name"):
+        save_training_csv(tmp_path / "x.csv", X, y, {"label": y})
+    with pytest.raises(InvalidInputError, match=r"extra_columns\['seed'\]: expected shape"):
+        save_training_csv(tmp_path / "x.csv", X, y, {"seed": [1, 2]})
+
+
+def test_scorer_bad_inputs(separable):
+    X, y = separable
+    with pytest.raises(InvalidInputError, match=r"X: expected shape \(N, 7\), got \(300, 6\)"):
+        evaluate_scorer(X[:, :6], y)
+    with pytest.raises(InvalidInputError, match="X: contains 1 NaN"):
+        Xn = X.copy()
+        Xn[0, 0] = np.nan
+        evaluate_scorer(Xn, y)
+    with pytest.raises(InvalidInputError, match="y: expected labels 0 or 1, got 2"):
+        evaluate_scorer(X, np.where(y == 1, 2, 0))
+    with pytest.raises(InvalidInputError, match=r"y: expected shape \(300,\)"):
+        evaluate_scorer(X, y[:-1])
+    with pytest.raises(InvalidInputError, match="at least n_splits=10 samples of each class"):
+        evaluate_scorer(X[:12], np.r_[np.ones(3), np.zeros(9)])
+    with pytest.raises(InvalidInputError, match="X: expected at least 1 row"):
+        evaluate_scorer(np.zeros((0, 7)), np.zeros(0))
+    with pytest.raises(InvalidInputError, match="expected both classes"):
+        GraspScorer().fit(X, np.ones(300))
+    with pytest.raises(InvalidInputError, match="gamma"):
+        GraspScorer(gamma="wide")
+    with pytest.raises(ClothfoldError, match="fit"):
+        GraspScorer().decision_function(X)
+
+
+def test_plot_roc(tmp_path, separable_report):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "roc.png"
+    ax = plot_roc(separable_report, out)
+    assert out.stat().st_size > 1000
+    xs = [tuple(line.get_xdata()) for line in ax.get_lines()]
+    assert (PAPER_OPERATING_POINT["fpr"],) in xs
+    assert PAPER_OPERATING_POINT["fpr"] == pytest.approx(0.309, abs=0.002)
+    ax2 = plot_roc(separable_report, paper_point=False)
+    assert len(ax2.get_lines()) == len(ax.get_lines()) - 1
+    with pytest.raises(InvalidInputError, match="report"):
+        plot_roc({"auc": 1.0})
