@@ -12,7 +12,9 @@ and joint speed limits; see the comments there) with Python on top:
 * :meth:`PR2Kinematics.plan_motion` / :meth:`PR2Kinematics.plan_to_pose`: IK at key poses, then
   rest-to-rest quintic joint-space interpolation whose duration is the shortest that honours every
   joint's speed limit, so that simulated time is a fair robot time (the paper reports robot times,
-  Sec. VII).
+  Sec. VII-B: 19 min per fold, 2 min 20 s per scan);
+* :meth:`PR2Kinematics.collides`: a coarse arm-versus-body (and arm-versus-arm) check on the
+  model's primitive geoms, which IK uses to reject solutions (a clothfold addition).
 
 In the cloth scene (:mod:`clothfold.sim`) the grippers are mocap bodies whose pose is the TCP pose
 of this model along a :class:`MotionPlan`; the arm links may be drawn from :meth:`link_poses` and
