@@ -16,8 +16,9 @@ greedy choice of the next grasp point (Sec. III-B step 4). Two backends of potpo
 Both are run, by default, on a copy of the mesh refined once by midpoint subdivision (every
 triangle split into four; ``refine`` levels, :data:`DEFAULT_REFINE`) and read back at the original
 vertices. This is an extension: the default T-shirt mesh is coarse (4.3 cm edges, the panels joined
-at sharp seams), where both PDE-based backends are 2–3 % off the exact distances; one refinement
-brings them to ~1.4 % (heat) / ~1.6 % (fast marching) for about 4× the time.
+at sharp seams), where the backends are 1.9 % (heat) / 2.4 % (fast marching) off the exact
+distances on average; one refinement brings them to 1.2 % / 1.5 % for about 4× the time
+(102 sources on the default mesh: heat 0.06–0.09 s, fast marching 0.16–0.2 s, one core).
 
 Both backends crash, return garbage or silently return fewer values than vertices on some
 malformed meshes (disconnected parts give a finite constant, an unreferenced trailing vertex a
