@@ -361,7 +361,9 @@ def mesh_geodesics(
     The folding procedure needs distances from arbitrary vertices (the held vertex, the shoulders,
     every marker vertex); for the default T-shirt (~500 vertices) the whole table takes a fraction
     of a second and 2 MB. The result is cached by the identity of ``mesh`` (the last 8 meshes are
-    kept); it is read-only.
+    kept, and kept alive); it is read-only. The cache assumes the mesh is not modified in place
+    (:class:`~clothfold.garment.TshirtMesh` is frozen; call :func:`clear_geodesic_cache` after
+    editing a mutable mesh such as a ``trimesh.Trimesh``).
 
     Parameters
     ----------
