@@ -416,7 +416,7 @@ def render_accordion(
         s_along = np.where(ok, s, s_along)
         z_hit = np.where(ok, X[..., 2], z_hit)
     mask = panel >= 0
-    depth = np.where(mask, best_t * -d_cam[..., 2] / np.linalg.norm(d_cam, axis=-1), 0.0)
+    depth = np.where(mask, best_t, 0.0)  # d_cam has z = -1, so t is the depth
     light = as_array(light_direction, "light_direction", (3,))
     light = light / np.linalg.norm(light)
     lam = np.clip(normals @ light, 0, None)
