@@ -13,6 +13,7 @@ import pytest
 
 from clothfold.errors import InvalidInputError
 from clothfold.interface import GraspOutcome, Robot
+from clothfold.policy import GreedyPolicy
 from clothfold.procedure import FoldingProcedure, Observation, ProcedureConfig
 
 V = 11
@@ -127,12 +128,6 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
         pose.position, pose.rotation, pose.opening = np.asarray(p, float), np.eye(3), 0.05
         return [pose]
 
-    class Greedy:
-        def rank(self, candidates, held_vertex, shoulders, geodesics):
-            d = geodesics[list(shoulders)][:, candidates].min(axis=0)
-            order = np.argsort(d, kind="stable")
-            return type("R", (), {"vertices": candidates[order], "distances": d[order]})()
-
     return FoldingProcedure(
         robot,
         shoulders=SHOULDERS,
@@ -141,7 +136,7 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
         perceive=perceive,
         estimate=estimate,
         plan=plan,
-        policy=Greedy(),
+        policy=GreedyPolicy(near_tolerance=0.01),
         config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01),
         truth=robot.truth,
     )

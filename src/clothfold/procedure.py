@@ -33,13 +33,14 @@ from numpy.typing import NDArray
 
 from ._validation import as_rng, check_positive
 from .errors import InvalidInputError
+from .estimation import DEFAULT_SHOULDER_TOLERANCE
 from .interface import Arm, PoseLike, Robot, View, other_arm
+from .policy import GraspPointPolicy
 
 __all__ = [
     "Observation",
     "Perceiver",
     "GraspPlanner",
-    "GraspPointPolicy",
     "ProcedureConfig",
     "StepRecord",
     "EpisodeRecord",
@@ -86,20 +87,6 @@ class GraspPlanner(Protocol):
         ...
 
 
-class GraspPointPolicy(Protocol):
-    """Ranks candidate grasp vertices (paper Sec. III-B step 4: greedy is the paper's)."""
-
-    def rank(
-        self,
-        candidates: NDArray[np.int64],
-        held_vertex: int,
-        shoulders: tuple[int, int],
-        geodesics: NDArray[np.floating],
-    ) -> Any:
-        """An object with ``vertices`` (best first); ``distances`` optional."""
-        ...
-
-
 Estimator = Callable[[Observation], Any]
 """Maps an observation to an estimate with ``.vertex`` (paper Sec. V) or ``None``."""
 
@@ -126,7 +113,7 @@ class ProcedureConfig:
     """Consecutive scans without an estimate before giving up."""
     max_idle_cycles: int = 3
     """Consecutive scan cycles without any reachable valid pose before giving up."""
-    shoulder_tolerance: float = 0.06
+    shoulder_tolerance: float = DEFAULT_SHOULDER_TOLERANCE
     """Geodesic distance [m] within which a held vertex counts as a shoulder."""
     turn_angles: tuple[float, ...] = (np.pi / 2, -np.pi / 2, np.pi)
     """Turns of the held shirt tried when a pose is out of reach (Sec. III-B step 6) [rad]."""
@@ -413,7 +400,6 @@ class FoldingProcedure:
         cfg = self.config
         free = other_arm(arm)
         at = self._at_shoulder(held_vertex)
-        shoulders = self.shoulders if at is None else (self.shoulders[1 - at],) * 2
         ids = np.asarray(obs.marker_ids, dtype=np.int64)
         known = np.array([i in self.marker_vertices for i in ids.tolist()], dtype=bool)
         ids, positions = ids[known], np.asarray(obs.marker_positions)[known]
@@ -421,7 +407,7 @@ class FoldingProcedure:
             return None
         cand_vertices = np.array([self.marker_vertices[int(i)] for i in ids], dtype=np.int64)
         w0 = _time.perf_counter()
-        ranking = self.policy.rank(cand_vertices, held_vertex, shoulders, self.geodesics)
+        ranking = self.policy.rank(cand_vertices, held_vertex, self.shoulders, self.geodesics)
         order = [int(v) for v in ranking.vertices][: cfg.max_candidates]
         G = obs.gripper_pose
         tried = 0
