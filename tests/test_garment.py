@@ -1,5 +1,6 @@
 import json
 import math
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -476,3 +477,45 @@ def test_bad_arguments(kwargs, pattern):
 def test_bad_size_for_dimensions():
     with pytest.raises(InvalidInputError, match="size: expected one of"):
         tshirt_dimensions("XS")
+
+
+def test_read_rejects_bad_arguments_and_corrupt_metadata(tmp_path):
+    with pytest.raises(InvalidInputError, match="directory: expected a str, path or Traversable"):
+        read_tshirt_mesh(5)
+    write_tshirt_mesh(build_tshirt_mesh("M", 0.08), tmp_path)
+    meta = json.loads((tmp_path / METADATA_FILENAME).read_text())
+    meta["markers"][3]["vertex"] = 10_000
+    (tmp_path / METADATA_FILENAME).write_text(json.dumps(meta))
+    with pytest.raises(InvalidInputError, match=r"marker vertex index out of range \[0, \d+\)"):
+        read_tshirt_mesh(tmp_path)
+
+
+def test_packaged_data_found_in_a_wheel_layout(tmp_path):
+    # A non-editable install puts the data at clothfold/data/tshirt_mesh inside the package
+    # (pyproject force-include); importlib.resources must find it there, not in the repository.
+    import shutil
+    import subprocess
+    import sys
+
+    import clothfold
+
+    pkg = tmp_path / "site" / "clothfold"
+    shutil.copytree(
+        Path(clothfold.__file__).parent, pkg, ignore=shutil.ignore_patterns("__pycache__", "data")
+    )
+    shutil.copytree(tshirt_mesh_path(), pkg / "data" / "tshirt_mesh")
+    code = (
+        "import clothfold.garment as g; p = g.tshirt_mesh_path(); m = g.load_tshirt_mesh(); "
+        "print(p); print(m.n_vertices)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(tmp_path / "site"), "PATH": "/usr/bin:/bin"},
+    )
+    path, n = out.stdout.split()
+    assert Path(path) == pkg / "data" / "tshirt_mesh"
+    assert int(n) == load_tshirt_mesh().n_vertices

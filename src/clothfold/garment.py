@@ -35,6 +35,7 @@ import importlib.resources
 import json
 import math
 from dataclasses import dataclass
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
@@ -434,17 +435,19 @@ class _Polygon:
         return out
 
     def distance(
-        self, points: NDArray[np.float64], k: int = 8
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        self, points: NDArray[np.float64], k: int = 8, *, with_vertex_distance: bool = False
+    ) -> Any:
         """Distance to the boundary and the closest boundary point.
 
         Exact for points whose nearest segment has an end among their ``k`` nearest polygon
-        vertices (always the case near the boundary, which is where it is used).
+        vertices (always the case near the boundary, which is where it is used). With
+        ``with_vertex_distance`` also the distance to the nearest polygon vertex.
         """
         m = self.a.shape[0]
         k = min(k, m)
-        _, nn = self.tree.query(points, k=k)
+        vd, nn = self.tree.query(points, k=k)
         nn = np.asarray(nn).reshape(points.shape[0], k)
+        vd = np.asarray(vd).reshape(points.shape[0], k)[:, 0]
         seg = np.concatenate([nn, (nn - 1) % m], axis=1)  # segments starting / ending at nn
         a, ab = self.a[seg], self.ab[seg]
         t = np.clip(np.einsum("nkj,nkj->nk", points[:, None, :] - a, ab) / self.ab2[seg], 0, 1)
@@ -452,6 +455,8 @@ class _Polygon:
         d2 = np.sum((points[:, None, :] - c) ** 2, axis=2)
         j = np.argmin(d2, axis=1)
         rows = np.arange(points.shape[0])
+        if with_vertex_distance:
+            return np.sqrt(d2[rows, j]), c[rows, j], vd
         return np.sqrt(d2[rows, j]), c[rows, j]
 
 
@@ -527,14 +532,20 @@ def _hex_lattice(lo: NDArray[np.float64], hi: NDArray[np.float64], h: float) -> 
     return np.column_stack([X.ravel(), Z.ravel()])
 
 
-def _delaunay_inside(pts: NDArray[np.float64], poly: _Polygon) -> NDArray[np.int64]:
+def _delaunay_inside(
+    pts: NDArray[np.float64], poly: _Polygon, n_fixed: int | None = None
+) -> NDArray[np.int64]:
     """Delaunay triangles whose centroid lies inside the polygon, counter-clockwise.
 
-    Flat triangles (collinear boundary points, quality below 1e-3) are dropped.
+    Flat triangles (collinear boundary points, quality below 1e-3) are dropped. With ``n_fixed``
+    (the first ``n_fixed`` points are the polygon's vertices) only triangles touching the boundary
+    are tested, which is what the relaxation steps need; the final triangulation tests all.
     """
     tri = Delaunay(pts).simplices.astype(np.int64)
-    p = pts[tri]
-    tri = tri[poly.inside(p.mean(axis=1)) & (triangle_quality(pts, tri) > 1e-3)]
+    keep = triangle_quality(pts, tri) > 1e-3
+    test = keep if n_fixed is None else keep & (tri.min(axis=1) < n_fixed)
+    keep[test] = poly.inside(pts[tri[test]].mean(axis=1))
+    tri = tri[keep]
     p = pts[tri]
     cross = (p[:, 1, 0] - p[:, 0, 0]) * (p[:, 2, 1] - p[:, 0, 1]) - (p[:, 1, 1] - p[:, 0, 1]) * (
         p[:, 2, 0] - p[:, 0, 0]
@@ -555,33 +566,43 @@ def _mesh_panel(
     """
     nb = boundary.shape[0]
     poly = _Polygon(boundary)
+    half_seg = 0.5 * math.sqrt(float(poly.ab2.max()))
     cand = _hex_lattice(boundary.min(axis=0), boundary.max(axis=0), h)
     keep = poly.inside(cand)
     keep[keep] = poly.distance(cand[keep])[0] > 0.5 * h
     inner = cand[keep]
-    clearance = 0.3 * h
+    clearance, max_step = 0.3 * h, 0.25 * h
     for _ in range(n_iter):
         pts = np.vstack([boundary, inner])
-        tri = _delaunay_inside(pts, poly)
+        tri = _delaunay_inside(pts, poly, nb)
+        n = pts.shape[0]
         e = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
-        e = np.unique(e, axis=0)
-        vec = pts[e[:, 0]] - pts[e[:, 1]]
+        key = np.unique(e[:, 0] * n + e[:, 1])
+        e0, e1 = key // n, key % n
+        vec = pts[e0] - pts[e1]
         length = np.sqrt(np.sum(vec * vec, axis=1))
         l0 = 1.2 * math.sqrt(float(np.mean(length * length)))
-        force = np.maximum(l0 - length, 0.0) / length
-        fv = force[:, None] * vec
-        n = pts.shape[0]
+        fv = (np.maximum(l0 - length, 0.0) / length)[:, None] * vec
         ftot = np.column_stack(
             [
-                np.bincount(e[:, 0], fv[:, 0], n) - np.bincount(e[:, 1], fv[:, 0], n),
-                np.bincount(e[:, 0], fv[:, 1], n) - np.bincount(e[:, 1], fv[:, 1], n),
+                np.bincount(e0, fv[:, 0], n) - np.bincount(e1, fv[:, 0], n),
+                np.bincount(e0, fv[:, 1], n) - np.bincount(e1, fv[:, 1], n),
             ]
         )
-        moved = inner + 0.2 * ftot[nb:]
+        step = 0.2 * ftot[nb:]
+        norm = np.sqrt(np.sum(step * step, axis=1, keepdims=True))
+        step *= np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
+        moved = inner + step
         # Points that left the polygon go back; points too close to the boundary are pushed in.
-        out = ~poly.inside(moved)
-        moved[out] = inner[out]
-        dist, closest = poly.distance(moved)
+        # A point that moved at most max_step from inside and is farther than that from the
+        # boundary (lower bound: nearest boundary vertex minus half the longest segment) is inside.
+        dist, closest, vdist = poly.distance(moved, with_vertex_distance=True)
+        unsure = vdist - half_seg <= max_step
+        out = np.zeros(moved.shape[0], dtype=bool)
+        out[unsure] = ~poly.inside(moved[unsure])
+        if np.any(out):
+            moved[out] = inner[out]
+            dist[out], closest[out] = poly.distance(moved[out])
         near = dist < clearance
         if np.any(near):
             dirn = moved[near] - closest[near]
@@ -1126,7 +1147,14 @@ def read_tshirt_mesh(directory: str | Path | Any) -> TshirtMesh:
     InvalidInputError
         If a file is missing, has another format version or is inconsistent.
     """
-    d = directory if hasattr(directory, "joinpath") else Path(directory)
+    if isinstance(directory, str | PathLike):
+        d: Any = Path(directory)
+    elif hasattr(directory, "joinpath") and hasattr(directory, "is_file"):
+        d = directory
+    else:
+        raise InvalidInputError(
+            f"directory: expected a str, path or Traversable, got {type(directory).__name__}"
+        )
     files = {n: d.joinpath(n) for n in (OBJ_FILENAME, TEXTURE_FILENAME, METADATA_FILENAME)}
     missing = [n for n, p in files.items() if not p.is_file()]
     if missing:
@@ -1140,8 +1168,13 @@ def read_tshirt_mesh(directory: str | Path | Any) -> TshirtMesh:
             f"got {meta.get('format_version')!r}"
         )
     v, vt, f, ft = _parse_obj(files[OBJ_FILENAME].read_text(encoding="ascii"))
-    if f.size == 0 or np.any(ft < 0) or f.max() >= len(v) or ft.max() >= len(vt):
-        raise InvalidInputError("directory: the OBJ needs triangles with v/vt indices in range")
+    if f.size == 0 or np.any(ft < 0) or f.min() < 0 or f.max() >= len(v) or ft.max() >= len(vt):
+        raise InvalidInputError(
+            f"directory: {OBJ_FILENAME} needs triangles with v/vt indices in range, got "
+            f"{len(f)} faces over {len(v)} vertices and {len(vt)} texture coordinates"
+        )
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(vt))):
+        raise InvalidInputError(f"directory: {OBJ_FILENAME} contains NaN or infinite values")
     png = np.frombuffer(files[TEXTURE_FILENAME].read_bytes(), dtype=np.uint8)
     bgr = cv2.imdecode(png, cv2.IMREAD_COLOR)
     if bgr is None:
@@ -1154,6 +1187,21 @@ def read_tshirt_mesh(directory: str | Path | Any) -> TshirtMesh:
             f"directory: face_side has {face_side.size} entries for {len(f)} faces"
         )
     ids = np.array([m["id"] for m in markers], dtype=np.int64)
+    refs = {
+        "marker vertex": ([m["vertex"] for m in markers], len(v)),
+        "marker face": ([m["face"] for m in markers], len(f)),
+        "shoulder vertex": (meta["shoulder_vertices"], len(v)),
+        **{f"opening {k!r}": (val, len(v)) for k, val in meta["openings"].items()},
+    }
+    for what, (idx, upper) in refs.items():
+        arr = np.asarray(idx, dtype=np.int64)
+        if arr.size and (arr.min() < 0 or arr.max() >= upper):
+            raise InvalidInputError(
+                f"directory: {METADATA_FILENAME}: {what} index out of range [0, {upper}), "
+                f"got [{int(arr.min())}, {int(arr.max())}]"
+            )
+    if np.any(np.diff(ids) <= 0):
+        raise InvalidInputError(f"directory: {METADATA_FILENAME}: marker ids must be ascending")
     return TshirtMesh(
         vertices=_readonly(v),
         faces=_readonly(f),
