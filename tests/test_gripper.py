@@ -135,6 +135,8 @@ def test_count_bad_inputs():
         count_points_in_boxes(pts, *one, C, H[:, :2])
     with pytest.raises(InvalidInputError, match="half_extents: expected values >= 0"):
         count_points_in_boxes(pts, *one, C, -H)
+    with pytest.raises(InvalidInputError, match="chunk_size: expected an integer >= 1, got 0"):
+        count_points_in_boxes(pts, *one, C, H, chunk_size=0)
 
 
 def test_grasp_pose_frames_and_protocol():

@@ -325,6 +325,14 @@ def _count_local(
     return out
 
 
+def _check_int(value: Any, name: str, minimum: int) -> int:
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    if value < minimum:
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
 def _check_boxes(x: ArrayLike, name: str, P: int) -> NDArray[np.float64]:
     arr = as_array(x, name)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[0] not in (1, P) or arr.shape[1] < 1:
@@ -384,7 +392,7 @@ def count_points_in_boxes(
         )
     if np.any(H < 0):
         raise InvalidInputError("half_extents: expected values >= 0")
-    chunk = int(check_positive(chunk_size, "chunk_size"))
+    chunk = _check_int(chunk_size, "chunk_size", 1)
     B = C.shape[1]
     if P == 0:
         return np.zeros((0, B), dtype=np.int64)

@@ -15,8 +15,9 @@ Implementation choices (extensions / details the paper leaves open):
   the TCP is ``c + a * finger_length / 2``. Random targets ``c`` are drawn uniformly in a ball of
   ``search_radius`` around the closest cloud point, ``a`` uniformly on the sphere; the nearest node
   (metric ``|Δc| / step_size + angle(Δa) / angle_step``) is extended towards the target by at most
-  one step; a new node joins the tree when it is collision-free. The trees grow in batches of
-  ``batch_size`` nodes per iteration.
+  one step; a new node joins the tree when it is collision-free (the roots join in any case), so
+  the trees spread through the free poses around the point. The trees grow in batches of
+  ``batch_size`` nodes per iteration (not one Python iteration per node).
 * Roots: ``c`` = the closest cloud point; ``a = -normal`` (normal tree), or ``a`` = the in-plane
   direction from the point towards its neighbourhood's centroid (border tree: approach from the
   free side, orthogonal to the normal). Since estimated normals are sign-ambiguous, the normal
@@ -43,7 +44,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -59,7 +59,14 @@ from clothfold._validation import (
 )
 from clothfold.errors import InvalidInputError
 
-from .gripper import BOX_NAMES, GraspPose, GripperModel, _count_local, _local_coordinates
+from .gripper import (
+    BOX_NAMES,
+    GraspPose,
+    GripperModel,
+    _check_int,
+    _count_local,
+    _local_coordinates,
+)
 
 __all__ = ["GraspSearch", "sample_grasp_poses"]
 
@@ -465,11 +472,3 @@ def sample_grasp_poses(
         tree_sizes=tree_sizes,
         time_s=time.perf_counter() - t_start,
     )
-
-
-def _check_int(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
