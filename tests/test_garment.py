@@ -519,3 +519,49 @@ def test_packaged_data_found_in_a_wheel_layout(tmp_path):
     path, n = out.stdout.split()
     assert Path(path) == pkg / "data" / "tshirt_mesh"
     assert int(n) == load_tshirt_mesh().n_vertices
+
+
+@pytest.mark.sim
+def test_mujoco_flexcomp_loads_the_packaged_files_and_markers_are_detectable():
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    mujoco = pytest.importorskip("mujoco")
+    mesh, d = load_tshirt_mesh(), tshirt_mesh_path()
+    xml = f"""<mujoco><compiler angle="radian"/>
+      <option timestep="0.002" integrator="discrete" solver="CG"/>
+      <visual><global offwidth="640" offheight="480"/></visual>
+      <asset><texture name="t" type="2d" file="{d / TEXTURE_FILENAME}"/>
+        <material name="m" texture="t" specular="0.1"/></asset>
+      <worldbody><light pos="0 0 3" dir="0 0 -1" directional="true"/>
+        <camera name="front" pos="0 -1 0.97" xyaxes="1 0 0 0 0 1" fovy="50"/>
+        <camera name="back" pos="0 1 0.97" xyaxes="-1 0 0 0 0 1" fovy="50"/>
+        <flexcomp name="shirt" type="mesh" file="{d / OBJ_FILENAME}" pos="0 0 0.6" dim="2"
+                  radius="0.004" mass="0.2" material="m">
+          <contact selfcollide="auto" condim="1"/>
+          <elasticity young="5e5" poisson="0.3" thickness="1e-3" elastic2d="both"/>
+        </flexcomp></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    offset = np.array([0.0, 0.0, 0.6])
+    np.testing.assert_allclose(data.flexvert_xpos, mesh.vertices + offset, atol=1e-6)
+    assert data.ncon == 0  # the panel gap keeps the flat shirt free of self-contacts
+    dic = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, mesh.marker_dictionary))
+    detector = cv2.aruco.ArucoDetector(dic, cv2.aruco.DetectorParameters())
+    with mujoco.Renderer(model, 480, 640) as renderer:
+        for side, cam in enumerate(("front", "back")):
+            renderer.update_scene(data, camera=cam)
+            gray = cv2.cvtColor(renderer.render(), cv2.COLOR_RGB2GRAY)
+            corners, ids, _ = detector.detectMarkers(gray)
+            expected = mesh.marker_ids[mesh.marker_sides == side]
+            assert ids is not None and sorted(ids.ravel().tolist()) == expected.tolist()
+            # marker centres projected through the pinhole land on the detections
+            cid = model.camera(cam).id
+            f = 240 / np.tan(model.cam_fovy[cid] * np.pi / 360)
+            R, p = data.cam_xmat[cid].reshape(3, 3), data.cam_xpos[cid]
+            for c, mid in zip(corners, ids.ravel(), strict=True):
+                k = int(np.searchsorted(mesh.marker_ids, mid))
+                q = (mesh.marker_positions[k] + offset - p) @ R
+                uv = [319.5 + f * q[0] / -q[2], 239.5 - f * q[1] / -q[2]]
+                assert np.linalg.norm(c.reshape(4, 2).mean(axis=0) - uv) < 1.5

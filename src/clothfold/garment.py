@@ -20,6 +20,11 @@ front ids from 0 and back ids from 50. The texture atlas holds the front panel i
 and the back panel, mirrored in x so that its markers read correctly from behind, in
 ``u ∈ [0.5, 1]``; image row 0 is ``v = 1`` (pixel ``y = (1 − v) · H``).
 
+The packaged default (size M, edge length 0.043 m) has 525 vertices and 1004 triangles (minimum
+quality 0.78), 50 front and 50 back markers of 5.25 cm and a 1452 × 622 px texture (8 px/cm).
+MuJoCo 4.0.1 loads its OBJ with ``flexcomp type="mesh"`` keeping the vertex order, and a 640 × 480
+camera 1 m in front of (behind) the flat shirt detects all 50 front (back) markers.
+
 Regenerate the packaged default (``data/tshirt_mesh/``) with::
 
     python -m clothfold.garment --out data/tshirt_mesh [--size M] [--edge-length 0.043]
@@ -34,7 +39,7 @@ import functools
 import importlib.resources
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
 from typing import Any
@@ -104,10 +109,10 @@ DEFAULT_EDGE_LENGTH = 0.043
 simulator affords (~0.24x real time at 400 vertices, ~0.12x at 800; ``notes/mujoco-flex.md`` §1)."""
 
 MIN_EDGE_LENGTH = 0.01
-"""Smallest accepted ``edge_length`` [m] (about 9,000 vertices for size M)."""
+"""Smallest accepted ``edge_length`` [m] (about 9,700 vertices for size M)."""
 
 MAX_EDGE_LENGTH = 0.08
-"""Largest accepted ``edge_length`` [m] (about 150 vertices for size M)."""
+"""Largest accepted ``edge_length`` [m] (about 160 vertices for size M)."""
 
 PANEL_GAP = 0.016
 """Distance between the flat front and back panels [m]: front at ``y = -0.008``, back at
@@ -304,6 +309,16 @@ class TshirtMesh:
     """Target edge length the mesh was built with [m]."""
     panel_gap: float
     """Distance between the flat front and back panels [m] (front at ``-panel_gap / 2``)."""
+    _marker_vertex_table: NDArray[np.int64] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ids = np.asarray(self.marker_ids)
+        if set(self.marker_vertices) != set(ids.tolist()) or np.any(np.diff(ids) <= 0):
+            raise InvalidInputError(
+                "marker_vertices: expected one vertex for each of the ascending marker_ids"
+            )
+        table = np.array([self.marker_vertices[int(i)] for i in ids], dtype=np.int64)
+        object.__setattr__(self, "_marker_vertex_table", _readonly(table))
 
     @property
     def n_vertices(self) -> int:
@@ -354,8 +369,7 @@ class TshirtMesh:
                 f"ids: expected printed marker ids (front {_id_ranges(known[known < 50])}, "
                 f"back {_id_ranges(known[known >= 50])}), got unknown id(s) {unknown}"
             )
-        verts = np.array([self.marker_vertices[int(i)] for i in known], dtype=np.int64)
-        return verts[pos_c]
+        return self._marker_vertex_table[pos_c]
 
     def to_trimesh(self) -> trimesh.Trimesh:
         """The geometry as a :class:`trimesh.Trimesh` (vertex order kept, no processing)."""
