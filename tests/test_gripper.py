@@ -1,3 +1,5 @@
+import pickle
+
 import numpy as np
 import pytest
 
@@ -155,6 +157,9 @@ def test_grasp_pose_frames_and_protocol():
     assert np.isnan(pose.score) and pose.with_score(1.5).score == 1.5
     with pytest.raises(ValueError):
         pose.position[0] = 1.0  # read-only
+    clone = pickle.loads(pickle.dumps(moved))  # poses travel to worker processes
+    np.testing.assert_array_equal(clone.as_matrix(), moved.as_matrix())
+    assert clone.counts == {"space": 12}
 
 
 def test_grasp_pose_bad_inputs():

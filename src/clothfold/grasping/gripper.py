@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -220,9 +219,11 @@ class GraspPose:
         object.__setattr__(self, "position", _readonly(as_vector(self.position, "position")))
         object.__setattr__(self, "rotation", _readonly(as_rotation(self.rotation, "rotation")))
         object.__setattr__(self, "opening", check_nonnegative(self.opening, "opening"))
-        object.__setattr__(
-            self, "counts", MappingProxyType({str(k): int(v) for k, v in self.counts.items()})
-        )
+        if not isinstance(self.counts, Mapping):
+            raise InvalidInputError(
+                f"counts: expected a mapping of box name to int, got {type(self.counts).__name__}"
+            )
+        object.__setattr__(self, "counts", {str(k): int(v) for k, v in self.counts.items()})
         object.__setattr__(self, "score", float(self.score))
         object.__setattr__(self, "heuristic", float(self.heuristic))
 
