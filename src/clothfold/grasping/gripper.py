@@ -64,13 +64,15 @@ class GripperModel:
     The defaults describe a PR2-like parallel-jaw gripper. They are the project-wide defaults that
     the MuJoCo gripper (:mod:`clothfold.sim`) is built from, so change them only together:
 
-    * ``max_opening`` 0.09 m — the PR2 gripper opens to about 90 mm (agile_grasp uses the same
-      ``HAND_OUTER_DIAMETER`` = 0.09 m for the outer hand width; PR2 data sheet: 90 mm).
-    * ``finger_length`` 0.045 m, ``finger_thickness`` 0.01 m, ``finger_height`` 0.02 m — of the
-      order of GPG/GPD's ``hand_depth`` 0.06, ``finger_width`` 0.01, ``hand_height`` 0.02
-      (``notes/algorithms.md`` §2.1); the length is shortened to the PR2 pad length.
-    * ``palm_depth`` 0.04 m, ``palm_height`` 0.04 m — a coarse box for the PR2 gripper palm
-      (project choice, no published number).
+    * ``max_opening`` 0.09 m — the project's PR2-like opening (the PR2 gripper opens to roughly
+      this; not checked against a data sheet here). For comparison agile_grasp's
+      ``HAND_OUTER_DIAMETER`` is 0.09 m (outer width) and GPD's ``max_aperture`` 0.085 m
+      (``notes/algorithms.md`` §2.1).
+    * ``finger_length`` 0.045 m, ``finger_thickness`` 0.01 m, ``finger_height`` 0.02 m — project
+      defaults of the order of GPG/GPD's ``hand_depth`` 0.06, ``finger_width`` 0.01 and
+      ``hand_height`` 0.02 (same note); the length is shorter, as a PR2 fingertip pad.
+    * ``palm_depth`` 0.04 m, ``palm_height`` 0.04 m — a coarse box for the palm (project choice,
+      no published number).
     * ``palm_width`` — ``max_opening + 2 * finger_thickness`` when not given, so the palm covers
       both fingers at full opening.
 
