@@ -327,6 +327,8 @@ def test_marker_ids_and_sides(mesh):
     assert np.all(back < 100)  # DICT_4X4_100
     assert mesh.marker_dictionary == MARKER_DICTIONARY == "DICT_4X4_100"
     assert 0.05 <= mesh.marker_size <= 0.06
+    # dense grid: quiet zones (one cell each side) 1 cm apart
+    assert abs(mesh.marker_pitch - (mesh.marker_size * 8 / 6 + 0.01)) < 1e-9
     assert set(mesh.marker_vertices) == set(ids.tolist())
 
 

@@ -336,6 +336,20 @@ class TshirtMesh:
         return self.face_side[self.marker_faces]
 
     @property
+    def marker_pitch(self) -> float:
+        """Centre-to-centre spacing of the printed marker grid [m].
+
+        The median nearest-neighbour distance between marker centres of the same side, in the flat
+        x–z plane (Sec. VI-A filters fold lines by gaps at this spacing).
+        """
+        nn = []
+        for side in (0, 1):
+            xz = self.marker_positions[self.marker_sides == side][:, [0, 2]]
+            if len(xz) > 1:
+                nn.append(cKDTree(xz).query(xz, k=2)[0][:, 1])
+        return float(np.median(np.concatenate(nn))) if nn else float("nan")
+
+    @property
     def marker_vertex_ids(self) -> NDArray[np.int64]:
         """(K,) mesh vertex of each marker, in the order of :attr:`marker_ids`."""
         return self.marker_vertex_array(self.marker_ids)
