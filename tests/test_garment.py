@@ -206,6 +206,11 @@ def test_read_rejects_missing_files_and_other_versions(tmp_path):
         read_tshirt_mesh(tmp_path)
     with pytest.raises(InvalidInputError, match="mesh: expected a TshirtMesh"):
         write_tshirt_mesh("not a mesh", tmp_path)  # type: ignore[arg-type]
+    with pytest.raises(InvalidInputError, match="directory: expected a str or path, got int"):
+        write_tshirt_mesh(load_tshirt_mesh(), 3)  # type: ignore[arg-type]
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InvalidInputError, match="directory: expected a directory"):
+        write_tshirt_mesh(load_tshirt_mesh(), tmp_path / "file")
 
 
 # ---------------------------------------------------------------- geometry and topology
@@ -289,6 +294,21 @@ def test_triangle_quality_known_values():
         triangle_quality([[0, 0], [1, 0], [np.nan, 1]], [[0, 1, 2]])
     with pytest.raises(InvalidInputError, match="faces: expected at least 1"):
         triangle_quality(V, np.zeros((0, 3), dtype=int))
+    with pytest.raises(InvalidInputError, match=r"vertices: expected shape \(N, 3\) or \(N, 2\)"):
+        triangle_quality(np.zeros((4, 4)), [[0, 1, 2]])
+    with pytest.raises(InvalidInputError, match="vertices: expected a real-valued array"):
+        triangle_quality([["a", "b"]] * 3, [[0, 1, 2]])
+    # coincident corners: quality 0, no division warning
+    assert triangle_quality(np.zeros((3, 3)), [[0, 1, 2]])[0] == 0.0
+    # invariant under rotation, translation and uniform scaling
+    rng = np.random.default_rng(0)
+    P = rng.normal(size=(30, 3))
+    T = rng.integers(0, 30, size=(40, 3))
+    T = T[(T[:, 0] != T[:, 1]) & (T[:, 1] != T[:, 2]) & (T[:, 0] != T[:, 2])]
+    R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    np.testing.assert_allclose(
+        triangle_quality(3.0 * P @ R.T + 1.0, T), triangle_quality(P, T), atol=1e-10
+    )
 
 
 # ---------------------------------------------------------------- landmarks

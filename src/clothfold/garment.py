@@ -416,9 +416,14 @@ def triangle_quality(vertices: ArrayLike, faces: ArrayLike) -> NDArray[np.float6
     Returns
     -------
     (F,) float64
-        1 for an equilateral triangle, 0 for a degenerate one.
+        1 for an equilateral triangle, 0 for a degenerate one (also for coincident corners).
+
+    Raises
+    ------
+    InvalidInputError
+        On a wrong shape, NaN or infinite positions, no faces, or out-of-range indices.
     """
-    v = np.asarray(vertices, dtype=np.float64)
+    v = as_array(vertices, "vertices")
     if v.ndim != 2 or v.shape[1] not in (2, 3):
         raise InvalidInputError(f"vertices: expected shape (N, 3) or (N, 2), got {v.shape}")
     v = as_points(v, "vertices", dim=v.shape[1])
@@ -433,7 +438,7 @@ def triangle_quality(vertices: ArrayLike, faces: ArrayLike) -> NDArray[np.float6
     p = v[f]
     e = p[:, [1, 2, 0]] - p
     area2 = np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)  # 2A
-    return 2.0 * math.sqrt(3.0) * area2 / np.sum(e * e, axis=(1, 2))
+    return 2.0 * math.sqrt(3.0) * area2 / np.maximum(np.sum(e * e, axis=(1, 2)), 1e-300)
 
 
 class _Polygon:
@@ -1061,9 +1066,18 @@ def write_tshirt_mesh(mesh: TshirtMesh, directory: str | Path) -> Path:
     -------
     Path
         The directory.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``mesh`` is not a :class:`TshirtMesh` or ``directory`` is not a path to a directory.
     """
     if not isinstance(mesh, TshirtMesh):
         raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(mesh).__name__}")
+    if not isinstance(directory, str | PathLike):
+        raise InvalidInputError(
+            f"directory: expected a str or path, got {type(directory).__name__}"
+        )
     out = Path(directory)
     if out.exists() and not out.is_dir():
         raise InvalidInputError(f"directory: expected a directory, got the file {str(out)!r}")
