@@ -132,7 +132,7 @@ def main(argv=None):
         "box_counts": {
             "poses": P,
             "boxes": 4,
-            "crop_points_approx": crop,
+            "points_within_reach_of_any_pose": crop,
             "seconds_median": round(t_counts, 4),
             "poses_per_second": round(P / t_counts),
             "target_poses_per_second": 5000,

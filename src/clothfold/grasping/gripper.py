@@ -275,6 +275,17 @@ class GraspPose:
         return dataclasses.replace(self, score=float(score))
 
 
+def _spatial_order(positions: NDArray[np.float64], cell: float) -> NDArray[np.int64]:
+    """Order of ``positions`` along a Morton (Z-order) curve over cells of size ``cell``."""
+    q = np.floor((positions - positions.min(axis=0)) / cell).astype(np.int64)
+    q = np.clip(q, 0, 1023)
+    code = np.zeros(positions.shape[0], dtype=np.int64)
+    for b in range(10):
+        for k in range(3):
+            code |= ((q[:, k] >> b) & 1) << (3 * b + k)
+    return np.argsort(code, kind="stable")
+
+
 def _chunk_local_coordinates(
     points: NDArray[np.float64],
     tree: cKDTree,
@@ -282,21 +293,23 @@ def _chunk_local_coordinates(
     rotations: NDArray[np.float64],
     radius: float,
     chunk_size: int,
-) -> Iterator[tuple[slice, NDArray[np.int64], NDArray[np.float64]]]:
-    """Yield ``(pose slice, crop indices (M,), local (Pc, 3, M))`` chunk by chunk.
+) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]]:
+    """Yield ``(pose indices (Pc,), crop indices (M,), local (Pc, 3, M))`` chunk by chunk.
 
-    ``local[p, k, m]`` is coordinate ``k`` of crop point ``m`` in the frame of pose ``p``. The crop
-    is one ball query around the chunk's mean position holding every box of every pose.
+    ``local[p, k, m]`` is coordinate ``k`` of crop point ``m`` in the frame of pose ``sel[p]``.
+    Poses are grouped along a space-filling curve so that each chunk is compact; its crop is one
+    ball query around the chunk's mean position holding every box of every pose in it.
     """
     P = positions.shape[0]
+    order = _spatial_order(positions, max(radius / 4, 1e-6)) if P > chunk_size else np.arange(P)
     for start in range(0, P, chunk_size):
-        sl = slice(start, min(start + chunk_size, P))
-        pos = positions[sl]
+        sel = order[start : start + chunk_size]
+        pos = positions[sel]
         centre = pos.mean(axis=0)
         r = float(np.linalg.norm(pos - centre, axis=1).max()) + radius
         idx = np.asarray(tree.query_ball_point(centre, r), dtype=np.int64)
         idx.sort()
-        yield sl, idx, _local_coordinates(points[idx], pos, rotations[sl])
+        yield sel, idx, _local_coordinates(points[idx], pos, rotations[sel])
 
 
 def _local_coordinates(
