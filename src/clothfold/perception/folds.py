@@ -375,16 +375,19 @@ def detect_fold_lines(
     rv, ru = np.nonzero(ridge)
     rpts = np.column_stack([ru, rv]).astype(np.float64)
     rw = response[rv, ru].astype(np.float64)
+    rn = np.column_stack([np.cos(normal_angle[rv, ru]), np.sin(normal_angle[rv, ru])])
 
     candidates = []
     seg_len = np.linalg.norm(seg[:, 2:] - seg[:, :2], axis=1)
     for members in _cluster_segments(seg, ang_tol, dist_tol):
         if seg_len[members].sum() < 0.5 * min_len:
             continue  # cannot reach min_length: skip the refit (speed)
-        cand = _refine(seg[members], rpts, rw, dist_tol, suppressed | ~valid, max_gap)
+        cand = _refine(seg[members], rpts, rw, rn, dist_tol, suppressed | ~valid, max_gap)
         candidates.extend(cand)
     # second pass: refitted lines of different clusters may coincide
-    lines = _merge_refined(candidates, rpts, rw, ang_tol, dist_tol, suppressed | ~valid, max_gap)
+    lines = _merge_refined(
+        candidates, rpts, rw, rn, ang_tol, dist_tol, suppressed | ~valid, max_gap
+    )
     out = []
     for ln in lines:
         if ln.support < min_len:
@@ -408,6 +411,7 @@ def _refine(
     segs: NDArray[np.float64],
     rpts: NDArray[np.float64],
     rw: NDArray[np.float64],
+    rn: NDArray[np.float64],
     dist_tol: float,
     unknown: NDArray[np.bool_],
     max_gap: float,
@@ -416,7 +420,11 @@ def _refine(
     ends = segs.reshape(-1, 2)
     lengths = np.repeat(np.linalg.norm(segs[:, 2:] - segs[:, :2], axis=1), 2)
     c, d = _fit_line(ends, lengths + 1e-9)
-    return _support_lines(c, d, ends, rpts, rw, dist_tol, unknown, max_gap)
+    return _support_lines(c, d, ends, rpts, rw, rn, dist_tol, unknown, max_gap)
+
+
+_COS_ORIENTATION = float(np.cos(np.deg2rad(10.0)))
+"""Ridge pixels support a line when their normal is within 10° of the line's normal."""
 
 
 def _support_lines(
@@ -425,6 +433,7 @@ def _support_lines(
     ends: NDArray[np.float64],
     rpts: NDArray[np.float64],
     rw: NDArray[np.float64],
+    rn: NDArray[np.float64],
     dist_tol: float,
     unknown: NDArray[np.bool_],
     max_gap: float,
@@ -437,7 +446,9 @@ def _support_lines(
     lo, hi = t_ends.min() - 2 * dist_tol, t_ends.max() + 2 * dist_tol
     rel = rpts - c
     t = rel @ d
-    cand = np.flatnonzero((np.abs(rel @ n) <= 3 * dist_tol) & (t >= lo) & (t <= hi))
+    # ridge pixels near the line whose own orientation agrees (not a crossing line)
+    aligned = np.abs(rn @ n) >= _COS_ORIENTATION
+    cand = np.flatnonzero(aligned & (np.abs(rel @ n) <= 3 * dist_tol) & (t >= lo) & (t <= hi))
     if len(cand) < 3:
         return out
     rpts, rw = rpts[cand], rw[cand]
@@ -509,6 +520,7 @@ def _merge_refined(
     lines: list[_Line],
     rpts: NDArray[np.float64],
     rw: NDArray[np.float64],
+    rn: NDArray[np.float64],
     ang_tol: float,
     dist_tol: float,
     unknown: NDArray[np.bool_],
@@ -525,22 +537,22 @@ def _merge_refined(
         ends = seg[members].reshape(-1, 2)
         lengths = np.repeat(np.linalg.norm(seg[members, 2:] - seg[members, :2], axis=1), 2)
         c, d = _fit_line(ends, lengths + 1e-9)
-        out.extend(_support_lines(c, d, ends, rpts, rw, dist_tol, unknown, max_gap))
+        out.extend(_support_lines(c, d, ends, rpts, rw, rn, dist_tol, unknown, max_gap))
     return out
 
 
 def _periodic_gaps(line: _Line, spacing: float, tol: float) -> bool:
     """The paper's marker filter: the line's gaps recur at roughly the marker spacing.
 
-    The covered runs of the line are cleaned first: runs shorter than 0.15 ``spacing`` are
-    dropped and gaps shorter than 0.25 ``spacing`` bridged (holes inside one marker). The line
+    The covered runs of the line are cleaned first: gaps shorter than 0.25 ``spacing`` are
+    bridged (holes inside one marker) and runs shorter than 3 px dropped (noise). The line
     is the marker pattern when it is left with >= 2 pieces, every piece is shorter than
     0.6 ``spacing`` (a marker, not a fold), and at least 60 % of the distances between
     consecutive piece centres are within ``tol * spacing`` of a multiple of ``spacing`` (a
     marker may be missing).
     """
-    runs = line.runs[(line.runs[:, 1] - line.runs[:, 0]) >= max(3.0, 0.15 * spacing)]
-    runs = _bridge(runs, 0.25 * spacing)
+    runs = _bridge(line.runs, 0.25 * spacing)
+    runs = runs[(runs[:, 1] - runs[:, 0]) >= 3.0]
     if len(runs) < 2:
         return False
     pieces = runs[:, 1] - runs[:, 0]

@@ -193,19 +193,23 @@ def synthetic_cloth_image(
         canvas = np.full((big, big), 255.0, np.float32)
         o = (big - marker_side) // 2
         canvas[o : o + marker_side, o : o + marker_side] = patch
-        # map canvas -> image: rotate about the canvas centre, translate to c
-        cc = np.array([o + half - 0.5, o + half - 0.5])
-        A = np.hstack([Rm, (c - Rm @ cc)[:, None]])
-        # premultiplied compositing: warp the patch and its coverage with a zero border
-        warped = cv2.warpAffine(canvas, A, (w, h), flags=cv2.INTER_LINEAR, borderValue=0)
-        alpha = cv2.warpAffine(
-            np.ones_like(canvas), A, (w, h), flags=cv2.INTER_LINEAR, borderValue=0
-        )
-        cover = alpha > 0
-        img[cover] = (
-            warped[cover, None] * (shade[cover, None] * 0.98)
-            + (1.0 - alpha[cover, None]) * img[cover]
-        )
+        cc = np.array([o + half - 0.5, o + half - 0.5])  # marker centre in the canvas
+        # map canvas -> image: rotate about the canvas centre, translate to c; warp only into
+        # the region of interest around the marker (premultiplied compositing, zero border)
+        r = int(np.ceil(big * 0.75)) + 2
+        x0, y0 = int(np.floor(c[0])) - r, int(np.floor(c[1])) - r
+        xa, ya = max(x0, 0), max(y0, 0)
+        xb, yb = min(x0 + 2 * r + 1, w), min(y0 + 2 * r + 1, h)
+        if xb <= xa or yb <= ya:
+            corners[k] = c + (corner_offsets @ Rm.T)
+            continue
+        A = np.hstack([Rm, (c - Rm @ cc - [xa, ya])[:, None]])
+        size = (xb - xa, yb - ya)
+        warped = cv2.warpAffine(canvas, A, size, flags=cv2.INTER_LINEAR, borderValue=0)
+        alpha = cv2.warpAffine(np.ones_like(canvas), A, size, flags=cv2.INTER_LINEAR, borderValue=0)
+        roi = img[ya:yb, xa:xb]
+        sh = shade[ya:yb, xa:xb, None]
+        roi[:] = warped[..., None] * (sh * 0.98) + (1.0 - alpha[..., None]) * roi
         corners[k] = c + (corner_offsets @ Rm.T)
 
     # shadow lines: multiplicative Gaussian darkening + a soft one-sided penumbra
