@@ -108,3 +108,40 @@ def test_summary_of_nothing():
     s = summarise_episodes([])
     assert s["episodes"] == 0 and s["success_rate"] is None
     assert math.isclose(s["success_wilson95"][1], 1.0)
+
+
+def _grid(w, h, n=20, z=0.75, angle=0.0, shift=(0.0, 0.0)):
+    xs, ys = np.meshgrid(np.linspace(-w / 2, w / 2, n), np.linspace(-h / 2, h / 2, n))
+    P = np.c_[xs.ravel(), ys.ravel()]
+    c, s = np.cos(angle), np.sin(angle)
+    P = P @ np.array([[c, s], [-s, c]]) + shift
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, cc, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]
+    F = np.r_[np.c_[a.ravel(), b.ravel(), d.ravel()], np.c_[a.ravel(), d.ravel(), cc.ravel()]]
+    return np.c_[P, np.full(len(P), z)], F
+
+
+def test_fold_quality_known_answers():
+    from clothfold.experiments import fold_quality
+
+    V, F = _grid(0.5, 0.37)
+    q = fold_quality(V, F, table_height=0.75, outline_size=(0.5, 0.37))
+    assert q["iou"] > 0.95 and q["coverage"] > 0.97
+    assert q["area"] == pytest.approx(0.5 * 0.37, rel=0.05)
+    # where and how it lies does not matter
+    V2, _ = _grid(0.5, 0.37, angle=0.7, shift=(0.3, -0.2))
+    q2 = fold_quality(V2, F, table_height=0.75, outline_size=(0.5, 0.37))
+    assert q2["iou"] == pytest.approx(q["iou"], abs=0.03)
+    # half the outline covered: coverage and IoU about 0.5
+    V3, _ = _grid(0.25, 0.37)
+    q3 = fold_quality(V3, F, table_height=0.75, outline_size=(0.5, 0.37))
+    assert q3["coverage"] == pytest.approx(0.5, abs=0.05) and q3["iou"] == pytest.approx(
+        0.5, abs=0.05
+    )
+    # cloth in the air is not on the table
+    V4, _ = _grid(0.5, 0.37, z=1.2)
+    assert fold_quality(V4, F, table_height=0.75, outline_size=(0.5, 0.37))["iou"] == 0.0
+    with pytest.raises(InvalidInputError, match="outline_size"):
+        fold_quality(V, F, table_height=0.75, outline_size=(0.5, -1))
+    with pytest.raises(InvalidInputError, match="faces"):
+        fold_quality(V, F + 10_000, table_height=0.75, outline_size=(0.5, 0.37))

@@ -31,6 +31,7 @@ __all__ = [
     "format_report_markdown",
     "write_report",
     "run_episodes",
+    "fold_quality",
 ]
 
 PAPER_TABLE_I: dict[str, Any] = {
@@ -79,6 +80,83 @@ def wilson_interval(successes: int, n: int, *, confidence: float = 0.95) -> tupl
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def fold_quality(
+    vertices: NDArray[np.floating],
+    faces: NDArray[np.integer],
+    *,
+    table_height: float,
+    outline_size: tuple[float, float],
+    max_height: float = 0.06,
+    resolution: float = 0.004,
+) -> dict[str, float]:
+    """Coverage and IoU of the cloth on the table against an ideal folded outline.
+
+    The triangles lying on the table (every vertex within ``max_height`` above its top) are drawn
+    into a top-view mask; the ideal outline, a ``outline_size`` rectangle, is placed at the mask's
+    centroid along its principal axes (both ways round; the better is kept), so the score does
+    not depend on where or how the shirt was laid down, only on its shape. Field metrics after
+    SoftGym / Cloth Funnels (coverage, mask IoU); the paper judged its folds by eye.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like of float
+        Cloth vertices, world frame (z up) [m].
+    faces : (F, 3) array_like of int
+    table_height : float
+        z of the table top [m].
+    outline_size : (2,) float
+        Width and length of the ideal folded shirt [m].
+    max_height : float
+        Cloth higher than this above the table is not on it [m].
+    resolution : float
+        Pixel size of the masks [m].
+
+    Returns
+    -------
+    dict
+        ``iou``, ``coverage`` (share of the ideal outline covered), ``area`` (cloth area on the
+        table, top view) [m²] and ``on_table`` (share of vertices on the table).
+    """
+    import cv2
+
+    from ._validation import as_array, as_indices, as_points, check_positive
+
+    V = as_points(vertices, "vertices")
+    F = as_array(faces, "faces", (None, 3), dtype=np.int64)
+    as_indices(F.ravel(), "faces", len(V))
+    w, h = (check_positive(x, "outline_size") for x in outline_size)
+    res = check_positive(resolution, "resolution")
+    on = (V[:, 2] >= table_height - 0.02) & (V[:, 2] <= table_height + max_height)
+    tri = F[on[F].all(axis=1)]
+    empty = {"iou": 0.0, "coverage": 0.0, "area": 0.0, "on_table": float(on.mean())}
+    if len(tri) == 0:
+        return empty
+    xy = V[:, :2]
+    lo = xy[on].min(axis=0) - max(w, h)
+    size = np.ceil((xy[on].max(axis=0) + max(w, h) - lo) / res).astype(int) + 1
+    mask = np.zeros((size[1], size[0]), np.uint8)
+    pix = np.round((xy - lo) / res).astype(np.int32)
+    cv2.fillPoly(mask, list(pix[tri]), 1)
+    area = float(mask.sum()) * res * res
+    ys, xs = np.nonzero(mask)
+    pts = np.c_[xs, ys].astype(float)
+    c = pts.mean(axis=0)
+    evals, evecs = np.linalg.eigh(np.cov((pts - c).T) if len(pts) > 2 else np.eye(2))
+    major = evecs[:, int(np.argmax(evals))]
+    best = (0.0, 0.0)
+    for along, across in ((w, h), (h, w)):
+        u = major * along / 2 / res
+        v = np.array([-major[1], major[0]]) * across / 2 / res
+        quad = np.array([c - u - v, c + u - v, c + u + v, c - u + v])
+        ideal = np.zeros_like(mask)
+        cv2.fillPoly(ideal, [np.round(quad).astype(np.int32)], 1)
+        inter = float(np.logical_and(mask, ideal).sum())
+        union = float(np.logical_or(mask, ideal).sum())
+        cand = (inter / union, inter / max(float(ideal.sum()), 1.0))
+        best = max(best, cand)
+    return {"iou": best[0], "coverage": best[1], "area": area, "on_table": float(on.mean())}
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | None]:
