@@ -1,0 +1,105 @@
+"""The ``clothfold`` command.
+
+Sub-commands::
+
+    clothfold fold --episodes N --seed S --jobs J --out DIR  # the experiment (Sec. VII-B)
+    clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
+    clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
+
+Each prints a JSON summary on standard output; progress goes to standard error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+def _fold(args: argparse.Namespace) -> int:
+    from .experiments import format_report_markdown, run_episodes, summarise_episodes, write_report
+    from .geodesic import mesh_geodesics
+    from .grasping import GraspScorer
+    from .procedure import ProcedureConfig
+    from .sim import SimConfig
+    from .sim.episode import run_episode
+    from .sim.scene import resolve_mesh
+
+    sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
+    config = ProcedureConfig(max_grasps=args.max_grasps, n_views=args.views)
+    scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else None
+    episode = functools.partial(run_episode, sim_config=sim_config, config=config, scorer=scorer)
+    seeds = list(range(args.seed, args.seed + args.episodes))
+    records = run_episodes(episode, seeds, jobs=args.jobs, progress=not args.quiet)
+    geodesics = mesh_geodesics(resolve_mesh(sim_config))
+    summary = summarise_episodes(records, geodesics=geodesics)
+    paths = write_report(summary, records, args.out)
+    if not args.quiet:
+        print(format_report_markdown(summary), file=sys.stderr)
+    print(json.dumps({"report": {k: str(v) for k, v in paths.items()}, "summary": summary}))
+    return 0 if records else 1
+
+
+def _train_scorer(args: argparse.Namespace) -> int:
+    from .grasping import evaluate_scorer, load_training_csv, plot_roc
+
+    data = load_training_csv(args.csv)
+    report = evaluate_scorer(data.X, data.y, n_splits=args.folds, rng=args.seed)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_roc(report, path=out / "roc.png")
+    summary = {**report.summary(), "csv": str(args.csv)}
+    (out / "scorer_report.json").write_text(json.dumps(summary, indent=1, default=float))
+    print(json.dumps(summary, default=float))
+    return 0
+
+
+def _build_mesh(args: argparse.Namespace) -> int:
+    from .garment import _main
+
+    argv = ["--out", args.out, "--size", args.size]
+    if args.edge_length:
+        argv += ["--edge-length", str(args.edge_length)]
+    return _main(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``clothfold`` command."""
+    parser = argparse.ArgumentParser(prog="clothfold", description=__doc__.split("\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("fold", help="run folding episodes in the simulator, write the report")
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0, help="first seed; episode i uses seed + i")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--out", default="runs/fold", help="report directory")
+    p.add_argument("--views", type=int, default=8, help="views per 360° scan")
+    p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
+    p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
+    p.add_argument("--scorer-csv", default=None, help="grasp training CSV for the SVM scorer")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_fold)
+
+    p = sub.add_parser("train-scorer", help="the paper's SVM protocol on a grasp CSV")
+    p.add_argument("--csv", required=True)
+    p.add_argument("--out", default="runs/scorer")
+    p.add_argument("--folds", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_train_scorer)
+
+    p = sub.add_parser("build-mesh", help="regenerate the T-shirt mesh, texture and metadata")
+    p.add_argument("--out", required=True)
+    p.add_argument("--size", default="M")
+    p.add_argument("--edge-length", type=float, default=None)
+    p.set_defaults(func=_build_mesh)
+
+    args = parser.parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
