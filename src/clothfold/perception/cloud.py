@@ -419,7 +419,13 @@ def voxel_downsample(
             np.zeros(0, np.int64),
         )
     keys = np.floor(P / h).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    keys -= keys.min(axis=0)
+    ext = keys.max(axis=0) + 1
+    if float(ext[0]) * float(ext[1]) * float(ext[2]) < 2.0**62:  # one int64 key per voxel (fast)
+        flat = (keys[:, 0] * ext[1] + keys[:, 1]) * ext[2] + keys[:, 2]
+        _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    else:
+        _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.reshape(-1)
     m = len(counts)
 

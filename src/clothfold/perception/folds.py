@@ -382,6 +382,13 @@ def detect_fold_lines(
     for members in _cluster_segments(seg, ang_tol, dist_tol):
         if seg_len[members].sum() < 0.5 * min_len:
             continue  # cannot reach min_length: skip the refit (speed)
+        if spacing is not None and marker_corners is None:
+            # speed: the Hough pieces alone already show the marker gap pattern (sparse, short,
+            # periodic); the refined line is checked again below
+            pieces = _pieces_as_line(seg[members])
+            span = pieces.runs[-1, 1] - pieces.runs[0, 0]
+            if pieces.support < 0.5 * span and _periodic_gaps(pieces, spacing, period_tol):
+                continue
         cand = _refine(seg[members], rpts, rw, rn, dist_tol, suppressed | ~valid, max_gap)
         candidates.extend(cand)
     # second pass: refitted lines of different clusters may coincide
@@ -502,6 +509,20 @@ def _support_lines(
         p1 = c + (t0 + b_i) * d
         out.append(_Line(p0, p1, float(ww[sel].sum()), float(occ[a_i:b_i].sum()), runs))
     return out
+
+
+def _pieces_as_line(segs: NDArray[np.float64]) -> _Line:
+    """The Hough pieces of one cluster as a line with covered runs (for the gap filter)."""
+    ends = segs.reshape(-1, 2)
+    lengths = np.repeat(np.linalg.norm(segs[:, 2:] - segs[:, :2], axis=1), 2)
+    c, d = _fit_line(ends, lengths + 1e-9)
+    t = ((ends - c) @ d).reshape(-1, 2)
+    iv = np.sort(t, axis=1)
+    iv = iv[np.argsort(iv[:, 0])]
+    t0 = iv[0, 0]
+    runs = _bridge(iv - t0, 0.0)
+    cover = float((runs[:, 1] - runs[:, 0]).sum())
+    return _Line(c + t0 * d, c + iv[:, 1].max() * d, 0.0, cover, runs)
 
 
 def _bridge(runs: NDArray[np.float64], gap: float) -> NDArray[np.float64]:
@@ -777,7 +798,8 @@ def lift_fold_lines(
     for ln in lines2d:
         p0 = as_array(ln.p0, "lines2d.p0", (2,))
         p1 = as_array(ln.p1, "lines2d.p1", (2,))
-        sel = np.flatnonzero(front)
+        lo, hi = np.minimum(p0, p1) - bw, np.maximum(p0, p1) + bw
+        sel = np.flatnonzero(front & np.all((uv >= lo) & (uv <= hi), axis=1))
         sel = sel[_segment_distance(uv[sel], p0, p1) <= bw]
         if visible_only and len(sel):
             cell = np.floor(uv[sel] / max(int(zbuffer_cell), 1)).astype(np.int64)
