@@ -252,3 +252,19 @@ def test_point_cloud_select():
         c.select([7])
     with pytest.raises(InvalidInputError, match="view_index"):
         PointCloud(np.zeros((4, 3)), np.zeros((4, 3)), np.arange(3))
+
+
+def test_closed_form_smallest_eigenvectors_match_eigh():
+    from clothfold.perception.cloud import _smallest_eigenvectors
+
+    rng = np.random.default_rng(9)
+    A = rng.normal(size=(500, 3, 3))
+    C = A @ A.transpose(0, 2, 1)
+    C[:3] = [np.eye(3), np.diag([1.0, 1.0, 0.0]), np.zeros((3, 3))]  # degenerate cases
+    v = _smallest_eigenvectors(C)
+    w, V = np.linalg.eigh(C)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0)
+    # v is an eigenvector of the smallest eigenvalue
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", C, v), w[:, :1] * v, atol=1e-9)
+    ok = w[:, 1] - w[:, 0] > 1e-6
+    np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", v[ok], V[ok, :, 0])), 1.0, atol=1e-9)

@@ -483,6 +483,49 @@ def remove_outliers(
 # ----------------------------------------------------------------------------------------------
 
 
+def _smallest_eigenvectors(C: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Unit eigenvectors of the smallest eigenvalue of symmetric (N, 3, 3) matrices.
+
+    Closed form (trigonometric eigenvalues, then the largest cross product of two rows of
+    ``C - λ_min I``), about 5x faster than ``np.linalg.eigh``; rows where that is ill-conditioned
+    (repeated smallest eigenvalue, cross products near round-off) fall back to ``eigh``.
+    """
+    a00, a11, a22 = C[:, 0, 0], C[:, 1, 1], C[:, 2, 2]
+    a01, a02, a12 = C[:, 0, 1], C[:, 0, 2], C[:, 1, 2]
+    q = (a00 + a11 + a22) / 3.0
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    p2 = (a00 - q) ** 2 + (a11 - q) ** 2 + (a22 - q) ** 2 + 2.0 * p1
+    p = np.sqrt(p2 / 6.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b00, b11, b22 = (a00 - q) / p, (a11 - q) / p, (a22 - q) / p
+        b01, b02, b12 = a01 / p, a02 / p, a12 / p
+        det = (
+            b00 * (b11 * b22 - b12 * b12)
+            - b01 * (b01 * b22 - b12 * b02)
+            + b02 * (b01 * b12 - b11 * b02)
+        )
+        phi = np.arccos(np.clip(det / 2.0, -1.0, 1.0)) / 3.0
+    lam = q + 2.0 * p * np.cos(phi + 2.0 * np.pi / 3.0)
+    M = C.copy()
+    M[:, 0, 0] -= lam
+    M[:, 1, 1] -= lam
+    M[:, 2, 2] -= lam
+    r0, r1, r2 = M[:, 0], M[:, 1], M[:, 2]
+    cands = np.stack([np.cross(r0, r1), np.cross(r0, r2), np.cross(r1, r2)], axis=1)
+    norms = np.einsum("nij,nij->ni", cands, cands)
+    best = np.argmax(norms, axis=1)
+    rows = np.arange(len(C))
+    v = cands[rows, best]
+    vn = np.sqrt(norms[rows, best])
+    scale = np.maximum(q * q, 1e-300)  # cross products scale with the eigenvalues squared
+    bad = ~(vn > 1e-10 * scale) | ~np.isfinite(vn) | ~(p > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = v / vn[:, None]
+    if bad.any():
+        v[bad] = np.linalg.eigh(C[bad])[1][:, :, 0]
+    return v
+
+
 def estimate_normals(
     points: ArrayLike,
     *,
@@ -546,19 +589,19 @@ def estimate_normals(
     if k == 1:
         dist, idx = dist[:, None], idx[:, None]
     valid = np.isfinite(dist)
-    idx = np.where(valid, idx, 0)
-    w = valid.astype(np.float64)
-    cnt = w.sum(axis=1)
-    # relative to the query point (precision); one 1-D gather per coordinate (fast)
-    D = [(P[:, c][idx] - P[:, c, None]) * w for c in range(3)]
-    mean = np.stack([Dc.sum(axis=1) for Dc in D], axis=1) / cnt[:, None]
+    # missing neighbours point at the query point itself: they add zero to the moments below
+    idx = np.where(valid, idx, np.arange(n)[:, None])
+    cnt = valid.sum(axis=1).astype(np.float64)
+    # moments relative to the query point (precision), float32 1-D gathers (speed)
+    PT = np.ascontiguousarray(P.T, dtype=np.float32)
+    D = [PT[c][idx] - PT[c][:, None] for c in range(3)]
+    mean = np.stack([Dc.sum(axis=1, dtype=np.float64) for Dc in D], axis=1) / cnt[:, None]
     C = np.empty((n, 3, 3))
     for a_, b_ in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
-        C[:, a_, b_] = C[:, b_, a_] = np.einsum("ij,ij->i", D[a_], D[b_])
+        C[:, a_, b_] = C[:, b_, a_] = np.einsum("ij,ij->i", D[a_], D[b_], dtype=np.float64)
     C /= cnt[:, None, None]
     C -= mean[:, :, None] * mean[:, None, :]
-    _, vecs = np.linalg.eigh(C)
-    normals = vecs[:, :, 0].copy()
+    normals = _smallest_eigenvectors(C)
     if vp is not None:
         flip = np.einsum("ij,ij->i", normals, vp - P) < 0
         normals[flip] *= -1.0
