@@ -214,3 +214,13 @@ def test_markers_from_views_on_a_turning_curtain():
     assert np.linalg.norm(fused.positions - true, axis=1).max() < 0.006
     with pytest.raises(InvalidInputError, match="views: expected at least 1 view"):
         markers_from_views([])
+
+
+def test_marker_vertices_of_reports_unknown_ids():
+    from clothfold.perception import marker_vertices_of
+
+    verts, known = marker_vertices_of([2, 5, 77], {2: 10, 5: 31})
+    np.testing.assert_array_equal(verts, [10, 31, -1])
+    np.testing.assert_array_equal(known, [True, True, False])
+    with pytest.raises(InvalidInputError, match="marker_vertices: expected a mapping"):
+        marker_vertices_of([1], [3])

@@ -36,6 +36,7 @@ from clothfold.perception.markers import (
     detect_markers,
     fuse_marker_observations,
     marker_positions_3d,
+    marker_vertices_of,
     markers_from_views,
 )
 from clothfold.perception.segmentation import (
@@ -57,6 +58,7 @@ __all__ = [
     "marker_positions_3d",
     "fuse_marker_observations",
     "markers_from_views",
+    "marker_vertices_of",
     # point clouds (Sec. IV-B, VI-B)
     "PointCloud",
     "VoxelDownsample",

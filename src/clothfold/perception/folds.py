@@ -753,7 +753,9 @@ def lift_fold_lines(
     lines2d : sequence of FoldLine2D
         Lines detected in the image of ``camera``.
     points : (N, 3) array_like of float
-        Cloud points, world frame [m] (e.g. this view's depth points or a registered cloud).
+        Cloud points, world frame [m] (e.g. this view's depth points or a registered cloud). Any
+        frame works when ``camera`` is given in the same frame, e.g. a gripper-frame cloud with
+        ``inv(gripper_pose) @ camera_pose``; the 3D lines are then in that frame.
     camera : View or (intrinsics, camera_pose)
         The camera that took the image: an object with ``.intrinsics`` (3, 3) and
         ``.camera_pose`` (4, 4), or a 2-tuple of them.

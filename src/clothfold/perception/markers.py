@@ -41,6 +41,7 @@ __all__ = [
     "marker_positions_3d",
     "fuse_marker_observations",
     "markers_from_views",
+    "marker_vertices_of",
 ]
 
 DEFAULT_DICTIONARY = "DICT_4X4_100"
@@ -495,3 +496,32 @@ def markers_from_views(
         valid=np.concatenate(all_valid),
         min_count=min_count,
     )
+
+
+def marker_vertices_of(
+    ids: ArrayLike, marker_vertices: Mapping[int, int]
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Mesh vertex of each marker id (Sec. IV-A: markers identify the cloth parts).
+
+    Parameters
+    ----------
+    ids : (K,) array_like of int
+        Marker ids (e.g. :attr:`FusedMarkers.ids`).
+    marker_vertices : mapping of int to int
+        Marker id -> mesh vertex (``TshirtMesh.marker_vertices``).
+
+    Returns
+    -------
+    vertices : (K,) ndarray of int64
+        The vertex of each id (-1 where the id is not on the mesh).
+    known : (K,) ndarray of bool
+        Whether the id is on the mesh; unknown ids are reported this way, never raised.
+    """
+    ids_a = as_indices(ids, "ids")
+    if not isinstance(marker_vertices, Mapping):
+        raise InvalidInputError(
+            "marker_vertices: expected a mapping id -> vertex, "
+            f"got {type(marker_vertices).__name__}"
+        )
+    verts = np.array([int(marker_vertices.get(int(i), -1)) for i in ids_a], dtype=np.int64)
+    return verts, verts >= 0
