@@ -246,3 +246,15 @@ def test_lift_errors_and_empty_inputs(curtain_view):
         lift_fold_lines([ln], np.zeros((10, 2)), view)
     assert lift_fold_lines([], pts, view) == []
     assert lift_fold_lines([ln], np.zeros((0, 3)), view) == []  # nothing to fit: no line
+
+
+def test_max_lines_and_parameter_errors():
+    s = synthetic_cloth_image(folds=[(20, -60), (110, 40)], rng=2)
+    det = detect_markers(s.image)
+    one = detect_fold_lines(s.image, mask=s.mask, marker_corners=det.corners, max_lines=1)
+    both = detect_fold_lines(s.image, mask=s.mask, marker_corners=det.corners)
+    assert len(one) == 1 and np.allclose(one[0].p0, both[0].p0)
+    assert both[0].strength >= both[1].strength
+    for kw in ({"max_lines": 0}, {"max_lines": "2"}, {"hough_threshold": 0}, {"max_gap": -1}):
+        with pytest.raises(InvalidInputError, match=next(iter(kw))):
+            detect_fold_lines(s.image, **kw)

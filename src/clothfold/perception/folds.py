@@ -315,8 +315,12 @@ def detect_fold_lines(
         )
     if hough_threshold < 1:
         raise InvalidInputError(f"hough_threshold: expected an integer >= 1, got {hough_threshold}")
-    if max_lines is not None and (isinstance(max_lines, bool) or int(max_lines) < 1):
+    if max_lines is not None and (
+        isinstance(max_lines, bool) or not isinstance(max_lines, int | np.integer) or max_lines < 1
+    ):
         raise InvalidInputError(f"max_lines: expected an integer >= 1 or None, got {max_lines!r}")
+    check_nonnegative(min_piece_length, "min_piece_length")
+    check_nonnegative(max_piece_gap, "max_piece_gap")
 
     valid = np.ones((h, w), bool)
     if mask is not None:
