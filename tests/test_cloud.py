@@ -2,6 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from clothfold.errors import InvalidInputError
 from clothfold.interface import View
@@ -268,3 +270,25 @@ def test_closed_form_smallest_eigenvectors_match_eigh():
     np.testing.assert_allclose(np.einsum("nij,nj->ni", C, v), w[:, :1] * v, atol=1e-9)
     ok = w[:, 1] - w[:, 0] > 1e-6
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", v[ok], V[ok, :, 0])), 1.0, atol=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    fx=st.floats(50, 2000),
+    fy=st.floats(50, 2000),
+    cx=st.floats(-10, 170),
+    cy=st.floats(-10, 130),
+    axis=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(0.1, 1)),
+    angle=st.floats(-3.1, 3.1),
+    t=st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-5, 5)),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_round_trip_property(fx, fy, cx, cy, axis, angle, t, seed):
+    Kh = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    T = _pose(_rot(axis, angle), t)
+    depth = np.random.default_rng(seed).uniform(0.2, 20.0, (12, 16))
+    P = depth_to_points(depth, Kh, camera_pose=T)
+    vv, uu = np.mgrid[0:12, 0:16]
+    np.testing.assert_allclose(
+        project_points(P, Kh, T), np.column_stack([uu.ravel(), vv.ravel()]), atol=1e-6
+    )
