@@ -224,3 +224,11 @@ def test_marker_vertices_of_reports_unknown_ids():
     np.testing.assert_array_equal(known, [True, True, False])
     with pytest.raises(InvalidInputError, match="marker_vertices: expected a mapping"):
         marker_vertices_of([1], [3])
+
+
+def test_non_contiguous_and_flipped_images():
+    s = synthetic_cloth_image(rng=3)
+    flipped = s.image[:, ::-1]  # a negative-stride view gives what its contiguous copy gives
+    np.testing.assert_array_equal(detect_markers(flipped).ids, detect_markers(flipped.copy()).ids)
+    strided = np.repeat(np.repeat(s.image, 2, axis=0), 2, axis=1)[::2, ::2]
+    np.testing.assert_array_equal(detect_markers(strided).ids, s.marker_ids)

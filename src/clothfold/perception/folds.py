@@ -105,6 +105,7 @@ def _segment_distance(
 
 
 def _grey(image: NDArray[np.uint8]) -> NDArray[np.float32]:
+    image = np.ascontiguousarray(image)
     g = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY) if image.ndim == 3 else image
     return g.astype(np.float32)
 

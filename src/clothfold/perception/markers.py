@@ -185,7 +185,8 @@ def detect_markers(
     name = _check_dictionary(dictionary)
     known = _as_known_ids(known_ids)
     detector = _detector(name, _params_key(parameters, bool(refine_corners)))
-    grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else np.ascontiguousarray(img)
+    img = np.ascontiguousarray(img)
+    grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
     corners, ids, _ = detector.detectMarkers(grey)
     if ids is None or len(corners) == 0:
         ids_arr = np.zeros(0, dtype=np.int64)
