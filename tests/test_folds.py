@@ -258,3 +258,19 @@ def test_max_lines_and_parameter_errors():
     for kw in ({"max_lines": 0}, {"max_lines": "2"}, {"hough_threshold": 0}, {"max_gap": -1}):
         with pytest.raises(InvalidInputError, match=next(iter(kw))):
             detect_fold_lines(s.image, **kw)
+
+
+def test_ray_filter_keeps_folds_running_from_the_gripper():
+    # the paper keeps "folds that run in a ray within a certain offset from the gripper"
+    folds = [(90, 0), (20, 120)]  # a vertical fold below the gripper, and another one
+    s = synthetic_cloth_image(folds=folds, rng=4)
+    det = detect_markers(s.image)
+    gripper = np.array([319.5, 0.0])  # top centre of the image, on the vertical fold's ray
+    both = detect_fold_lines(s.image, mask=s.mask, marker_corners=det.corners)
+    assert len(both) == 2
+    near = detect_fold_lines(
+        s.image, mask=s.mask, marker_corners=det.corners, ray_origin=gripper, max_ray_offset=20
+    )
+    assert len(near) == 1 and _errors(near[0], 90, 0)[0] < 3.0
+    with pytest.raises(InvalidInputError, match="both or neither"):
+        detect_fold_lines(s.image, ray_origin=gripper)

@@ -257,6 +257,8 @@ def detect_fold_lines(
     angle_tolerance: float = 3.0,
     distance_tolerance: float = 3.0,
     gap_period_tolerance: float = 0.3,
+    ray_origin: ArrayLike | None = None,
+    max_ray_offset: float | None = None,
     max_lines: int | None = None,
 ) -> list[FoldLine2D]:
     """Detect fold lines from their shadow lines (Sec. VI-A, Fig. 3(a)).
@@ -293,6 +295,12 @@ def detect_fold_lines(
         Collinearity tolerances for merging [deg], [px].
     gap_period_tolerance : float
         Relative tolerance on the gap period in the marker-gap filter.
+    ray_origin : (2,) array_like of float, optional
+        Image position of the holding gripper [px]. With ``max_ray_offset``, only lines whose
+        extension passes within ``max_ray_offset`` pixels of it are kept: the paper focuses "on
+        detecting folds that run in a ray within a certain offset from the gripper".
+    max_ray_offset : float, optional
+        See ``ray_origin`` [px].
     max_lines : int, optional
         Return at most this many lines (strongest first).
 
@@ -322,6 +330,17 @@ def detect_fold_lines(
         raise InvalidInputError(f"max_lines: expected an integer >= 1 or None, got {max_lines!r}")
     check_nonnegative(min_piece_length, "min_piece_length")
     check_nonnegative(max_piece_gap, "max_piece_gap")
+    if (ray_origin is None) != (max_ray_offset is None):
+        raise InvalidInputError(
+            "ray_origin, max_ray_offset: expected both or neither, got "
+            f"ray_origin={ray_origin!r}, max_ray_offset={max_ray_offset!r}"
+        )
+    ray = None
+    if ray_origin is not None and max_ray_offset is not None:
+        ray = (
+            as_array(ray_origin, "ray_origin", (2,)),
+            check_nonnegative(max_ray_offset, "max_ray_offset"),
+        )
 
     valid = np.ones((h, w), bool)
     if mask is not None:
@@ -406,6 +425,11 @@ def detect_fold_lines(
             continue
         if spacing is not None and _periodic_gaps(ln, spacing, period_tol):
             continue
+        if ray is not None:
+            d = ln.p1 - ln.p0
+            nrm = np.array([-d[1], d[0]]) / max(float(np.linalg.norm(d)), 1e-12)
+            if abs(float((ray[0] - ln.p0) @ nrm)) > ray[1]:
+                continue
         out.append(FoldLine2D(ln.p0, ln.p1, float(ln.strength), float(ln.support)))
     out.sort(key=lambda f: -f.strength)
     return out if max_lines is None else out[: int(max_lines)]
