@@ -161,8 +161,8 @@ def synthetic_cloth_image(
     noise = cv2.GaussianBlur(rng.normal(0.0, 1.0, (h, w)).astype(np.float32), (0, 0), 0.8)
     noise = noise / max(float(noise.std()), 1e-9) * texture
     shade = 1.0 - 0.06 * (uu / w) - 0.04 * (vv / h)
-    grey_mod = (shade * 1.0)[..., None] * _CLOTH_RGB + noise[..., None]
-    img = np.where(mask[..., None], grey_mod, _BACKGROUND)
+    fabric = shade[..., None] * _CLOTH_RGB + noise[..., None]
+    img = np.where(mask[..., None], fabric, _BACKGROUND)
 
     # markers on a grid, each on a white quiet zone of half a module ring
     cols = np.arange(
