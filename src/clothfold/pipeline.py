@@ -133,11 +133,12 @@ class ScanPerceiver:
         if len(points) >= 20:
             keep = remove_outliers(points)
             points, viewpoints = points[keep], viewpoints[keep]
-        normals = (
-            estimate_normals(points, radius=self.normal_radius, viewpoints=viewpoints)
-            if len(points) >= 3
-            else np.zeros((0, 3))
-        )
+        if len(points) >= 3:
+            normals = estimate_normals(points, radius=self.normal_radius, viewpoints=viewpoints)
+            ok = np.isfinite(normals).all(axis=1)  # isolated points have no normal
+            points, normals = points[ok], normals[ok]
+        else:
+            points, normals = np.zeros((0, 3)), np.zeros((0, 3))
         info["t_cloud"] = time.perf_counter() - t1
         t2 = time.perf_counter()
         lines = self._fold_lines(views) if self.detect_folds else np.zeros((0, 2, 3))
