@@ -46,6 +46,7 @@ __all__ = [
     "EpisodeRecord",
     "FoldingProcedure",
     "rotate_pose_about_z",
+    "first_reachable_pose",
 ]
 
 
@@ -210,6 +211,37 @@ def _pose_matrix(pose: PoseLike) -> NDArray[np.float64]:
     T[:3, :3] = np.asarray(pose.rotation, dtype=float)
     T[:3, 3] = np.asarray(pose.position, dtype=float)
     return T
+
+
+def first_reachable_pose(
+    robot: Robot,
+    arm: Arm,
+    poses: Sequence[PoseLike],
+    gripper_pose: NDArray[np.float64],
+    *,
+    turn_angles: Sequence[float] = (),
+) -> tuple[PoseLike | None, float]:
+    """The first pose (best first) that ``arm`` reaches, as is or after turning the held shirt.
+
+    Sec. III-B step 6: "The T-shirt may be rotated by the holding gripper such that the other
+    grasping gripper can reach the computed pose." Poses are given in the holding gripper's frame
+    (whose world pose is ``gripper_pose``); every pose is tried unturned first, then turned about
+    the vertical axis through the holding gripper by each of ``turn_angles`` in turn.
+
+    Returns
+    -------
+    (pose, angle)
+        The reachable pose in the world frame and the turn [rad] it needs, or ``(None, 0.0)``.
+    """
+    G = np.asarray(gripper_pose, dtype=float)
+    world = [(G @ _pose_matrix(p), float(p.opening), p) for p in poses]
+    for angle in (0.0, *turn_angles):
+        for T, opening, src in world:
+            Tr = T if angle == 0.0 else rotate_pose_about_z(T, G[:3, 3], angle)
+            cand = _WorldPose(Tr[:3, 3].copy(), Tr[:3, :3].copy(), opening, src)
+            if robot.reachable(arm, cand):
+                return cand, float(angle)
+    return None, 0.0
 
 
 class FoldingProcedure:
@@ -417,7 +449,9 @@ class FoldingProcedure:
             tried += 1
             p_g = positions[int(np.flatnonzero(cand_vertices == vertex)[0])]
             poses = self.plan(obs, p_g, rng)
-            chosen, angle = self._reachable_pose(free, poses, G)
+            chosen, angle = first_reachable_pose(
+                self.robot, free, poses, G, turn_angles=self.config.turn_angles
+            )
             self._record(
                 rec,
                 "plan",
@@ -453,20 +487,6 @@ class FoldingProcedure:
             rec, "plan", self.robot.time, w0, arm=free, candidates_tried=tried, found=False
         )
         return None
-
-    def _reachable_pose(self, free: Arm, poses: Sequence[PoseLike], G: NDArray[np.float64]):
-        """First pose (best first) the free arm reaches, as is or after turning the held shirt."""
-        world = []
-        for p in poses:
-            T = G @ _pose_matrix(p)
-            world.append((T, float(p.opening), p))
-        for angle in (0.0, *self.config.turn_angles):
-            for T, opening, src in world:
-                Tr = T if angle == 0.0 else rotate_pose_about_z(T, G[:3, 3], angle)
-                cand = _WorldPose(Tr[:3, 3].copy(), Tr[:3, :3].copy(), opening, src)
-                if self.robot.reachable(free, cand):
-                    return cand, angle
-        return None, 0.0
 
     def _verify(self, rec: EpisodeRecord) -> tuple[bool, Arm]:
         """Step 7: estimate both held vertices; True when they are the two shoulders."""
