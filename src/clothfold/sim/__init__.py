@@ -13,4 +13,7 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__all__: list[str] = []
+from .backend import SimRobot
+from .scene import SimConfig
+
+__all__ = ["SimRobot", "SimConfig"]

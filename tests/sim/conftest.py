@@ -1,0 +1,139 @@
+"""Shared fixtures of the MuJoCo backend tests: a coarse shirt and one simulated episode.
+
+The expensive parts (settling the dropped shirt, the pick-up, the scan) run once per session in
+:func:`episode`; the tests read its records.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+
+from clothfold.garment import build_tshirt_mesh
+from clothfold.sim import SimConfig, SimRobot
+
+SEED = 7
+EDGE = 0.06
+
+
+@pytest.fixture(scope="session")
+def episode_seed() -> int:
+    return SEED
+
+
+@pytest.fixture(scope="session")
+def coarse_mesh():
+    return build_tshirt_mesh(edge_length=EDGE)
+
+
+@pytest.fixture(scope="session")
+def sim_config(coarse_mesh) -> SimConfig:
+    return SimConfig(mesh=coarse_mesh, image_width=320, image_height=240, scan_rate=3.0)
+
+
+@dataclass
+class GraspPose:
+    position: np.ndarray
+    rotation: np.ndarray
+    opening: float
+
+
+def frame(approach, closing) -> np.ndarray:
+    a = np.asarray(approach, float)
+    a = a / np.linalg.norm(a)
+    c = np.asarray(closing, float)
+    c = c - a * (a @ c)
+    c = c / np.linalg.norm(c)
+    return np.stack([a, c, np.cross(a, c)], axis=1)
+
+
+@dataclass
+class Episode:
+    robot: SimRobot
+    records: dict[str, Any] = field(default_factory=dict)
+
+
+def _lowest_edge_pose(robot: SimRobot) -> GraspPose:
+    """From ground truth: pinch the lowest hanging cloth from below, across the local sheet."""
+    X = robot.truth()["cloth_vertices"]
+    low = X[np.argmin(X[:, 2])]
+    nb = X[np.linalg.norm(X - low, axis=1) < 0.1]
+    nb = nb - nb.mean(axis=0)
+    _, vec = np.linalg.eigh(nb.T @ nb)
+    n = vec[:, 0].copy()
+    n[2] = 0.0
+    if np.linalg.norm(n) < 1e-6:
+        n = np.array([1.0, 0.0, 0.0])
+    return GraspPose(low + np.array([0.0, 0.0, 0.035]), frame([0, 0, 1], n), 0.08)
+
+
+def _empty_air_pose(robot: SimRobot, arm: str) -> GraspPose | None:
+    """A reachable pose well away from the cloth (>= 0.25 m from every vertex)."""
+    X = robot.truth()["cloth_vertices"]
+    k = robot.kinematics
+    home = k.fk(arm, k.home_q(arm))
+    side = 1.0 if arm == "left" else -1.0
+    for dy in (0.0, 0.1, 0.2, 0.3):
+        for dz in (0.0, -0.05, 0.05):
+            p = home[:3, 3] + np.array([0.0, side * dy, dz])
+            if np.min(np.linalg.norm(X - p, axis=1)) < 0.25:
+                continue
+            pose = GraspPose(p, home[:3, :3], 0.08)
+            if robot.reachable(arm, pose):
+                return pose
+    return None
+
+
+@pytest.fixture(scope="session")
+def episode(sim_config) -> Episode:
+    """reset -> pick up -> scan -> empty-air grasp -> edge grasp -> verification -> fold."""
+    robot = SimRobot(sim_config)
+    ep = Episode(robot)
+    rec = ep.records
+    robot.reset(SEED)
+    t = robot.truth()
+    rec["reset"] = {
+        "vertices": t["cloth_vertices"],
+        "speed": float(np.max(np.abs(robot.data.qvel[robot.scene.ids.vert_dof]))),
+        "fault": robot.fault,
+        "time": robot.time,
+    }
+    arm = robot.pick_up_highest_point()
+    t = robot.truth()
+    rec["pickup"] = {
+        "arm": arm,
+        "vertices": t["cloth_vertices"],
+        "held": t["held_vertices"],
+        "gripper": robot.gripper_pose(arm) if arm else None,
+        "holding": robot.holding(arm) if arm else False,
+        "fault": robot.fault,
+        "time": robot.time,
+    }
+    if arm is None:
+        return ep
+    rec["scan"] = {"views": robot.scan(arm, 3), "fault": robot.fault}
+    free = "right" if arm == "left" else "left"
+    robot.step(0.6)
+    air = _empty_air_pose(robot, free)
+    rec["air"] = {"pose": air, "outcome": robot.grasp(free, air) if air is not None else None}
+    rec["air"]["holding"] = robot.holding(free)
+    pose = _lowest_edge_pose(robot)
+    rec["edge"] = {"pose": pose, "reachable": robot.reachable(free, pose)}
+    before = robot.truth()["cloth_vertices"]
+    out = robot.grasp(free, pose)
+    rec["edge"].update(outcome=out, before=before, truth=robot.truth(), fault=robot.fault)
+    if out.success:
+        rec["edge"]["gripper"] = robot.gripper_pose(free)
+        rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}
+        ok = robot.fold()
+        rec["fold"] = {"ran": ok, "truth": robot.truth(), "fault": robot.fault}
+    return ep

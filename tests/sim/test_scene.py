@@ -1,0 +1,152 @@
+"""The compiled scene: shirt flex, table, grippers, grasp slots, configuration checks."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.grasping.gripper import GripperModel
+from clothfold.sim.scene import SimConfig, build_scene, mesh_obj_bytes
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def scene(coarse_mesh):
+    return build_scene(SimConfig(mesh=coarse_mesh, image_width=64, image_height=48))
+
+
+def test_shirt_flex_keeps_the_mesh(scene, coarse_mesh):
+    m = scene.model
+    assert m.nflex == 1 and m.nflexvert == len(coarse_mesh.vertices)
+    assert np.allclose(scene.rest_vertices, coarse_mesh.vertices, atol=1e-6)
+    assert m.flex_dim[0] == 2
+    assert m.flex_selfcollide[0] != mujoco.mjtFlexSelf.mjFLEXSELF_NONE
+    assert m.flex_condim[0] == 1
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    assert m.opt.solver == mujoco.mjtSolver.mjSOL_CG
+    assert m.opt.timestep == pytest.approx(0.002)
+    assert m.flex_radius[0] == pytest.approx(0.004)
+    # the marker texture is on the shirt, with the OBJ texture coordinates
+    assert m.ntex >= 2 and m.nflextexcoord > 0
+
+
+def test_compiles_and_falls_without_nan(scene):
+    m = scene.model
+    d = mujoco.MjData(m)
+    d.qpos[scene.ids.vert_qpos[:, 2]] = 1.0  # lift the flat shirt 1 m, clear of everything
+    mujoco.mj_forward(m, d)
+    z0 = np.array(d.flexvert_xpos)[:, 2]
+    for _ in range(25):
+        mujoco.mj_step(m, d)
+    X = np.array(d.flexvert_xpos)
+    assert np.all(np.isfinite(X)) and np.all(np.isfinite(d.qvel))
+    # free fall under gravity: every vertex went down by about g t^2 / 2
+    drop = z0 - X[:, 2]
+    assert np.median(drop) == pytest.approx(0.5 * 9.81 * (25 * 0.002) ** 2, rel=0.2)
+
+
+def test_grippers_are_built_from_the_gripper_model(scene):
+    m = scene.model
+    g = GripperModel()
+    ids = scene.ids
+    for arm in ("left", "right"):
+        pads = [m.geom_size[i] for i in ids.finger_geoms[arm]]
+        for s in pads:
+            assert np.allclose(2 * s, [g.finger_length, g.finger_thickness, g.finger_height])
+        palm = m.geom_size[ids.palm_geom[arm]]
+        assert np.allclose(2 * palm, [g.palm_depth, g.palm_width_m, g.palm_height])
+        assert m.body_mocapid[ids.gripper_body[arm]] >= 0
+        slots = ids.slots[arm]
+        assert len(slots) == 16
+        assert np.all(m.eq_type[slots] == mujoco.mjtEq.mjEQ_CONNECT)
+        assert not np.any(mujoco.MjData(m).eq_active[slots])
+
+
+def test_table_and_cameras(scene):
+    m = scene.model
+    cfg = scene.config
+    top = m.geom_pos[scene.ids.table_geom][2] + m.geom_size[scene.ids.table_geom][2]
+    body = m.body_pos[m.geom_bodyid[scene.ids.table_geom]]
+    assert body[2] + top == pytest.approx(cfg.table_top)
+    assert set(scene.ids.cameras) == {"head", "left_forearm", "right_forearm"}
+    assert m.cam_fovy[scene.ids.cameras["head"]] == pytest.approx(cfg.head_fovy)
+    # one shadow-casting light for the fold images
+    assert np.count_nonzero(m.light_castshadow) == 1
+
+
+def test_variants_through_config(coarse_mesh, scene):
+    sc = build_scene(
+        SimConfig(
+            mesh=coarse_mesh,
+            self_collision=False,
+            young=1e5,
+            n_grasp_slots=5,
+            image_width=32,
+            image_height=24,
+        )
+    )
+    assert sc.model.flex_selfcollide[0] == mujoco.mjtFlexSelf.mjFLEXSELF_NONE
+    # the elastic stiffness scales with Young's modulus (default 5e5)
+    k_new = np.array(sc.model.flex_stiffness)
+    k_old = np.array(scene.model.flex_stiffness)
+    nz = np.abs(k_old) > 1e-12
+    assert nz.any() and np.allclose(k_new[nz], 0.2 * k_old[nz], rtol=1e-6)
+    assert len(sc.ids.slots["left"]) == 5
+    assert sc.model.vis.global_.offwidth == 32
+
+
+def test_obj_writer_round_trip(coarse_mesh):
+    text = mesh_obj_bytes(
+        coarse_mesh.vertices, coarse_mesh.faces, coarse_mesh.uv, coarse_mesh.face_uv
+    ).decode()
+    v = np.array(
+        [list(map(float, ln.split()[1:])) for ln in text.splitlines() if ln.startswith("v ")]
+    )
+    f = [ln.split()[1:] for ln in text.splitlines() if ln.startswith("f ")]
+    assert np.allclose(v, coarse_mesh.vertices, atol=1e-8)
+    faces = np.array([[int(c.split("/")[0]) - 1 for c in row] for row in f])
+    uvs = np.array([[int(c.split("/")[1]) - 1 for c in row] for row in f])
+    assert np.array_equal(faces, coarse_mesh.faces) and np.array_equal(uvs, coarse_mesh.face_uv)
+
+
+def test_sliver_triangles_are_rejected(coarse_mesh):
+    from dataclasses import replace
+
+    V = coarse_mesh.vertices.copy()
+    a, b, c = coarse_mesh.faces[0]
+    V[c] = 0.5 * (V[a] + V[b]) + 1e-5  # flatten one triangle
+    bad = replace(coarse_mesh, vertices=V)
+    with pytest.raises(InvalidInputError, match="quality"):
+        build_scene(SimConfig(mesh=bad, image_width=32, image_height=24))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"young": -1.0}, "young"),
+        ({"timestep": float("nan")}, "timestep"),
+        ({"poisson": 0.5}, "poisson"),
+        ({"image_width": 0}, "image_width"),
+        ({"n_grasp_slots": 1}, "n_grasp_slots"),
+        ({"head_fovy": 0.0}, "head_fovy"),
+        ({"table_half_extents": (0.1, -0.1, 0.1)}, "table_half_extents"),
+        ({"scan_position": (0.1, 0.2)}, r"scan_position: expected shape \(3,\)"),
+        ({"head_camera": "tail"}, "head_camera"),
+        ({"edge_length": 0.0}, "edge_length"),
+        ({"depth_noise": 0.1}, "depth_noise"),
+        ({"verify_angles": ()}, "verify_angles"),
+    ],
+)
+def test_config_validation(kwargs, match):
+    with pytest.raises(InvalidInputError, match=match):
+        SimConfig(**kwargs)
+
+
+def test_build_scene_rejects_other_things():
+    with pytest.raises(InvalidInputError, match="config"):
+        build_scene({"young": 1.0})
+    with pytest.raises(InvalidInputError, match="mesh"):
+        build_scene(SimConfig(mesh=object()))
