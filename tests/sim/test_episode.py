@@ -1,0 +1,53 @@
+"""A short folding episode on the simulator, end to end (issue 7): every step recorded."""
+
+import json
+
+import pytest
+
+from clothfold.experiments import summarise_episodes, write_report
+from clothfold.geodesic import mesh_geodesics
+from clothfold.procedure import ProcedureConfig
+from clothfold.sim.episode import ideal_fold_outline, run_episode
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def short_episode(sim_config):
+    cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=90.0, max_failed_scans=2)
+    return run_episode(7, sim_config=sim_config, config=cfg)
+
+
+def test_short_episode_records_every_step(short_episode, sim_config):
+    rec = short_episode
+    kinds = [s.kind for s in rec.steps]
+    assert kinds[0] == "pickup"
+    assert rec.seed == 7 and rec.reason
+    assert rec.grasps <= 2 and 0 <= rec.failed_grasps <= rec.grasps
+    assert kinds.count("grasp") == rec.grasps
+    # every scan is followed by its estimate; robot time adds up
+    for i, k in enumerate(kinds):
+        if k == "scan" and i + 1 < len(kinds):
+            assert kinds[i + 1] == "estimate"
+    assert rec.robot_time == pytest.approx(sum(s.robot_time for s in rec.steps), abs=1.0)
+    assert rec.robot_time > 0 and rec.wall_time > 0
+    # the record keeps the simulator's truth apart, next to each estimate
+    for e in rec.estimates:
+        assert e["true_vertices"], "the simulator knows which vertices are held"
+        assert 0 <= e["vertex"] < sim_config.mesh.n_vertices
+
+
+def test_short_episode_report_is_well_formed(short_episode, sim_config, tmp_path):
+    summary = summarise_episodes([short_episode], geodesics=mesh_geodesics(sim_config.mesh))
+    paths = write_report(summary, [short_episode], tmp_path)
+    data = json.loads(paths["json"].read_text())
+    assert data["summary"]["episodes"] == 1
+    assert data["episodes"][0]["seed"] == 7
+    assert summary["estimation"]["n"] == len(short_episode.estimates)
+    md = paths["markdown"].read_text()
+    assert "Table I" in md and "| Total number of grasps per run |" in md
+
+
+def test_ideal_outline_is_half_the_body():
+    w, h = ideal_fold_outline("M")
+    assert w == pytest.approx(0.508, abs=0.01) and h == pytest.approx(0.737 / 2, abs=0.01)
