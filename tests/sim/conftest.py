@@ -20,6 +20,7 @@ pytest.importorskip("mujoco")
 
 from clothfold.garment import build_tshirt_mesh
 from clothfold.sim import SimConfig, SimRobot
+from clothfold.sim.grasp import cloth_in_closing_region
 
 SEED = 7
 EDGE = 0.06
@@ -62,18 +63,28 @@ class Episode:
     records: dict[str, Any] = field(default_factory=dict)
 
 
-def _lowest_edge_pose(robot: SimRobot) -> GraspPose:
-    """From ground truth: pinch the lowest hanging cloth from below, across the local sheet."""
+def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
+    """From ground truth: pinch hanging cloth from below, across the local sheet.
+
+    Tries the lowest vertices (bottom first) and returns the first pose that ``arm`` reaches and
+    whose space box holds cloth right now.
+    """
     X = robot.truth()["cloth_vertices"]
-    low = X[np.argmin(X[:, 2])]
-    nb = X[np.linalg.norm(X - low, axis=1) < 0.1]
-    nb = nb - nb.mean(axis=0)
-    _, vec = np.linalg.eigh(nb.T @ nb)
-    n = vec[:, 0].copy()
-    n[2] = 0.0
-    if np.linalg.norm(n) < 1e-6:
-        n = np.array([1.0, 0.0, 0.0])
-    return GraspPose(low + np.array([0.0, 0.0, 0.035]), frame([0, 0, 1], n), 0.08)
+    faces = robot.scene.mesh.faces
+    for i in np.argsort(X[:, 2])[:30]:
+        low = X[i]
+        nb = X[np.linalg.norm(X - low, axis=1) < 0.1]
+        nb = nb - nb.mean(axis=0)
+        _, vec = np.linalg.eigh(nb.T @ nb)
+        n = vec[:, 0].copy()
+        n[2] = 0.0
+        if np.linalg.norm(n) < 1e-6:
+            continue
+        pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame([0, 0, 1], n), 0.08)
+        inside = cloth_in_closing_region(X, faces, pose.position, pose.rotation, pose.opening)
+        if not inside.empty and robot.reachable(arm, pose):
+            return pose
+    return None
 
 
 def _empty_air_pose(robot: SimRobot, arm: str) -> GraspPose | None:
@@ -126,8 +137,10 @@ def episode(sim_config) -> Episode:
     air = _empty_air_pose(robot, free)
     rec["air"] = {"pose": air, "outcome": robot.grasp(free, air) if air is not None else None}
     rec["air"]["holding"] = robot.holding(free)
-    pose = _lowest_edge_pose(robot)
-    rec["edge"] = {"pose": pose, "reachable": robot.reachable(free, pose)}
+    pose = _lowest_edge_pose(robot, free)
+    rec["edge"] = {"pose": pose}
+    if pose is None:
+        return ep
     before = robot.truth()["cloth_vertices"]
     out = robot.grasp(free, pose)
     rec["edge"].update(outcome=out, before=before, truth=robot.truth(), fault=robot.fault)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -152,7 +152,7 @@ def test_grasp_in_empty_air_fails(episode):
 
 def test_grasp_on_hanging_edge_succeeds(episode):
     rec = episode.records["edge"]
-    assert rec["reachable"]
+    assert rec["pose"] is not None, "no reachable pose pinching the hanging cloth"
     out = rec["outcome"]
     assert rec["fault"] == ""
     assert out.success, out.reason
@@ -206,13 +206,20 @@ def test_nothing_held_after_fold_means_no_scan(episode):
     assert episode.robot.fold() is False
 
 
-def test_same_seed_same_shirt(episode, sim_config, episode_seed):
+def test_same_seed_same_run(episode, sim_config, episode_seed):
+    """Two robots, same seed and actions: bit-identical cloth states and robot times."""
     other = SimRobot(sim_config, seed=episode_seed)
     assert np.array_equal(other.truth()["cloth_vertices"], episode.records["reset"]["vertices"])
+    arm = other.pick_up_highest_point()
+    rec = episode.records["pickup"]
+    assert arm == rec["arm"]
+    assert other.time == rec["time"]
+    assert np.array_equal(other.truth()["cloth_vertices"], rec["vertices"])
+    assert other.truth()["held_vertices"] == rec["held"]
 
 
 def test_blow_up_is_a_fault_not_an_exception(sim_config):
-    robot = SimRobot(sim_config)
+    robot = SimRobot(replace(sim_config, settle_time=0.05))
     robot.data.qvel[robot.scene.ids.vert_dof[0, 0]] = np.nan
     robot.step(0.01)
     assert robot.fault.startswith("simulation unstable")

@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from clothfold._validation import as_array, as_rotation, as_vector, check_positive
 from clothfold.errors import InvalidInputError
+from clothfold.grasping.gripper import GripperModel, count_points_in_boxes
 from clothfold.interface import ARMS, Arm, GraspOutcome, PoseLike, View, other_arm
 
 from .cameras import CameraRig, DepthNoise, Frame, project_points
@@ -466,8 +467,10 @@ class SimRobot:
         centre = np.array([dc[0], dc[1], 0.0]) + np.array(
             [rng.uniform(-0.04, 0.04), rng.uniform(-0.08, 0.08), 0.0]
         )
-        sweep_dir = _rot_z(float(rng.uniform(0, 2 * np.pi)))[:, 0]
-        sweep = float(rng.uniform(0.1, 0.2))
+        # Lay it down along a random direction within 30° of the table's long (y) axis.
+        heading = float(rng.choice([-1.0, 1.0])) * np.pi / 2 + float(rng.uniform(-0.5, 0.5))
+        sweep_dir = _rot_z(heading)[:, 0]
+        sweep = float(rng.uniform(0.25, 0.4))
         start = centre - sweep_dir * sweep / 2
         start[2] = top + hang + 0.04
         X = X + start
@@ -498,7 +501,7 @@ class SimRobot:
         self._slots[holder].release(d)
         # Park the gripper again (it never collided) and let the cloth settle.
         self._apply_gripper(holder, self._park_pose(holder), cfg.gripper.max_opening)
-        self._settle(cfg.settle_time, min_time=0.2)
+        self._settle(cfg.settle_time, min_time=0.5, speed=cfg.settle_speed)
         for a in ARMS:
             self._set_collisions(a, fingers=True, palm=True)
         self._look_at(self._table_point())
@@ -833,8 +836,8 @@ class SimRobot:
         """Sec. III-B step 1: grasp the shirt at its highest point and lift it to the scan pose.
 
         The highest cloth point comes from the head camera's depth image and mask; the gripper
-        comes from above with its closing axis horizontal and across the ridge there (principal
-        direction of the nearby top points), the TCP ``SimConfig.pickup_depth`` below the point.
+        comes from above, its yaw and depth chosen on the sensed cloud with the gripper box model
+        (no points in the finger / palm boxes, most points between the fingers).
         Extension: when the highest point is out of reach (IK) or the grasp misses, the next
         highest points (at least 5 cm apart, up to ``SimConfig.pickup_candidates``) are tried.
         Returns the arm that holds the shirt, or ``None``.
@@ -866,29 +869,55 @@ class SimRobot:
                 return arm
         return None
 
+    def _pickup_poses(
+        self, top: NDArray[np.float64], pts: NDArray[np.float64]
+    ) -> list[tuple[NDArray[np.float64], NDArray[np.float64]]]:
+        """Top-down grasp poses at ``top``, best first, from the gripper box model (Sec. VI-B).
+
+        Candidate yaws and depths below the point are scored on the sensed cloud as the paper
+        scores grasp poses: no points in the finger and palm boxes, as many as possible in the
+        space box between the fingers. (How the paper grasps the highest point is not stated;
+        this is a clothfold choice.)
+        """
+        cfg = self.config
+        g = cfg.gripper
+        model = GripperModel(
+            max_opening=g.max_opening,
+            finger_length=g.finger_length,
+            finger_thickness=g.finger_thickness,
+            finger_height=g.finger_height,
+            palm_depth=g.palm_depth,
+            palm_height=g.palm_height,
+        )
+        yaws = np.linspace(0.0, np.pi, 12, endpoint=False)
+        depths = np.array(cfg.pickup_depths, dtype=float)
+        Rs, ps = [], []
+        for d in depths:
+            z = max(top[2] - d, cfg.table_top + cfg.pickup_clearance)
+            for yaw in yaws:
+                Rs.append(_frame(-_UP, [np.cos(yaw), np.sin(yaw), 0.0]))
+                ps.append([top[0], top[1], z])
+        P, R = np.array(ps), np.array(Rs)
+        centres, half = model.box_arrays(g.max_opening)
+        local = pts[np.linalg.norm(pts - top, axis=1) < 0.25]
+        counts = count_points_in_boxes(local, P, R, centres, half)
+        collide = counts[:, :3].sum(axis=1)
+        space = counts[:, 3]
+        order = np.lexsort((np.arange(len(P)), -space, collide))
+        return [(P[i], R[i]) for i in order if space[i] > 0][:4]
+
     def _pick_at(self, top: NDArray[np.float64], pts: NDArray[np.float64]) -> Arm | None:
         """Grasp from above at the sensed point ``top``; ``None`` if unreachable or missed."""
         cfg = self.config
-        near = pts[
-            (np.linalg.norm(pts[:, :2] - top[:2], axis=1) < 0.05) & (pts[:, 2] > top[2] - 0.03)
-        ]
-        ridge = np.array([1.0, 0.0])
-        if len(near) >= 5:
-            xy = near[:, :2] - near[:, :2].mean(axis=0)
-            w, vec = np.linalg.eigh(xy.T @ xy)
-            if w[1] > 2 * w[0]:
-                ridge = vec[:, 1]
-        closing = np.array([-ridge[1], ridge[0], 0.0])
-        R = _frame(-_UP, closing)
         order = ("left", "right") if top[1] >= 0 else ("right", "left")
-        depths = (cfg.pickup_depth, cfg.pickup_depth + 0.025)
-        for a in order:
-            for depth in depths:
-                z = max(top[2] - depth, cfg.table_top + cfg.pickup_clearance)
-                pose = _Pose(np.array([top[0], top[1], z]), R, cfg.gripper.max_opening)
+        attempts = 0
+        for p, R in self._pickup_poses(top, pts):
+            for a in order:
+                pose = _Pose(p, R, cfg.gripper.max_opening)
                 if not self.reachable(a, pose):  # type: ignore[arg-type]
-                    break
+                    continue
                 out = self.grasp(a, pose)  # type: ignore[arg-type]
+                attempts += 1
                 if self._fault:
                     return None
                 if out.success:
@@ -897,6 +926,9 @@ class SimRobot:
                     except _Unreachable:
                         pass
                     return a  # type: ignore[return-value]
+                break  # the same pose with the other arm would meet the same cloth
+            if attempts >= cfg.pickup_attempts:
+                break
         return None
 
     def _scan_rotation(self, arm: str) -> NDArray[np.float64]:

@@ -137,6 +137,8 @@ class SimConfig:
         Longest allowed single motion [s]; longer plans are refused.
     settle_time, hang_settle_time, view_settle_time : float
         Time limits of the settling after a reset / lift / before each view [s].
+    settle_speed : float
+        A reset's settling ends when no cloth vertex is faster than this [m/s].
     gripper_time : float
         Time to open or close the gripper [s].
     success_opening : float
@@ -144,11 +146,14 @@ class SimConfig:
     pregrasp_distance, pullback_distance : float
         Pre-grasp offset back along the approach axis (paper: 10 cm) and the pull-back after
         closing [m].
-    pickup_depth, pickup_clearance, lift_height : float
-        How far below the sensed highest point the TCP goes, its least height above the table top,
-        and the straight lift before moving to the scan position [m].
-    pickup_candidates : int
-        How many of the highest points a pick-up tries (when the highest is out of reach).
+    pickup_depths : tuple of float
+        Candidate depths of the TCP below the sensed highest point [m].
+    pickup_clearance, lift_height : float
+        The TCP's least height above the table top, and the straight lift before moving to the
+        scan position [m].
+    pickup_candidates, pickup_attempts : int
+        How many of the highest points a pick-up tries (when the highest is out of reach), and
+        how many grasps it tries at each.
     scan_rate : float
         Slowest turn rate of the held shirt during a scan [rad/s] (turns may be slower, never
         faster than the wrist speed limit).
@@ -198,15 +203,17 @@ class SimConfig:
     head_camera: str = "head_stereo_left"
     depth_noise: DepthNoise | None = None
     max_motion_time: float = 20.0
-    settle_time: float = 2.0
+    settle_time: float = 3.0
+    settle_speed: float = 0.03
     hang_settle_time: float = 1.0
     view_settle_time: float = 0.2
     gripper_time: float = 0.3
     success_opening: float = 0.004
     pregrasp_distance: float = 0.10
     pullback_distance: float = 0.03
-    pickup_depth: float = 0.04
-    pickup_candidates: int = 5
+    pickup_depths: tuple[float, ...] = (0.03, 0.045, 0.06)
+    pickup_candidates: int = 3
+    pickup_attempts: int = 2
     pickup_clearance: float = 0.012
     lift_height: float = 0.15
     scan_rate: float = 1.0
@@ -258,6 +265,7 @@ class SimConfig:
         for name in (
             "max_motion_time",
             "settle_time",
+            "settle_speed",
             "hang_settle_time",
             "gripper_time",
             "success_opening",
@@ -273,7 +281,6 @@ class SimConfig:
         for name in (
             "view_settle_time",
             "pullback_distance",
-            "pickup_depth",
             "pickup_clearance",
             "lift_height",
             "scan_look_below",
@@ -288,7 +295,7 @@ class SimConfig:
             raise InvalidInputError(
                 f"depth_noise: expected a DepthNoise or None, got {type(self.depth_noise).__name__}"
             )
-        for name in ("forearm_heights", "verify_angles"):
+        for name in ("forearm_heights", "verify_angles", "pickup_depths"):
             as_array(getattr(self, name), name, (None,), min_len=1)
         if not isinstance(self.gripper, GripperGeometry):
             raise InvalidInputError(
