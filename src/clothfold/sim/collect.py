@@ -3,19 +3,49 @@
 "We let the robot continuously grasp random points on the T-shirt while being suspended from one
 gripper. Successes and failures were automatically recorded [...]. If a grasp succeeded, the
 T-shirt was suspended from the grasping gripper and the other gripper released the shirt and was
-subsequently used for grasping attempts."
+subsequently used for grasping attempts." (Sec. VII-A; Sec. VI-C: "the robot randomly picks points
+on the cloth surface and physically executed the first valid grasp found".)
 
-Each episode (one seed) drops the shirt, picks it up, and then repeats: scan; choose a random point
-of the observed cloud; cut the cloud at the folds around it (Sec. VI-A); sample poses (Sec. VI-B);
-execute the first valid pose that the free arm reaches; record the pose's features (Sec. VI-C) and
-the *sensed* success label, and, in separate columns, the simulator's ground truth (layers and
-vertices held). On success the other gripper releases and the roles swap.
+Each episode (one seed) drops the shirt, picks it up at its highest point, and then repeats:
 
-:func:`collect_grasps` runs episodes over processes and appends every attempt to a CSV as soon as
-it is done (an interrupted run loses nothing already written; rerunning skips the seeds already in
-the file and adds new ones until the file holds ``n`` attempts). The CSV is the canonical training
-artifact: :func:`clothfold.grasping.load_training_csv` reads it and
-:meth:`clothfold.grasping.GraspScorer.from_csv` fits the scorer from it.
+1. scan the hanging shirt (:func:`_scan`, below) and perceive it with
+   :class:`~clothfold.pipeline.ScanPerceiver` (registered head-camera cloud with normals, fold
+   lines from the shadowed views, Sec. IV and VI-A);
+2. choose a point of the observed cloud uniformly at random (the cloud is a voxel grid, so this is
+   uniform over the observed surface);
+3. cut the cloud at the fold lines around it (Sec. VI-A) and sample valid poses (Sec. VI-B);
+4. execute the first valid pose that the free arm reaches (turning the held shirt if needed,
+   Sec. III-B step 6);
+5. record the pose's features (Sec. VI-C) and the *sensed* success label, and, in separate
+   columns, the simulator's ground truth (layers and vertices held), never read by the learning;
+6. on success the holding gripper releases and the roles swap; on failure the same gripper keeps
+   holding and the other one tries again.
+
+Choices and deviations (clothfold's, not the paper's):
+
+* "The first valid grasp found": :func:`~clothfold.grasping.sample_grasp_poses` returns its valid
+  poses sorted by a heuristic, so taking its first one would train only on the sampler's
+  favourites. The poses are tried here in a random order instead (a uniform draw from the valid
+  set, which is what the first valid sample of a random search is), at most ``max_candidates`` of
+  them (reachability is checked by IK for each).
+* The scan is the protocol's scan made cheaper where the collection does not need the rest: one
+  full :meth:`~clothfold.sim.SimRobot.scan` stop (which brings the holding gripper to the scan
+  position and aims the head), then ``n_views - 1`` further turns with one head-camera view each
+  (rendered with shadows when ``SimConfig.scan_shadows``: the same depth feeds the cloud and the
+  shadows the fold lines). Skipped: the free arm's forearm-camera views after the first stop
+  (markers only, unused here) and the turn that completes the 360° (the poses are mapped to the
+  world with the gripper's pose at the end of the scan; the cloud is in the gripper frame). This
+  saves about a third of the simulated scan time (measured: 5.1-6.3 s -> ~3.5-4 s per scan on the
+  coarse test shirt) without changing what the planner sees.
+* A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
+  describe the fault, not the grasp).
+
+:func:`collect_grasps` runs episodes in-process (``jobs=1``) or over processes and appends every
+attempt to a CSV as soon as it is done (each row is written, flushed and synced under a file lock):
+an interrupted run loses nothing already written, and a rerun resumes, skipping the seeds already
+in the file and adding new ones until the file holds ``n`` attempts. The CSV is the canonical
+training artefact: :func:`clothfold.grasping.load_training_csv` reads it (extra columns are kept
+apart from the features) and :meth:`clothfold.grasping.GraspScorer.from_csv` fits the scorer.
 """
 
 from __future__ import annotations
@@ -23,6 +53,7 @@ from __future__ import annotations
 import csv
 import fcntl
 import os
+import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -30,37 +61,89 @@ from typing import Any
 
 import numpy as np
 
-from clothfold._validation import as_rng
+from clothfold._validation import check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, grasp_features, sample_grasp_poses
-from clothfold.interface import other_arm
+from clothfold.interface import View, other_arm
 from clothfold.perception import segment_by_fold_lines
 from clothfold.pipeline import ScanPerceiver
 from clothfold.procedure import first_reachable_pose
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.scene import SimConfig
 
-__all__ = ["COLLECTION_VERSION", "CSV_COLUMNS", "grasp_attempts", "collect_grasps"]
+__all__ = [
+    "COLLECTION_VERSION",
+    "CSV_COLUMNS",
+    "TRUTH_COLUMNS",
+    "grasp_attempts",
+    "collect_grasps",
+]
 
 COLLECTION_VERSION = 1
 """Version of the collection protocol, stored in every row."""
+
+TRUTH_COLUMNS = ("true_success", "true_layers", "true_vertices")
+"""Simulator ground truth of each attempt (evaluation only; the scorer learns ``label``)."""
 
 META_COLUMNS = (
     "seed",
     "attempt",
     "arm",
-    "true_success",
-    "true_layers",
-    "true_vertices",
+    *TRUTH_COLUMNS,
+    "n_points",
+    "n_valid",
+    "turn",
+    "mesh_vertices",
+    "image_width",
     "robot_time",
     "wall_time",
     "reason",
     "version",
 )
-CSV_COLUMNS = (*FEATURE_NAMES, "label", *META_COLUMNS)
-"""Columns of the collection CSV: the features, the sensed label, then metadata and truth."""
+CSV_COLUMNS: tuple[str, ...] = (*FEATURE_NAMES, "label", *META_COLUMNS)
+"""Columns of the collection CSV, in order.
+
+The features (:data:`~clothfold.grasping.FEATURE_NAMES`), ``label`` (1 = sensed success), then:
+``seed`` and ``attempt`` (episode and index in it), ``arm`` (the grasping arm), the truth columns
+(:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached), ``n_points``
+(size of the scanned cloud), ``n_valid`` (valid poses the sampler found), ``turn`` (rotation of the
+held shirt before the grasp [rad]), ``mesh_vertices`` and ``image_width`` (the scene variant),
+``robot_time`` / ``wall_time`` (simulated / wall seconds since the previous row of the episode,
+scan included; the first row of an episode includes the reset and the pick-up), ``reason`` (why a
+grasp failed) and ``version`` (:data:`COLLECTION_VERSION`).
+"""
 
 _TURNS = (np.pi / 2, -np.pi / 2, np.pi)
+"""Turns of the held shirt tried when the free arm reaches no pose as is (Sec. III-B step 6)."""
+
+
+def _check_int(value: Any, name: str, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < low:
+        raise InvalidInputError(f"{name}: expected an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def _scan(robot: SimRobot, arm: str, n_views: int) -> list[View]:
+    """Head-camera views of the shirt held by ``arm`` at ``n_views`` stops of a turn (Sec. IV-B).
+
+    The first stop is :meth:`SimRobot.scan` with one stop (the gripper goes to the scan position,
+    the head aims at the shirt); each further stop turns the shirt by ``2π / n_views`` at the
+    scan rate, waits ``SimConfig.view_settle_time`` and renders the head camera (with shadows if
+    ``SimConfig.scan_shadows``). Forearm views and the closing turn are skipped (module
+    docstring). ``[]`` on a fault or if ``arm`` holds nothing.
+    """
+    cfg = robot.config
+    views = [v for v in robot.scan(arm, 1) if v.camera == "head"]  # type: ignore[arg-type]
+    if not views:
+        return []
+    for _ in range(1, n_views):
+        robot.rotate_held(arm, 2 * np.pi / n_views)  # type: ignore[arg-type]
+        if cfg.view_settle_time > 0:
+            robot.step(cfg.view_settle_time)
+        if robot.fault:
+            return []
+        views.append(robot.render_view("head", shadows=cfg.scan_shadows))
+    return views
 
 
 def grasp_attempts(
@@ -70,90 +153,160 @@ def grasp_attempts(
     sim_config: SimConfig | None = None,
     n_views: int = 4,
     radius: float = 0.15,
+    max_candidates: int = 10,
     max_tries: int | None = None,
+    max_pickups: int = 3,
 ) -> Iterator[dict[str, Any]]:
-    """Yield up to ``n_attempts`` executed grasp attempts of one episode (one row each).
+    """Yield up to ``n_attempts`` executed grasp attempts of one episode, one row each (Sec. VII-A).
 
     Parameters
     ----------
     seed : int
-        Seeds the shirt's start and every random choice.
+        Seeds the shirt's start (:meth:`SimRobot.reset`) and every random choice (grasp points,
+        sampler, pose order): the same seed and config give the same rows (wall times aside).
     n_attempts : int
-        Executed grasps to record.
+        Executed grasps to record (>= 1).
     sim_config : SimConfig, optional
+        Scene variant; default ``SimConfig()`` (the packaged mesh, 640 × 480 images).
     n_views : int
-        Stops of each scan.
+        Stops of each scan (>= 1).
     radius : float
-        Segmentation radius around the chosen point [m].
+        Segmentation radius around the chosen point [m] (Sec. VI-A).
+    max_candidates : int
+        Valid poses (in random order) checked for reachability per grasp point.
     max_tries : int, optional
-        Random points tried in all (including those without a reachable valid pose) before the
+        Grasp points tried in all, including those without a reachable valid pose, before the
         episode gives up; default ``10 * n_attempts``.
+    max_pickups : int
+        Pick-ups from the table allowed (the first one included) when the shirt is dropped.
+
+    Yields
+    ------
+    dict
+        One row: every column of :data:`CSV_COLUMNS`. Features are finite floats, ``label``
+        and the truth columns ints.
+
+    Raises
+    ------
+    InvalidInputError
+        For a non-integer or negative ``seed``, ``n_attempts < 1``, ``n_views < 1``, a
+        non-positive ``radius``, or ``max_candidates``, ``max_tries``, ``max_pickups`` < 1.
     """
-    if int(n_attempts) < 1:
-        raise InvalidInputError(f"n_attempts: expected an integer >= 1, got {n_attempts}")
-    rng = as_rng(int(seed))
-    robot = SimRobot(sim_config, seed=int(seed))
+    seed = _check_int(seed, "seed", 0)
+    n_attempts = _check_int(n_attempts, "n_attempts", 1)
+    n_views = _check_int(n_views, "n_views", 1)
+    radius = check_positive(radius, "radius")
+    max_candidates = _check_int(max_candidates, "max_candidates", 1)
+    limit = 10 * n_attempts if max_tries is None else _check_int(max_tries, "max_tries", 1)
+    max_pickups = _check_int(max_pickups, "max_pickups", 1)
+    if sim_config is not None and not isinstance(sim_config, SimConfig):
+        raise InvalidInputError(
+            f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
+        )
+    return _attempts(
+        seed, n_attempts, sim_config, n_views, radius, max_candidates, limit, max_pickups
+    )
+
+
+def _attempts(
+    seed: int,
+    n_attempts: int,
+    sim_config: SimConfig | None,
+    n_views: int,
+    radius: float,
+    max_candidates: int,
+    limit: int,
+    max_pickups: int,
+) -> Iterator[dict[str, Any]]:
+    w_mark = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    robot = SimRobot(sim_config, seed=seed)
+    t_mark = 0.0  # robot time restarts at the reset
     mesh = robot.scene.mesh
+    scene = {"mesh_vertices": int(mesh.n_vertices), "image_width": int(robot.config.image_width)}
     perceive = ScanPerceiver(mesh.marker_ids, dictionary=mesh.marker_dictionary)
-    tries = 0
-    limit = 10 * int(n_attempts) if max_tries is None else int(max_tries)
-    attempt = 0
+    tries = attempt = 0
     arm = robot.pick_up_highest_point()
+    pickups = 1
     obs = None
     while attempt < n_attempts and tries < limit and not robot.fault:
         if arm is None or not robot.holding(arm):
+            if pickups >= max_pickups:
+                return
             arm, obs = robot.pick_up_highest_point(), None
-            tries += 1
+            pickups += 1
             continue
         if obs is None:
-            obs = perceive(robot.scan(arm, n_views), arm)
+            obs = perceive(_scan(robot, arm, n_views), arm)
+            if len(obs.points) < 50:
+                obs = None
+                tries += 1
+                continue
         tries += 1
-        if len(obs.points) < 50:
-            obs = None
-            continue
         p = obs.points[rng.integers(len(obs.points))]
         keep = segment_by_fold_lines(obs.points, p, obs.fold_lines, radius=radius)
         pts, nrm = obs.points[keep], obs.normals[keep]
         if len(pts) < 10:
             continue
         search = sample_grasp_poses(pts, nrm, p, rng=rng)
+        if not search.poses:
+            continue
+        order = rng.permutation(len(search.poses))[:max_candidates]
         free = other_arm(arm)
         pose, angle = first_reachable_pose(
-            robot, free, search.poses[:10], obs.gripper_pose, turn_angles=_TURNS
+            robot,
+            free,
+            [search.poses[i] for i in order],
+            robot.gripper_pose(arm),
+            turn_angles=_TURNS,
         )
         if pose is None:
-            continue
-        X = grasp_features(pts, nrm, [pose.source])[0]
+            continue  # nothing moved: the same observation serves the next point
+        x = grasp_features(pts, nrm, [pose.source])[0]
         if angle:
             robot.rotate_held(arm, angle)
-        t0, w0 = robot.time, time.perf_counter()
         out = robot.grasp(free, pose)
+        if robot.fault:
+            return
+        if out.success:
+            robot.release(arm)
+            arm = free
+        n_cloud = len(obs.points)
+        obs = None  # the attempt moved the cloth: rescan
         truth = out.truth or {}
         held = truth.get("held_vertices") or []
+        w_now, t_now = time.perf_counter(), robot.time
         yield {
-            **dict(zip(FEATURE_NAMES, (float(v) for v in X), strict=True)),
+            **dict(zip(FEATURE_NAMES, (float(v) for v in x), strict=True)),
             "label": int(bool(out.success)),
-            "seed": int(seed),
+            "seed": seed,
             "attempt": attempt,
             "arm": free,
             "true_success": int(len(held) > 0),
             "true_layers": int(truth.get("n_layers", 0) or 0),
             "true_vertices": len(held),
-            "robot_time": robot.time - t0,
-            "wall_time": time.perf_counter() - w0,
-            "reason": out.reason.replace(",", ";"),
+            "n_points": n_cloud,
+            "n_valid": len(search.poses),
+            "turn": float(angle),
+            **scene,
+            "robot_time": t_now - t_mark,
+            "wall_time": w_now - w_mark,
+            "reason": out.reason.replace(",", ";").replace("\n", " "),
             "version": COLLECTION_VERSION,
         }
+        w_mark, t_mark = time.perf_counter(), robot.time
         attempt += 1
-        obs = None  # the attempt moved the cloth: rescan
-        if out.success:
-            robot.release(arm)
-            arm = free
-        elif robot.holding(free):
-            robot.release(free)
+
+
+# ---------------------------------------------------------------------- the CSV
+
+
+def _cell(v: Any) -> str:
+    return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
 
 
 def _append(path: Path, row: dict[str, Any]) -> None:
+    """Append one row under an exclusive lock, flushed and synced (crash-safe)."""
     with open(path, "a", newline="") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
@@ -164,11 +317,52 @@ def _append(path: Path, row: dict[str, Any]) -> None:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _cell(v: Any) -> str:
-    return repr(float(v)) if isinstance(v, float | np.floating) else str(v)
+def _prepare(path: Path) -> tuple[int, set[int]]:
+    """Check (or create) the collection CSV at ``path``; return its row count and seeds.
+
+    A missing or empty file gets the header. A last line cut short by an interrupted write (no
+    final newline) is dropped; any other malformed row, or a header other than
+    :data:`CSV_COLUMNS`, is refused with :class:`InvalidInputError`.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a+", newline="") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            fh.seek(0)
+            text = fh.read()
+            if not text:
+                csv.writer(fh).writerow(CSV_COLUMNS)
+                fh.flush()
+                return 0, set()
+            if not text.endswith("\n"):
+                cut = text.rfind("\n") + 1
+                if cut == 0:
+                    raise InvalidInputError(f"out: {path} has no complete header line")
+                fh.truncate(cut)
+                text = text[:cut]
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+    rows = list(csv.reader(text.splitlines()))
+    header = tuple(rows[0])
+    if header != CSV_COLUMNS:
+        raise InvalidInputError(
+            f"out: {path} is not a collection CSV of version {COLLECTION_VERSION}: expected the "
+            f"columns {list(CSV_COLUMNS)}, got {list(header)}"
+        )
+    body = [r for r in rows[1:] if r]
+    for i, r in enumerate(body):
+        if len(r) != len(CSV_COLUMNS):
+            raise InvalidInputError(
+                f"out: {path} row {i + 2} has {len(r)} fields, expected {len(CSV_COLUMNS)}"
+            )
+    i_seed = CSV_COLUMNS.index("seed")
+    return len(body), {int(r[i_seed]) for r in body}
 
 
-def _episode(seed: int, path: str, n_attempts: int, sim_config: SimConfig | None, n_views: int):
+def _episode(
+    seed: int, path: str, n_attempts: int, sim_config: SimConfig | None, n_views: int
+) -> tuple[int, int]:
+    """Run one episode, appending each row as soon as it exists; ``(seed, rows written)``."""
     n = 0
     for row in grasp_attempts(seed, n_attempts, sim_config=sim_config, n_views=n_views):
         _append(Path(path), row)
@@ -176,16 +370,9 @@ def _episode(seed: int, path: str, n_attempts: int, sim_config: SimConfig | None
     return seed, n
 
 
-def _existing(path: Path) -> tuple[int, set[int]]:
-    if not path.exists() or path.stat().st_size == 0:
-        return 0, set()
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    header = rows[0]
-    if tuple(header) != CSV_COLUMNS:
-        raise InvalidInputError(f"out: {path} has other columns than a collection CSV: {header}")
-    i = header.index("seed")
-    return len(rows) - 1, {int(r[i]) for r in rows[1:] if r}
+def _count_rows(path: Path) -> int:
+    with open(path, "rb") as fh:
+        return max(sum(1 for line in fh if line.strip()) - 1, 0)
 
 
 def collect_grasps(
@@ -199,65 +386,148 @@ def collect_grasps(
     n_views: int = 4,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Collect until ``out`` holds at least ``n`` attempts (appending, resumable, parallel).
+    """Collect grasp attempts until ``out`` holds at least ``n`` of them (Sec. VII-A).
 
-    Episodes use seeds ``seed, seed + 1, ...``, skipping those already in ``out``. Returns a
-    summary: rows in the file, rows added, success share, seconds per attempt (wall).
+    Appending and resumable: rows already in ``out`` stay as they are, every new attempt is
+    appended as soon as it is done. Episodes use seeds ``seed, seed + 1, ...``; a rerun continues
+    after the highest seed at or above ``seed`` already in the file (seeds below it that left no
+    row — a failed pick-up, or an episode interrupted before its first row — are not retried).
+
+    Parameters
+    ----------
+    n : int
+        Attempts the file should hold (>= 1); nothing runs if it already holds them.
+    out : str or path-like
+        The collection CSV (created with the header of :data:`CSV_COLUMNS` if missing).
+    seed : int
+        First episode seed (>= 0).
+    jobs : int
+        Processes; 1 runs in this process.
+    attempts_per_episode : int
+        Attempts per episode (one shirt, one pick-up), as the paper's sequential grasping.
+    sim_config : SimConfig, optional
+        Scene variant (must be picklable for ``jobs > 1``).
+    n_views : int
+        Stops of each scan.
+    progress : bool
+        Show a progress bar on standard error.
+
+    Returns
+    -------
+    dict
+        ``out``, ``rows`` (in the file), ``added``, ``episodes`` (run now), ``success_share``
+        (of all rows), ``success_share_added``, ``wall_s`` (this call),
+        ``wall_s_per_attempt`` (this call's wall time / rows added), ``median_attempt_wall_s``
+        and ``median_attempt_robot_s`` (medians of the added rows' ``wall_time`` /
+        ``robot_time``), ``version``.
+
+    Raises
+    ------
+    InvalidInputError
+        For arguments out of range, or an ``out`` file that is not a collection CSV.
     """
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-
+    n = _check_int(n, "n", 1)
+    seed = _check_int(seed, "seed", 0)
+    jobs = _check_int(jobs, "jobs", 1)
+    per = _check_int(attempts_per_episode, "attempts_per_episode", 1)
+    n_views = _check_int(n_views, "n_views", 1)
+    if sim_config is not None and not isinstance(sim_config, SimConfig):
+        raise InvalidInputError(
+            f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
+        )
     from tqdm.auto import tqdm
 
-    if int(n) < 1 or int(jobs) < 1 or int(attempts_per_episode) < 1:
-        raise InvalidInputError(
-            f"n, jobs, attempts_per_episode: expected integers >= 1, got {n}, {jobs}, "
-            f"{attempts_per_episode}"
-        )
     path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    have, done = _existing(path)
-    if have == 0:
-        with open(path, "w", newline="") as fh:
-            csv.writer(fh).writerow(CSV_COLUMNS)
+    have, seeds = _prepare(path)
     start = time.perf_counter()
-    next_seed = int(seed)
-    bar = tqdm(total=int(n), initial=min(have, int(n)), desc="grasps", disable=not progress)
-    rows = have
-    empty = 0  # consecutive episodes that recorded nothing (a broken setup must not loop forever)
-    with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
-        running: dict[Any, int] = {}
-        while rows < n or running:
-            while (
-                rows + attempts_per_episode * len(running) < n
-                and len(running) < jobs
-                and empty < 5 * jobs
+    mine = [s for s in seeds if s >= seed]
+    next_seed = max(mine) + 1 if mine else seed
+    bar = tqdm(total=n, initial=min(have, n), desc="grasps", disable=not progress, file=sys.stderr)
+    rows, episodes, empty = have, 0, 0
+    if jobs == 1:
+        while rows < n and empty < 5:
+            k = 0
+            for row in grasp_attempts(
+                next_seed, min(per, n - rows), sim_config=sim_config, n_views=n_views
             ):
-                while next_seed in done:
-                    next_seed += 1
-                fut = pool.submit(
-                    _episode, next_seed, str(path), attempts_per_episode, sim_config, n_views
-                )
-                running[fut] = next_seed
+                _append(path, row)
+                k += 1
+                bar.update(1)
+            rows, episodes, next_seed = rows + k, episodes + 1, next_seed + 1
+            empty = 0 if k else empty + 1
+    else:
+        rows, episodes = _collect_parallel(
+            path, n, rows, next_seed, jobs, per, sim_config, n_views, bar
+        )
+    bar.close()
+    return _summary(path, have, episodes, time.perf_counter() - start)
+
+
+def _collect_parallel(
+    path: Path,
+    n: int,
+    rows: int,
+    next_seed: int,
+    jobs: int,
+    per: int,
+    sim_config: SimConfig | None,
+    n_views: int,
+    bar: Any,
+) -> tuple[int, int]:
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    episodes, empty = 0, 0
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        running: dict[Any, int] = {}  # future -> attempts asked of it
+        while True:
+            while len(running) < jobs and empty < 5 * jobs:
+                ask = min(per, n - rows - sum(running.values()))
+                if ask < 1:
+                    break
+                fut = pool.submit(_episode, next_seed, str(path), ask, sim_config, n_views)
+                running[fut] = ask
                 next_seed += 1
             if not running:
                 break
-            finished, _ = wait(running, return_when=FIRST_COMPLETED)
+            finished, _ = wait(running, timeout=2.0, return_when=FIRST_COMPLETED)
             for fut in finished:
                 running.pop(fut)
                 _, k = fut.result()
                 rows += k
+                episodes += 1
                 empty = 0 if k else empty + 1
-                bar.update(k)
-    bar.close()
-    total, _ = _existing(path)
+            bar.update(max(_count_rows(path) - bar.n, 0))
+    return rows, episodes
+
+
+def _summary(path: Path, have: int, episodes: int, wall: float) -> dict[str, Any]:
     from clothfold.grasping import load_training_csv
 
-    data = load_training_csv(path)
-    return {
+    total = _count_rows(path)
+    summary: dict[str, Any] = {
         "out": str(path),
         "rows": total,
         "added": total - have,
-        "success_share": float(np.mean(data.y)),
-        "wall_s_per_attempt": (time.perf_counter() - start) / max(total - have, 1),
+        "episodes": episodes,
+        "success_share": float("nan"),
+        "success_share_added": float("nan"),
+        "wall_s": wall,
+        "wall_s_per_attempt": wall / max(total - have, 1),
+        "median_attempt_wall_s": float("nan"),
+        "median_attempt_robot_s": float("nan"),
         "version": COLLECTION_VERSION,
     }
+    if total:
+        data = load_training_csv(path)
+        new = slice(have, None)
+        summary.update(
+            success_share=float(np.mean(data.y)),
+            success_share_added=float(np.mean(data.y[new])) if total > have else float("nan"),
+            median_attempt_wall_s=float(np.median(data.extra["wall_time"][new]))
+            if total > have
+            else float("nan"),
+            median_attempt_robot_s=float(np.median(data.extra["robot_time"][new]))
+            if total > have
+            else float("nan"),
+        )
+    return summary

@@ -1,0 +1,178 @@
+"""Grasp-attempt collection (paper Sec. VII-A): rows, appending, resuming, refusing other CSVs."""
+
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.grasping import FEATURE_NAMES, load_training_csv
+from clothfold.sim import collect
+from clothfold.sim.collect import (
+    COLLECTION_VERSION,
+    CSV_COLUMNS,
+    TRUTH_COLUMNS,
+    collect_grasps,
+    grasp_attempts,
+)
+
+pytestmark = pytest.mark.sim
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _check_rows(rows, cfg):
+    for r in rows:
+        assert set(r) == set(CSV_COLUMNS)
+        x = np.array([float(r[c]) for c in FEATURE_NAMES])
+        assert np.all(np.isfinite(x))
+        assert float(r["space_points"]) >= 10  # the sampler's validity rule (min_space_points)
+        assert 0.0 < float(r["opening"]) <= cfg.gripper.max_opening + 1e-9
+        assert 0.0 <= float(r["palm_gap"]) <= cfg.gripper.finger_length + 1e-9
+        for side in ("left", "right"):
+            assert 0.0 <= float(r[f"{side}_normal_alignment"]) <= 1.0
+            assert 0 <= float(r[f"{side}_margin_points"]) <= float(r["space_points"])
+        label = int(r["label"])
+        ok, layers, nv = (int(r[c]) for c in TRUTH_COLUMNS)
+        assert label in (0, 1) and ok in (0, 1)
+        assert ok == int(nv > 0) and (layers > 0) == (nv > 0)
+        # The sensed opening is layers x thickness: sensing and truth agree in the simulator.
+        assert label == ok
+        assert (r["reason"] == "") == bool(label)
+        assert r["arm"] in ("left", "right")
+        assert int(r["mesh_vertices"]) == cfg.mesh.n_vertices
+        assert int(r["image_width"]) == cfg.image_width
+        assert int(r["n_valid"]) >= 1 and int(r["n_points"]) >= 50
+        assert float(r["robot_time"]) > 0 and float(r["wall_time"]) > 0
+        assert int(r["version"]) == COLLECTION_VERSION
+
+
+def test_tiny_run_writes_well_formed_rows_and_resumes(sim_config, episode_seed, tmp_path):
+    out = tmp_path / "grasps.csv"
+    s = collect_grasps(
+        1,
+        out,
+        seed=episode_seed,
+        attempts_per_episode=1,
+        sim_config=sim_config,
+        n_views=3,
+        progress=False,
+    )
+    rows = _rows(out)
+    assert s["rows"] == s["added"] == len(rows) == 1 and s["episodes"] == 1
+    assert int(rows[0]["seed"]) == episode_seed and rows[0]["attempt"] == "0"
+    _check_rows(rows, sim_config)
+    assert s["success_share"] == float(rows[0]["label"])
+    assert math.isclose(s["median_attempt_wall_s"], float(rows[0]["wall_time"]))
+    data = load_training_csv(out)  # the scorer's reader takes it as is
+    assert data.X.shape == (1, len(FEATURE_NAMES)) and data.y.tolist() == [int(rows[0]["label"])]
+    assert data.extra["seed"].tolist() == [episode_seed]
+    # Resuming a complete file runs nothing and leaves every byte alone.
+    before = out.read_bytes()
+    again = collect_grasps(1, out, seed=episode_seed, sim_config=sim_config, progress=False)
+    assert again["added"] == 0 and again["episodes"] == 0 and out.read_bytes() == before
+
+
+def _fake_attempts(calls):
+    """A stand-in for the simulator: row ``k`` of seed ``s`` has space_points = 100 s + k."""
+
+    def fake(seed, n_attempts, **kw):
+        calls.append((seed, n_attempts))
+        for k in range(min(n_attempts, 3 if seed != 13 else 0)):  # seed 13: pick-up fails
+            row = dict.fromkeys(CSV_COLUMNS, 0)
+            row.update(space_points=float(100 * seed + k), label=k % 2, seed=seed, attempt=k)
+            row.update(arm="left", reason="", version=COLLECTION_VERSION, wall_time=1.0 + k)
+            row.update(robot_time=0.5, opening=0.02)
+            yield row
+
+    return fake
+
+
+def test_appends_and_resumes_without_rewriting(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(collect, "grasp_attempts", _fake_attempts(calls))
+    out = tmp_path / "sub" / "g.csv"
+    s = collect_grasps(4, out, seed=10, attempts_per_episode=3, progress=False)
+    assert calls == [(10, 3), (11, 1)]  # the last episode asks only for what is missing
+    assert s["rows"] == s["added"] == 4 and s["episodes"] == 2
+    assert s["success_share"] == 0.25 and s["median_attempt_wall_s"] == 1.5
+    first = out.read_bytes()
+    # Interrupted mid-write: the partial last line is dropped, the complete rows are kept.
+    out.write_bytes(first + b"1.0,2.0,3")
+    calls.clear()
+    s = collect_grasps(9, out, seed=10, attempts_per_episode=3, progress=False)
+    assert calls == [(12, 3), (13, 2), (14, 2)]  # after the highest seed; 13 records nothing
+    assert out.read_bytes().startswith(first)  # appended, nothing rewritten
+    rows = _rows(out)
+    assert len(rows) == s["rows"] == 9 and s["added"] == 5
+    got = [(int(r["seed"]), int(r["attempt"]), float(r["space_points"])) for r in rows]
+    want = [(10, 0, 1000), (10, 1, 1001), (10, 2, 1002), (11, 0, 1100), (12, 0, 1200)]
+    want += [(12, 1, 1201), (12, 2, 1202), (14, 0, 1400), (14, 1, 1401)]
+    assert got == want
+
+
+def test_gives_up_after_empty_episodes(tmp_path, monkeypatch):
+    calls = []
+
+    def nothing(seed, n_attempts, **kw):
+        calls.append(seed)
+        return iter(())
+
+    monkeypatch.setattr(collect, "grasp_attempts", nothing)
+    s = collect_grasps(3, tmp_path / "g.csv", seed=0, progress=False)
+    assert calls == [0, 1, 2, 3, 4] and s["rows"] == 0 and math.isnan(s["success_share"])
+
+
+def test_refuses_other_csvs(tmp_path):
+    other = tmp_path / "other.csv"
+    other.write_text(",".join([*FEATURE_NAMES, "label"]) + "\n" + ",".join(["1"] * 8) + "\n")
+    with pytest.raises(InvalidInputError, match=r"out: .* not a collection CSV"):
+        collect_grasps(2, other, progress=False)
+    assert other.read_text().count("\n") == 2  # untouched
+    short = tmp_path / "short.csv"
+    short.write_text(",".join(CSV_COLUMNS) + "\n1,2\n")
+    with pytest.raises(InvalidInputError, match="row 2 has 2 fields"):
+        collect_grasps(2, short, progress=False)
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"n": 0}, "n: expected an integer >= 1, got 0"),
+        ({"n": 2.5}, "n: expected an integer >= 1"),
+        ({"jobs": 0}, "jobs: expected an integer >= 1"),
+        ({"seed": -1}, "seed: expected an integer >= 0"),
+        ({"attempts_per_episode": 0}, "attempts_per_episode"),
+        ({"n_views": 0}, "n_views"),
+        ({"sim_config": "coarse"}, "sim_config: expected a SimConfig"),
+    ],
+)
+def test_collect_validates_arguments(tmp_path, kw, match):
+    args = {"n": 2, "out": tmp_path / "g.csv", "progress": False, **kw}
+    with pytest.raises(InvalidInputError, match=match):
+        collect_grasps(**args)
+    assert not (tmp_path / "g.csv").exists()
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"seed": True}, "seed: expected an integer"),
+        ({"n_attempts": 0}, "n_attempts: expected an integer >= 1"),
+        ({"radius": float("nan")}, "radius"),
+        ({"radius": 0.0}, "radius"),
+        ({"max_candidates": 0}, "max_candidates"),
+        ({"max_tries": 0}, "max_tries"),
+        ({"max_pickups": 0}, "max_pickups"),
+    ],
+)
+def test_attempts_validate_arguments_before_simulating(kw, match):
+    args = {"seed": 0, "n_attempts": 1, **kw}
+    with pytest.raises(InvalidInputError, match=match):
+        grasp_attempts(**args)
