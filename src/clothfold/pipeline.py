@@ -18,27 +18,42 @@ FoldingProcedure` asks for, on any robot whose views follow :class:`clothfold.in
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import check_positive
+from ._validation import (
+    as_array,
+    as_image,
+    as_indices,
+    as_vector,
+    check_nonnegative,
+    check_positive,
+)
 from .errors import InvalidInputError
-from .estimation import VertexEstimate, estimate_grasped_vertex
+from .estimation import (
+    DEFAULT_SHRINK,
+    DEFAULT_SIGMA0,
+    DEFAULT_SIGMA_SLOPE,
+    VertexEstimate,
+    estimate_grasped_vertex,
+)
 from .garment import TshirtMesh
 from .geodesic import mesh_geodesics
 from .grasping import GraspScorer, GripperModel, sample_grasp_poses
 from .interface import Arm, PoseLike, Robot, View
 from .perception import (
+    MarkerDetections,
     depth_to_points,
     detect_fold_lines,
     detect_markers,
     estimate_normals,
+    fuse_marker_observations,
     lift_fold_lines,
-    markers_from_views,
+    marker_positions_3d,
     register_views,
     remove_outliers,
     segment_by_fold_lines,
@@ -50,7 +65,12 @@ __all__ = [
     "ScanPerceiver",
     "MarkerEstimator",
     "CloudGraspPlanner",
+    "CLOTH_FOLD_OPTIONS",
+    "CLOTH_MARKER_PARAMETERS",
     "build_procedure",
+    "default_perceiver",
+    "print_colours",
+    "print_grey_weights",
     "views_for_arm",
 ]
 
@@ -76,6 +96,116 @@ def _inv(T: NDArray[np.float64]) -> NDArray[np.float64]:
     return out
 
 
+CLOTH_MARKER_PARAMETERS: dict[str, Any] = {
+    "minMarkerDistanceRate": 0.01,
+    "errorCorrectionRate": 1.0,
+    "perspectiveRemovePixelPerCell": 8,
+    "perspectiveRemoveIgnoredMarginPerCell": 0.2,
+}
+"""ArUco detector overrides for markers printed close together on curved cloth (Sec. IV-A).
+
+Measured on simulated scans (``benchmarks/bench_sim_perception.py``): OpenCV's default
+``minMarkerDistanceRate`` (0.125 of the perimeter) discards neighbouring candidates of the
+shirt's dense marker grid, the full ``errorCorrectionRate`` recovers bits blurred by the cloth's
+curvature and a finer, narrower bit sampling (8 px per cell, 20 % margin) reads bent markers;
+together they decode about 1.4x as many markers per view (recall 0.28 -> 0.40 on one scan), at
+a few wrong decodes per hundred, which the fusion and the estimator's rejection absorb.
+"""
+
+CLOTH_FOLD_OPTIONS: dict[str, Any] = {"sigma": 2.0, "min_response": 2.0, "min_length": 40.0}
+"""Fold-detector settings for MuJoCo's soft shadows (:func:`~clothfold.perception.
+detect_fold_lines`): a wider filter and a lower threshold than the detector's defaults, and
+shorter lines (the hanging shirt is ~250 px tall in a 640x480 head view)."""
+
+
+def print_grey_weights(colours: Any) -> NDArray[np.float64]:
+    """RGB weights of a grey image in which the given print colours are equally bright.
+
+    The fold detector (Sec. VI-A) looks for thin dark shadow lines. A shirt printed with more
+    than one light colour (the default texture has white marker borders on a light blue
+    background, with thin blue lines between the markers) shows its print as such lines in an
+    ordinary grey image. Shading scales a pixel's colour, so with weights ``w`` solving
+    ``w · c_k = 255`` for every print colour ``c_k`` (least squares, minimum norm), the grey
+    value ``rgb @ w`` is the shading alone on every print colour; black stays black.
+    An extension: the paper's shirt needed no such step.
+
+    Parameters
+    ----------
+    colours : (N, 3) array_like of float
+        The light print colours, RGB in [0, 255] (black ink excluded), N >= 1.
+
+    Returns
+    -------
+    (3,) ndarray of float64
+        Weights for ``rgb @ w`` (RGB in [0, 255], result in grey levels).
+    """
+    C = as_array(colours, "colours", (None, 3), min_len=1)
+    if (C < 0).any() or (C > 255).any():
+        raise InvalidInputError(f"colours: expected RGB values in [0, 255], got {C.tolist()}")
+    if (C.max(axis=1) < 1.0).any():
+        raise InvalidInputError("colours: expected light print colours, got black")
+    return np.linalg.pinv(C / 255.0) @ np.ones(len(C))
+
+
+def print_colours(texture: Any, *, min_fraction: float = 0.01) -> NDArray[np.float64]:
+    """The light colours of a printed texture: those covering ``min_fraction`` of it.
+
+    Parameters
+    ----------
+    texture : (H, W, 3) array_like of uint8
+        The shirt texture (``TshirtMesh.texture``).
+    min_fraction : float
+        Least share of the texels a colour must cover, in (0, 1).
+
+    Returns
+    -------
+    (N, 3) ndarray of float64
+        The colours (RGB [0, 255]) brighter than a quarter of white, most frequent first.
+    """
+    img = as_image(texture, "texture", channels=(3,))
+    frac = check_positive(min_fraction, "min_fraction")
+    if frac >= 1.0:
+        raise InvalidInputError(f"min_fraction: expected a value in (0, 1), got {min_fraction!r}")
+    flat = img.reshape(-1, 3).astype(np.int32)
+    keys, counts = np.unique(
+        (flat[:, 0] << 16) | (flat[:, 1] << 8) | flat[:, 2], return_counts=True
+    )
+    colours = np.stack([keys >> 16, (keys >> 8) & 255, keys & 255], axis=1)
+    keep = (counts >= frac * counts.sum()) & (colours.astype(float) @ _LUMA >= 64.0)
+    order = np.argsort(-counts[keep], kind="stable")
+    return colours[keep][order].astype(np.float64)
+
+
+_LUMA = np.array([0.299, 0.587, 0.114])
+
+
+def _weighted_grey(rgb: NDArray[np.uint8], weights: NDArray[np.float64]) -> NDArray[np.uint8]:
+    g = np.asarray(rgb, np.float32) @ np.asarray(weights, np.float32)
+    return np.clip(g, 0.0, 255.0).astype(np.uint8)
+
+
+def _unique_detections(det: MarkerDetections) -> NDArray[np.intp]:
+    """Indices of ``det`` with one detection per id (see :meth:`ScanPerceiver.detect`)."""
+    ids = det.ids
+    if len(np.unique(ids)) == len(ids):
+        return np.arange(len(ids))
+    sides = det.side_lengths
+    c = det.corners
+    area = 0.5 * np.abs(
+        (c[:, :, 0] * np.roll(c[:, :, 1], -1, axis=1)).sum(1)
+        - (c[:, :, 1] * np.roll(c[:, :, 0], -1, axis=1)).sum(1)
+    )
+    keep = []
+    for i in np.unique(ids):
+        group = np.flatnonzero(ids == i)
+        if len(group) > 1:
+            spread = np.linalg.norm(det.centres[group] - det.centres[group].mean(axis=0), axis=1)
+            if spread.max() > 0.5 * sides[group].min():
+                continue  # far apart: ambiguous
+        keep.append(int(group[np.argmax(area[group])]))
+    return np.asarray(sorted(keep), dtype=np.intp)
+
+
 @dataclass
 class ScanPerceiver:
     """Views of a scan → :class:`~clothfold.procedure.Observation` (paper Sec. IV, VI-A).
@@ -96,6 +226,17 @@ class ScanPerceiver:
         Detect fold lines in the views rendered with shadows (Sec. VI-A).
     max_range : float
         Depth beyond this is background [m].
+    marker_parameters : mapping, optional
+        ``cv2.aruco.DetectorParameters`` overrides (:func:`~clothfold.perception.detect_markers`).
+    marker_cameras : tuple of str, optional
+        Only views from these cameras give markers (``None``: every view).
+    min_count : int
+        Markers seen in fewer views are dropped (:func:`~clothfold.perception.markers_from_views`).
+    fold_options : mapping, optional
+        Keyword arguments of :func:`~clothfold.perception.detect_fold_lines`.
+    fold_grey_weights : (3,) array_like of float, optional
+        RGB weights of the grey image the fold detector sees (:func:`print_grey_weights`);
+        ``None``: the detector's own grey conversion.
     """
 
     known_ids: Any
@@ -105,26 +246,96 @@ class ScanPerceiver:
     cloud_cameras: tuple[str, ...] = ("head",)
     detect_folds: bool = True
     max_range: float = 4.0
+    marker_parameters: Mapping[str, Any] | None = field(
+        default_factory=lambda: dict(CLOTH_MARKER_PARAMETERS)
+    )
+    marker_cameras: tuple[str, ...] | None = None
+    min_count: int = 1
+    fold_options: Mapping[str, Any] | None = field(default_factory=lambda: dict(CLOTH_FOLD_OPTIONS))
+    fold_grey_weights: Any = None
 
     def __post_init__(self) -> None:
-        self.known_ids = np.asarray(self.known_ids, dtype=np.int64)
+        self.known_ids = as_indices(np.ravel(np.asarray(self.known_ids)), "known_ids")
         check_positive(self.voxel_size, "voxel_size")
         check_positive(self.normal_radius, "normal_radius")
+        check_positive(self.max_range, "max_range")
+        m = self.min_count
+        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
+            raise InvalidInputError(f"min_count: expected an integer >= 1, got {m!r}")
+        for name in ("marker_parameters", "fold_options"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Mapping):
+                raise InvalidInputError(
+                    f"{name}: expected a mapping or None, got {type(value).__name__}"
+                )
+        if self.fold_grey_weights is not None:
+            self.fold_grey_weights = as_vector(self.fold_grey_weights, "fold_grey_weights")
+
+    def detect(self, view: View) -> MarkerDetections:
+        """The markers of one view, with this perceiver's dictionary, ids and parameters.
+
+        Each id is printed once, so an id found more than once in a view is reduced to one
+        detection (the largest quad) when the duplicates overlap (contours of the same marker
+        at different thresholds), and dropped when they do not (at least one is a wrong
+        decode).
+        """
+        det = detect_markers(
+            view.rgb,
+            dictionary=self.dictionary,
+            known_ids=self.known_ids,
+            parameters=self.marker_parameters,
+        )
+        keep = _unique_detections(det)
+        if len(keep) == len(det):
+            return det
+        return MarkerDetections(
+            ids=det.ids[keep],
+            corners=det.corners[keep],
+            centres=det.centres[keep],
+            rejected_ids=det.rejected_ids,
+            rejected_corners=det.rejected_corners,
+        )
 
     def __call__(self, views: Sequence[View], arm: Arm) -> Observation:
-        """Observation in the frame of ``arm``'s gripper (the first view's gripper pose)."""
+        """Observation in the frame of ``arm``'s gripper (the first view's gripper pose).
+
+        ``info`` holds the timings (``t_markers``, ``t_cloud``, ``t_folds`` [s]), the counts
+        (``n_points``, ``n_fold_lines``, ``n_views``) and, per view, ``markers_per_view``
+        (detections) and ``fold_lines_per_view`` (2D lines; -1 for views without shadows).
+        """
         views = views_for_arm(views, arm)
         if not views:
             return Observation(np.zeros(0, np.int64), np.zeros((0, 3)), np.eye(4))
         t0 = time.perf_counter()
         info: dict[str, Any] = {}
-        fused = markers_from_views(
-            views,
-            dictionary=self.dictionary,
-            known_ids=self.known_ids,
-            max_range=self.max_range,
-            use_mask=True,
+        use = [self.marker_cameras is None or v.camera in self.marker_cameras for v in views]
+        dets: dict[int, MarkerDetections] = {}
+        ids, pos, valid, index = [], [], [], []
+        for i, v in enumerate(views):
+            if not use[i]:
+                continue
+            det = dets[i] = self.detect(v)
+            mp = marker_positions_3d(
+                det,
+                v.depth,
+                v.intrinsics,
+                v.camera_pose,
+                max_range=self.max_range,
+                mask=v.mask,
+            )
+            ids.append(det.ids)
+            pos.append(mp.positions)
+            valid.append(mp.valid)
+            index.append(np.full(len(det), i, dtype=np.int64))
+        fused = fuse_marker_observations(
+            np.concatenate(ids) if ids else np.zeros(0, np.int64),
+            np.concatenate(pos) if pos else np.zeros((0, 3)),
+            np.stack([np.asarray(v.gripper_pose, dtype=float) for v in views]),
+            view_index=np.concatenate(index) if index else np.zeros(0, np.int64),
+            valid=np.concatenate(valid) if valid else np.zeros(0, bool),
+            min_count=self.min_count,
         )
+        info["markers_per_view"] = [len(dets[i]) if i in dets else -1 for i in range(len(views))]
         info["t_markers"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         cloud_views = [v for v in views if v.camera in self.cloud_cameras] or views
@@ -141,7 +352,11 @@ class ScanPerceiver:
             points, normals = np.zeros((0, 3)), np.zeros((0, 3))
         info["t_cloud"] = time.perf_counter() - t1
         t2 = time.perf_counter()
-        lines = self._fold_lines(views) if self.detect_folds else np.zeros((0, 2, 3))
+        if self.detect_folds:
+            lines, per_view = self._fold_lines(views, dets)
+        else:
+            lines, per_view = np.zeros((0, 2, 3)), [-1] * len(views)
+        info["fold_lines_per_view"] = per_view
         info["t_folds"] = time.perf_counter() - t2
         info.update(n_points=len(points), n_fold_lines=len(lines), n_views=len(views))
         return Observation(
@@ -154,14 +369,25 @@ class ScanPerceiver:
             info=info,
         )
 
-    def _fold_lines(self, views: Sequence[View]) -> NDArray[np.float64]:
+    def _fold_lines(
+        self, views: Sequence[View], dets: dict[int, MarkerDetections]
+    ) -> tuple[NDArray[np.float64], list[int]]:
         """3D fold lines of the shadowed views, each mapped into its view's gripper frame."""
-        out = []
-        for v in views:
+        out, per_view = [], []
+        for i, v in enumerate(views):
             if not v.shadows:
+                per_view.append(-1)
                 continue
-            det = detect_markers(v.rgb, dictionary=self.dictionary, known_ids=self.known_ids)
-            lines2d = detect_fold_lines(v.rgb, mask=v.mask, marker_corners=det.corners)
+            det = dets[i] if i in dets else self.detect(v)
+            image = v.rgb
+            if self.fold_grey_weights is not None:
+                image = _weighted_grey(
+                    as_image(v.rgb, "view.rgb", channels=(3,)), self.fold_grey_weights
+                )
+            lines2d = detect_fold_lines(
+                image, mask=v.mask, marker_corners=det.corners, **(self.fold_options or {})
+            )
+            per_view.append(len(lines2d))
             if not lines2d:
                 continue
             world = depth_to_points(v.depth, v.intrinsics, mask=v.mask, camera_pose=v.camera_pose)
@@ -170,35 +396,107 @@ class ScanPerceiver:
                 a = G_inv[:3, :3] @ ln.a + G_inv[:3, 3]
                 b = G_inv[:3, :3] @ ln.b
                 out.append((a, b))
-        return np.asarray(out, dtype=float).reshape(-1, 2, 3)
+        return np.asarray(out, dtype=float).reshape(-1, 2, 3), per_view
 
 
 @dataclass
 class MarkerEstimator:
     """Observation → maximum-likelihood held vertex (paper Sec. V), or None with too few markers.
 
+    Extension (trimmed maximum likelihood): after each estimate the marker with the largest
+    normalised residual ``|‖x_i‖ − (1 − shrink) D[i, v*]| / σ_i`` is dropped and the estimate
+    repeated while that residual exceeds ``max_residual``, at most ``max_rejected`` of the
+    markers and never below ``min_markers``. A wrong decode or a marker located on the wrong
+    layer otherwise pulls the least-squares estimate far off; the paper's plain estimate is
+    ``max_residual=None``.
+
     Parameters
     ----------
     mesh : TshirtMesh
     geodesics : (V, V) array
-        Geodesic table of ``mesh``.
+        Geodesic table of ``mesh`` [m].
     min_markers : int
         Fewer markers than this give no estimate (the paper's tests use at least 4).
+    sigma0, sigma_slope, shrink : float
+        Noise model of :func:`~clothfold.estimation.estimate_grasped_vertex` ([m], [m/m], -).
+    max_residual : float or None
+        Rejection threshold on the normalised residual (``None``: no rejection).
+    max_rejected : float
+        Largest fraction of the markers that may be rejected, in [0, 1).
     """
 
     mesh: TshirtMesh
     geodesics: NDArray[np.floating]
-    min_markers: int = 3
+    min_markers: int = 4
+    sigma0: float = DEFAULT_SIGMA0
+    sigma_slope: float = DEFAULT_SIGMA_SLOPE
+    shrink: float = DEFAULT_SHRINK
+    max_residual: float | None = 3.0
+    max_rejected: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mesh, TshirtMesh):
+            raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(self.mesh).__name__}")
+        n = len(self.mesh.vertices)
+        D = np.asarray(self.geodesics)
+        if D.shape != (n, n):
+            raise InvalidInputError(
+                f"geodesics: expected shape ({n}, {n}) (the mesh's table), got {D.shape}"
+            )
+        m = self.min_markers
+        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
+            raise InvalidInputError(f"min_markers: expected an integer >= 1, got {m!r}")
+        check_positive(self.sigma0, "sigma0")
+        check_nonnegative(self.sigma_slope, "sigma_slope")
+        if not 0.0 <= float(self.shrink) < 1.0:
+            raise InvalidInputError(f"shrink: expected a value in [0, 1), got {self.shrink!r}")
+        if self.max_residual is not None:
+            check_positive(self.max_residual, "max_residual")
+        if not 0.0 <= float(self.max_rejected) < 1.0:
+            raise InvalidInputError(
+                f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
+            )
 
     def __call__(self, obs: Observation) -> VertexEstimate | None:
-        """The estimate for the gripper at the origin of the observation's frame."""
-        ids = np.asarray(obs.marker_ids, dtype=np.int64)
+        """The estimate for the gripper at the origin of the observation's frame.
+
+        ``n_markers`` of the result counts the markers kept after the rejection.
+        """
+        ids = np.asarray(obs.marker_ids, dtype=np.int64).reshape(-1)
+        X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
+        if len(X) != len(ids):
+            raise InvalidInputError(
+                f"obs.marker_positions: expected shape ({len(ids)}, 3), got {X.shape}"
+            )
+        known = np.isin(ids, np.asarray(self.mesh.marker_ids))
+        ids, X = ids[known], X[known]
         if len(ids) < self.min_markers:
             return None
         verts = self.mesh.marker_vertex_array(ids)
-        return estimate_grasped_vertex(
-            obs.marker_positions, verts, np.zeros(3), self.geodesics[verts]
-        )
+        D = self.geodesics[verts]
+        keep = np.ones(len(ids), bool)
+        limit = int(np.floor(self.max_rejected * len(ids)))
+        d_eukl = np.linalg.norm(X, axis=1)
+        while True:
+            est = estimate_grasped_vertex(
+                X[keep],
+                verts[keep],
+                np.zeros(3),
+                D[keep],
+                sigma0=self.sigma0,
+                sigma_slope=self.sigma_slope,
+                shrink=self.shrink,
+            )
+            if self.max_residual is None or limit == 0 or keep.sum() <= self.min_markers:
+                return est
+            dg = D[:, est.vertex]
+            r = np.abs(d_eukl - (1.0 - self.shrink) * dg) / (self.sigma0 + self.sigma_slope * dg)
+            r[~keep] = -np.inf
+            worst = int(np.argmax(r))
+            if r[worst] <= self.max_residual:
+                return est
+            keep[worst] = False
+            limit -= 1
 
 
 @dataclass
@@ -250,6 +548,23 @@ class CloudGraspPlanner:
         return scored
 
 
+def default_perceiver(mesh: TshirtMesh, **options: Any) -> ScanPerceiver:
+    """The :class:`ScanPerceiver` that :func:`build_procedure` uses for ``mesh``.
+
+    Its markers are the mesh's (ids, dictionary); the fold detector sees the shading of the
+    shirt's print colours (:func:`print_grey_weights` of :func:`print_colours` of the texture).
+    ``options`` override any field.
+    """
+    if not isinstance(mesh, TshirtMesh):
+        raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(mesh).__name__}")
+    kw: dict[str, Any] = {
+        "dictionary": mesh.marker_dictionary,
+        "fold_grey_weights": print_grey_weights(print_colours(mesh.texture)),
+    }
+    kw.update(options)
+    return ScanPerceiver(mesh.marker_ids, **kw)
+
+
 def build_procedure(
     robot: Robot,
     mesh: TshirtMesh,
@@ -276,7 +591,7 @@ def build_procedure(
         shoulders=mesh.shoulder_vertices,
         geodesics=D,
         marker_vertices=mesh.marker_vertices,
-        perceive=perceiver or ScanPerceiver(mesh.marker_ids, dictionary=mesh.marker_dictionary),
+        perceive=perceiver or default_perceiver(mesh),
         estimate=MarkerEstimator(mesh, D),
         plan=planner or CloudGraspPlanner(scorer=scorer),
         policy=policy or GreedyPolicy(near_tolerance=cfg.shoulder_tolerance),
