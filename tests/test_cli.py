@@ -1,10 +1,16 @@
 import json
 
 import numpy as np
+import pytest
 
 from clothfold.cli import main
 from clothfold.garment import read_tshirt_mesh
-from clothfold.grasping import FEATURE_NAMES, save_training_csv, synthetic_feature_table
+from clothfold.grasping import (
+    FEATURE_NAMES,
+    load_training_csv,
+    save_training_csv,
+    synthetic_feature_table,
+)
 
 
 def test_build_mesh_writes_a_readable_mesh(tmp_path, capsys):
@@ -25,3 +31,43 @@ def test_train_scorer_reports_the_paper_protocol(tmp_path, capsys):
     assert (tmp_path / "s" / "roc.png").stat().st_size > 1000
     assert json.loads((tmp_path / "s" / "scorer_report.json").read_text())["auc"] == out["auc"]
     assert len(FEATURE_NAMES) == np.asarray(X).shape[1]
+
+
+def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("mujoco")
+    from clothfold.sim import collect
+
+    seen = []
+
+    def fake(seed, n_attempts, *, sim_config=None, n_views=4):
+        seen.append(
+            (seed, n_attempts, sim_config.image_width, sim_config.mesh.edge_length, n_views)
+        )
+        for k in range(n_attempts):
+            row = dict.fromkeys(collect.CSV_COLUMNS, 0)
+            row.update(space_points=20.0 + k, label=1, seed=seed, attempt=k, arm="left")
+            row.update(reason="", version=collect.COLLECTION_VERSION, wall_time=30.0)
+            yield row
+
+    monkeypatch.setattr(collect, "grasp_attempts", fake)
+    out = tmp_path / "g.csv"
+    argv = ["collect-grasps", "--n", "3", "--seed", "5", "--out", str(out), "--quiet"]
+    opts = [
+        "--per-episode",
+        "2",
+        "--views",
+        "3",
+        "--edge-length",
+        "0.07",
+        "--image-size",
+        "160x120",
+    ]
+    assert main(argv + opts) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert seen == [(5, 2, 160, 0.07, 3), (6, 1, 160, 0.07, 3)]
+    assert info["rows"] == info["added"] == 3 and info["success_share"] == 1.0
+    assert info["median_attempt_wall_s"] == 30.0
+    assert info["sim_config"] == {"edge_length": 0.07, "image_width": 160, "image_height": 120}
+    assert load_training_csv(out).X[:, 0].tolist() == [20.0, 21.0, 20.0]
+    with pytest.raises(SystemExit, match="--image-size: expected WIDTHxHEIGHT"):
+        main([*argv, "--image-size", "big"])

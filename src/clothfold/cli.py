@@ -3,6 +3,7 @@
 Sub-commands::
 
     clothfold fold --episodes N --seed S --jobs J --out DIR  # the experiment (Sec. VII-B)
+    clothfold collect-grasps --n N --seed S --jobs J --out F # labelled grasps (Sec. VII-A)
     clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
     clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
 
@@ -44,6 +45,42 @@ def _fold(args: argparse.Namespace) -> int:
     return 0 if records else 1
 
 
+def _collect_grasps(args: argparse.Namespace) -> int:
+    from .sim import SimConfig
+    from .sim.collect import collect_grasps
+
+    options = {}
+    if args.edge_length:
+        options["edge_length"] = args.edge_length
+    if args.image_size:
+        try:
+            w, h = (int(v) for v in args.image_size.lower().split("x"))
+        except ValueError:
+            raise SystemExit(
+                f"--image-size: expected WIDTHxHEIGHT (e.g. 320x240), got {args.image_size!r}"
+            ) from None
+        options.update(image_width=w, image_height=h)
+    if args.scan_rate:
+        options["scan_rate"] = args.scan_rate
+    shown = dict(options)
+    if "edge_length" in options:  # build the mesh once, not in every episode
+        from .garment import build_tshirt_mesh
+
+        options["mesh"] = build_tshirt_mesh(edge_length=options.pop("edge_length"))
+    summary = collect_grasps(
+        args.n,
+        args.out,
+        seed=args.seed,
+        jobs=args.jobs,
+        attempts_per_episode=args.per_episode,
+        sim_config=SimConfig(**options) if options else None,
+        n_views=args.views,
+        progress=not args.quiet,
+    )
+    print(json.dumps({**summary, "sim_config": shown}))
+    return 0 if summary["rows"] >= args.n else 1
+
+
 def _train_scorer(args: argparse.Namespace) -> int:
     from .grasping import evaluate_scorer, load_training_csv, plot_roc
 
@@ -83,6 +120,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scorer-csv", default=None, help="grasp training CSV for the SVM scorer")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_fold)
+
+    p = sub.add_parser(
+        "collect-grasps",
+        help="grasp random points of the hanging shirt in the simulator, append labelled rows",
+    )
+    p.add_argument("--n", type=int, required=True, help="attempts the CSV should hold")
+    p.add_argument("--seed", type=int, default=0, help="first episode seed")
+    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    p.add_argument("--out", default="data/grasp_attempts.csv", help="collection CSV (appended)")
+    p.add_argument("--per-episode", type=int, default=10, help="attempts per episode (seed)")
+    p.add_argument("--views", type=int, default=4, help="stops per scan")
+    p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
+    p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
+    p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_collect_grasps)
 
     p = sub.add_parser("train-scorer", help="the paper's SVM protocol on a grasp CSV")
     p.add_argument("--csv", required=True)
