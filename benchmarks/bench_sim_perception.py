@@ -143,8 +143,13 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     held = np.asarray(scan["held"], dtype=np.int64)
     D = mesh_geodesics(mesh)
     if args.perceiver == "legacy":
-        perceiver = ScanPerceiver(mesh.marker_ids, dictionary=mesh.marker_dictionary)
-        estimator = MarkerEstimator(mesh, D, min_markers=3)
+        perceiver = ScanPerceiver(
+            mesh.marker_ids,
+            dictionary=mesh.marker_dictionary,
+            marker_parameters=None,
+            fold_options=None,
+        )
+        estimator = MarkerEstimator(mesh, D, min_markers=3, max_residual=None)
     else:
         perceiver = default_perceiver(mesh)
         estimator = MarkerEstimator(mesh, D)

@@ -241,7 +241,9 @@ def test_estimator_finds_the_true_vertex_on_a_noise_free_hanging_shirt(mesh, geo
     ids = mesh.marker_ids[::9][:8]
     est = MarkerEstimator(mesh, geodesics)
     for held in (mesh.shoulder_vertices[0], mesh.shoulder_vertices[1], 17, 150):
-        obs = _hanging_obs(mesh, geodesics, held, ids, slack=(0.075, 0.075), noise=0.0, cone=0.0)
+        # the observation model of the estimator, without noise: markers straight below
+        c = est.shrink
+        obs = _hanging_obs(mesh, geodesics, held, ids, slack=(c, c), noise=0.0, cone=0.0)
         e = est(obs)
         assert e is not None and e.vertex == held and e.n_markers == len(ids)
         assert e.cost.shape == (len(mesh.vertices),)
@@ -268,7 +270,8 @@ def test_estimator_none_below_min_markers_and_ignores_unknown_ids(mesh, geodesic
 def test_rejection_of_a_wrong_marker(mesh, geodesics):
     ids = mesh.marker_ids[::7][:10]
     held = mesh.shoulder_vertices[0]
-    obs = _hanging_obs(mesh, geodesics, held, ids, slack=(0.075, 0.075), noise=0.0, cone=0.0)
+    c = MarkerEstimator(mesh, geodesics).shrink
+    obs = _hanging_obs(mesh, geodesics, held, ids, slack=(c, c), noise=0.0, cone=0.0)
     X = obs.marker_positions.copy()
     X[0] = [0.0, 0.0, -0.9]  # a wrong decode: far below, not where that marker can hang
     bad = replace(obs, marker_positions=X)

@@ -35,9 +35,6 @@ from ._validation import (
 )
 from .errors import InvalidInputError
 from .estimation import (
-    DEFAULT_SHRINK,
-    DEFAULT_SIGMA0,
-    DEFAULT_SIGMA_SLOPE,
     VertexEstimate,
     estimate_grasped_vertex,
 )
@@ -66,6 +63,9 @@ __all__ = [
     "MarkerEstimator",
     "CloudGraspPlanner",
     "CLOTH_FOLD_OPTIONS",
+    "SIM_SHRINK",
+    "SIM_SIGMA0",
+    "SIM_SIGMA_SLOPE",
     "CLOTH_MARKER_PARAMETERS",
     "build_procedure",
     "default_perceiver",
@@ -399,6 +399,27 @@ class ScanPerceiver:
         return np.asarray(out, dtype=float).reshape(-1, 2, 3), per_view
 
 
+SIM_SIGMA0 = 0.01
+"""``sigma0`` [m] of the Sec. V likelihood, measured on the simulated hanging shirt.
+
+Calibration (``benchmarks/bench_sim_perception.py`` scans, seeds 1-3, default mesh): for every
+marker, the residual ``‖x_i − x_g‖ − d_geod`` to the truly held vertices has a standard deviation
+of 1.8 cm below 15 cm geodesic distance, 3.3 cm at 15-30 cm and 5.3 cm at 30-50 cm, i.e.
+``σ(d) ≈ 0.01 + 0.1 d``; the Euclidean distance is on average 15 % shorter than the geodesic one
+(the simulated cloth bends and bunches more than the paper's model, ``DEFAULT_*`` of
+:mod:`clothfold.estimation`). With these values (and the rejection) the estimate hit a truly held
+vertex on all scans of the benchmark with the default mesh; with the hanging-model values it
+missed by one edge (4 cm) on two of three.
+"""
+
+SIM_SIGMA_SLOPE = 0.1
+"""``sigma_slope`` [m/m], measured on the simulator (see :data:`SIM_SIGMA0`)."""
+
+SIM_SHRINK = 0.15
+"""``shrink``: mean relative shortening of the marker distance on the simulator (see
+:data:`SIM_SIGMA0`)."""
+
+
 @dataclass
 class MarkerEstimator:
     """Observation → maximum-likelihood held vertex (paper Sec. V), or None with too few markers.
@@ -418,7 +439,10 @@ class MarkerEstimator:
     min_markers : int
         Fewer markers than this give no estimate (the paper's tests use at least 4).
     sigma0, sigma_slope, shrink : float
-        Noise model of :func:`~clothfold.estimation.estimate_grasped_vertex` ([m], [m/m], -).
+        Noise model of :func:`~clothfold.estimation.estimate_grasped_vertex` ([m], [m/m], -);
+        default the simulator-calibrated :data:`SIM_SIGMA0`, :data:`SIM_SIGMA_SLOPE`,
+        :data:`SIM_SHRINK` (the module's own defaults, ``clothfold.estimation.DEFAULT_*``,
+        are those of the paper's idealised hanging model).
     max_residual : float or None
         Rejection threshold on the normalised residual (``None``: no rejection).
     max_rejected : float
@@ -428,9 +452,9 @@ class MarkerEstimator:
     mesh: TshirtMesh
     geodesics: NDArray[np.floating]
     min_markers: int = 4
-    sigma0: float = DEFAULT_SIGMA0
-    sigma_slope: float = DEFAULT_SIGMA_SLOPE
-    shrink: float = DEFAULT_SHRINK
+    sigma0: float = SIM_SIGMA0
+    sigma_slope: float = SIM_SIGMA_SLOPE
+    shrink: float = SIM_SHRINK
     max_residual: float | None = 3.0
     max_rejected: float = 0.25
 
