@@ -41,8 +41,11 @@ def test_compiles_and_falls_without_nan(scene):
     z0 = np.array(d.flexvert_xpos)[:, 2]
     for _ in range(25):
         mujoco.mj_step(m, d)
+    mujoco.mj_fwdPosition(m, d)
     X = np.array(d.flexvert_xpos)
     assert np.all(np.isfinite(X)) and np.all(np.isfinite(d.qvel))
+    # a vertex is its rest position plus its slide-joint displacement (world axes)
+    assert np.allclose(X, scene.rest_vertices + d.qpos[scene.ids.vert_qpos], atol=1e-9)
     # free fall under gravity: every vertex went down by about g t^2 / 2
     drop = z0 - X[:, 2]
     assert np.median(drop) == pytest.approx(0.5 * 9.81 * (25 * 0.002) ** 2, rel=0.2)

@@ -1,7 +1,10 @@
 """MuJoCo backend of clothfold: a flex T-shirt, a table and a PR2-like bimanual robot.
 
 This is the only package of clothfold that imports :mod:`mujoco`. It sets ``MUJOCO_GL=egl``
-(headless rendering) unless the user chose another backend before importing it.
+(headless rendering) unless the user chose another backend before importing it. MuJoCo picks
+its GL backend when it is first imported, so import :mod:`clothfold.sim` before :mod:`mujoco`
+(or set ``MUJOCO_GL=egl`` in the environment); otherwise rendering on a machine without a
+display fails.
 
 Public names: :class:`SimRobot` (implements :class:`clothfold.interface.Robot`, plus
 ``reset(seed)`` and ``truth()``) and :class:`SimConfig` (scene variants).

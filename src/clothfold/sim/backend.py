@@ -42,7 +42,7 @@ from .grasp import ClosingRegionContents, GraspSlots, cloth_in_closing_region, s
 from .robot import MotionPlan, PR2Kinematics
 from .scene import Scene, SimConfig, build_scene
 
-__all__ = ["SimRobot", "SimConfig"]
+__all__ = ["SimRobot"]
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -415,7 +415,8 @@ class SimRobot:
             return failure
 
     def _vertices(self) -> NDArray[np.float64]:
-        return np.array(self.data.flexvert_xpos, dtype=np.float64)
+        """(V, 3) current cloth vertex positions (rest position + slide-joint displacement)."""
+        return self.scene.rest_vertices + self.data.qpos[self._ids.vert_qpos]
 
     # ------------------------------------------------------------------ reset
 
@@ -572,6 +573,7 @@ class SimRobot:
             "fault": self._fault,
         }
         try:
+            mujoco.mj_fwdPosition(self.model, self.data)
             frame = self._rig.render(self.data, self._ids.cameras["head"], rgb=False)
             out.update(self._visible_markers(frame))
         except Exception as exc:  # rendering must never break evaluation
@@ -610,7 +612,7 @@ class SimRobot:
         noise: DepthNoise | None = None,
         arm: str | None = None,
     ) -> View:
-        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_fwdPosition(self.model, self.data)  # positions only: no solver warm start
         frame = self._rig.render(
             self.data,
             self._ids.cameras[camera],
@@ -746,7 +748,7 @@ class SimRobot:
     def _close(self, a: str) -> ClosingRegionContents:
         cfg = self.config
         st = self._arms[a]
-        mujoco.mj_forward(self.model, self.data)
+        mujoco.mj_fwdPosition(self.model, self.data)
         T = self.gripper_pose(a)
         g = cfg.gripper
         contents = cloth_in_closing_region(
@@ -850,6 +852,7 @@ class SimRobot:
             if self._arms[a].closed:
                 self._open_and_retreat(a)
         self._look_at(self._table_point())
+        mujoco.mj_fwdPosition(self.model, self.data)
         frame = self._rig.render(self.data, self._ids.cameras["head"], rgb=False)
         pts = self._cloud(frame)
         if len(pts) < 10:
@@ -1119,7 +1122,8 @@ class SimRobot:
         Sleeves and sides are turned inwards (each gripper turns 60° towards the other while they
         close in), then the shirt is laid onto the table in one motion: the grippers go down and
         forwards over the table so the lower part lies down, then back towards the robot, laying
-        the upper part over it, and release. Returns whether the motion ran.
+        the upper part over it (to half the forward reach), and release. Returns whether the
+        motion ran.
         """
         if not all(self.holding(a) for a in ARMS):
             return False
@@ -1154,7 +1158,7 @@ class SimRobot:
             self._settle(0.3, min_time=0.3)
             # 3. one folding motion: forwards and down over the table, then back over itself
             far = np.array([near_x + cfg.fold_reach, 0.0, top + 0.12])
-            back = np.array([near_x, 0.0, top + 0.07])
+            back = np.array([near_x + 0.5 * cfg.fold_reach, 0.0, top + 0.07])
             for target in (far, back):
                 self._execute(self._pair_plans(target, 0.7 * width, 0.0, fwd))
         except _Unreachable:

@@ -66,6 +66,10 @@ def intrinsics_from_fovy(width: int, height: int, fovy: float) -> NDArray[np.flo
 
 def camera_pose(data: mujoco.MjData, camera: int) -> NDArray[np.float64]:
     """(4, 4) camera-to-world transform of camera id ``camera`` (after kinematics)."""
+    if isinstance(camera, bool) or not 0 <= int(camera) < len(data.cam_xpos):
+        raise InvalidInputError(
+            f"camera: expected an id in [0, {len(data.cam_xpos)}), got {camera!r}"
+        )
     T = np.eye(4)
     T[:3, :3] = np.array(data.cam_xmat[camera]).reshape(3, 3)
     T[:3, 3] = data.cam_xpos[camera]

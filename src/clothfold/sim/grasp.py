@@ -271,7 +271,7 @@ class GraspSlots:
         Parameters
         ----------
         data : mujoco.MjData
-            Simulation state (after :func:`mujoco.mj_forward`).
+            Simulation state (positions up to date: after :func:`mujoco.mj_fwdPosition`).
         vertices : (N,) array_like of int
             Cloth vertices, ``3 <= N <= capacity`` (a patch, never one vertex).
         tcp : (4, 4) array_like of float, optional

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from clothfold._validation import as_array, as_vector, check_nonnegative, check_positive
 from clothfold.errors import InvalidInputError
+from clothfold.grasping.gripper import GripperModel
 from clothfold.interface import ARMS
 
 from .cameras import DepthNoise
@@ -79,10 +80,6 @@ class GripperGeometry:
 
 
 def _default_gripper() -> GripperGeometry:
-    try:  # the perception-side gripper model is the reference when it is installed
-        from clothfold.grasping.gripper import GripperModel
-    except ImportError:
-        return GripperGeometry()
     return GripperGeometry.from_gripper_model(GripperModel())
 
 
@@ -224,7 +221,7 @@ class SimConfig:
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
-    fold_x: float = 0.5
+    fold_x: float = 0.55
     fold_height: float = 1.2
     fold_reach: float = 0.2
 
