@@ -9,7 +9,7 @@ import pytest
 
 import clothfold
 from clothfold.errors import InvalidInputError
-from clothfold.estimation import simulate_hanging_markers
+from clothfold.estimation import estimate_grasped_vertex, simulate_hanging_markers
 from clothfold.geodesic import mesh_geodesics
 from clothfold.grasping import hairpin_fold_cloud
 from clothfold.interface import View
@@ -281,6 +281,21 @@ def test_rejection_of_a_wrong_marker(mesh, geodesics):
     assert trimmed.vertex == held and trimmed.n_markers == len(ids) - 1
     # with nothing wrong, nothing is rejected
     assert MarkerEstimator(mesh, geodesics)(obs).n_markers == len(ids)
+
+
+def test_without_rejection_it_is_the_papers_estimate(mesh, geodesics):
+    ids = mesh.marker_ids[::5][:12]
+    obs = _hanging_obs(mesh, geodesics, 60, ids, rng=3)
+    kw = {"sigma0": 0.02, "sigma_slope": 0.08, "shrink": 0.1}
+    est = MarkerEstimator(mesh, geodesics, max_residual=None, **kw)
+    e = est(obs)
+    verts = mesh.marker_vertex_array(ids)
+    ref = estimate_grasped_vertex(obs.marker_positions, verts, np.zeros(3), geodesics[verts], **kw)
+    assert e.vertex == ref.vertex and e.n_markers == len(ids)
+    np.testing.assert_allclose(e.cost, ref.cost)
+    # the gripper-frame observation is all it needs: a rotation about the TCP changes nothing
+    turned = replace(obs, marker_positions=obs.marker_positions @ _rotz(0.7).T)
+    np.testing.assert_allclose(est(turned).cost, e.cost, atol=1e-9)
 
 
 def test_estimator_bad_arguments(mesh, geodesics):
