@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import csv
 import math
+from types import SimpleNamespace
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
 from clothfold.errors import InvalidInputError
-from clothfold.grasping import FEATURE_NAMES, load_training_csv
+from clothfold.grasping import FEATURE_NAMES, hairpin_fold_cloud, load_training_csv
+from clothfold.interface import GraspOutcome, other_arm
 from clothfold.sim import collect
 from clothfold.sim.collect import (
     COLLECTION_VERSION,
@@ -176,3 +179,110 @@ def test_attempts_validate_arguments_before_simulating(kw, match):
     args = {"seed": 0, "n_attempts": 1, **kw}
     with pytest.raises(InvalidInputError, match=match):
         grasp_attempts(**args)
+
+
+class _FakeRobot:
+    """Scripted stand-in for SimRobot: outcomes in order, reachable only at world y > 0.15."""
+
+    outcomes: ClassVar[list[bool]] = []
+    last: ClassVar[_FakeRobot | None] = None
+
+    def __init__(self, config=None, *, seed=None):
+        self.config = SimpleNamespace(image_width=64, view_settle_time=0.0, scan_shadows=True)
+        mesh = SimpleNamespace(n_vertices=5, marker_ids=np.arange(3), marker_dictionary="x")
+        self.scene = SimpleNamespace(mesh=mesh)
+        self.fault, self.time, self.log = "", 0.0, []
+        self.closed: set[str] = set()
+        self.yaw = {"left": 0.0, "right": 0.0}
+        self.outcomes = list(_FakeRobot.outcomes)
+        _FakeRobot.last = self
+
+    def pick_up_highest_point(self):
+        self.closed = {"left"}
+        self.log.append(("pickup",))
+        return "left"
+
+    def holding(self, arm):
+        return arm in self.closed
+
+    def scan(self, arm, n_views):
+        self.log.append(("scan", arm, n_views))
+        self.time += 1.0
+        return [SimpleNamespace(camera="head"), SimpleNamespace(camera="left_forearm")]
+
+    def gripper_pose(self, arm):
+        c, s = np.cos(self.yaw[arm]), np.sin(self.yaw[arm])
+        T = np.eye(4)
+        T[:2, :2] = [[c, -s], [s, c]]
+        T[:3, 3] = [0.7, 0.0, 1.4]
+        return T
+
+    def rotate_held(self, arm, angle):
+        self.log.append(("rotate", arm, angle))
+        self.yaw[arm] += angle
+
+    def reachable(self, arm, pose):
+        return bool(pose.position[1] > 0.15)
+
+    def grasp(self, arm, pose):
+        assert arm not in self.closed
+        G = self.gripper_pose(other_arm(arm))
+        src = pose.source  # the pose in the holding gripper's frame, mapped to the world
+        assert np.allclose(pose.position, G[:3, :3] @ src.position + G[:3, 3])
+        assert np.allclose(pose.rotation, G[:3, :3] @ src.rotation)
+        ok = self.outcomes.pop(0)
+        self.log.append(("grasp", arm, ok))
+        self.time += 2.0
+        if ok:
+            self.closed.add(arm)
+        truth = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
+        return GraspOutcome(ok, reason="" if ok else "nothing between the pads", truth=truth)
+
+    def release(self, arm):
+        self.log.append(("release", arm))
+        self.closed.discard(arm)
+
+
+def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
+    cloud = hairpin_fold_cloud(transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]])
+    obs = SimpleNamespace(
+        points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
+    )
+    monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
+    monkeypatch.setattr(collect, "ScanPerceiver", lambda ids, dictionary: lambda views, arm: obs)
+    _FakeRobot.outcomes = [True, False, True]
+    rows = list(grasp_attempts(3, 3, n_views=1))
+    log = _FakeRobot.last.log
+    assert [r["label"] for r in rows] == [1, 0, 1] == [r["true_success"] for r in rows]
+    assert [r["true_vertices"] for r in rows] == [2, 0, 2]
+    # Success: the shirt passes to the grasping gripper, the other releases and grasps next.
+    assert [r["arm"] for r in rows] == ["right", "left", "left"]
+    assert [e for e in log if e[0] in ("grasp", "release")] == [
+        ("grasp", "right", True),
+        ("release", "left"),
+        ("grasp", "left", False),
+        ("grasp", "left", True),
+        ("release", "right"),
+    ]
+    # A rescan before every attempt, by the gripper holding the shirt then.
+    assert [e[1] for e in log if e[0] == "scan"] == ["left", "right", "right"]
+    # Turned when the free arm reaches no pose as is (Sec. III-B step 6), not when it does.
+    assert [r["turn"] for r in rows] == [np.pi / 2, np.pi / 2, 0.0]
+    for r in rows:
+        x = np.array([r[c] for c in FEATURE_NAMES])
+        assert np.all(np.isfinite(x)) and r["space_points"] >= 10
+        assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1
+    assert [r["attempt"] for r in rows] == [0, 1, 2]
+    assert [r["robot_time"] for r in rows] == [3.0, 3.0, 3.0]
+    # Same seed, same rows (wall times aside); another seed, other grasp points.
+    _FakeRobot.outcomes = [True, False, True]
+    again = list(grasp_attempts(3, 3, n_views=1))
+    drop = ("wall_time",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in again] == [
+        {k: v for k, v in r.items() if k not in drop} for r in rows
+    ]
+    _FakeRobot.outcomes = [True, False, True]
+    other = list(grasp_attempts(4, 3, n_views=1))
+    assert [r["space_points"] for r in other] != [r["space_points"] for r in rows] or [
+        r["opening"] for r in other
+    ] != [r["opening"] for r in rows]
