@@ -47,6 +47,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from clothfold.estimation import DEFAULT_SHRINK, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
 from clothfold.geodesic import mesh_geodesics
 from clothfold.pipeline import MarkerEstimator, ScanPerceiver, default_perceiver
 
@@ -149,7 +150,15 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
             marker_parameters=None,
             fold_options=None,
         )
-        estimator = MarkerEstimator(mesh, D, min_markers=3, max_residual=None)
+        estimator = MarkerEstimator(
+            mesh,
+            D,
+            min_markers=3,
+            max_residual=None,
+            sigma0=DEFAULT_SIGMA0,
+            sigma_slope=DEFAULT_SIGMA_SLOPE,
+            shrink=DEFAULT_SHRINK,
+        )
     else:
         perceiver = default_perceiver(mesh)
         estimator = MarkerEstimator(mesh, D)
@@ -293,6 +302,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         "within_5cm": sum(e is not None and e <= 5.0 for e in gerr),
         "fused_markers_median": _median(rows, "fused_markers"),
         "fused_error_median_mm": _median(rows, "fused_error_median_mm"),
+        "fused_over_5cm_total": sum(r["fused_over_5cm"] for r in rows),
         "false_ids_total": sum(r["false_ids"] for r in rows),
         "detections_total": sum(r["detections"] for r in rows),
         "fold_lines_per_view_median": float(np.median(folds)) if folds else None,
