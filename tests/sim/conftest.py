@@ -132,6 +132,16 @@ def episode(sim_config) -> Episode:
     if arm is None:
         return ep
     rec["scan"] = {"views": robot.scan(arm, 3), "fault": robot.fault}
+    held = robot.truth()["held_vertices"][arm]
+    before = (robot.gripper_pose(arm), robot.truth()["cloth_vertices"][held])
+    t0 = robot.time
+    robot.rotate_held(arm, np.pi / 2)
+    rec["rotate"] = {
+        "before": before,
+        "after": (robot.gripper_pose(arm), robot.truth()["cloth_vertices"][held]),
+        "duration": robot.time - t0,
+        "fault": robot.fault,
+    }
     free = "right" if arm == "left" else "left"
     robot.step(0.6)
     air = _empty_air_pose(robot, free)

@@ -137,6 +137,21 @@ def test_depth_matches_the_cloth(episode):
     assert np.all(np.isnan(v.depth[~v.mask & (v.depth > 4.0)]))
 
 
+def test_rotate_held_turns_gripper_and_cloth(episode):
+    rec = episode.records["rotate"]
+    (T0, X0), (T1, X1) = rec["before"], rec["after"]
+    assert rec["fault"] == ""
+    assert np.allclose(T0[:3, 3], T1[:3, 3], atol=1e-6)  # turned in place
+    yaw = np.arctan2(T1[1, 1], T1[0, 1]) - np.arctan2(T0[1, 1], T0[0, 1])
+    assert np.rad2deg(np.angle(np.exp(1j * yaw))) == pytest.approx(90.0, abs=1.0)
+    # the held patch turned with the gripper: its anchors are fixed in the gripper frame
+    local0 = (X0 - T0[:3, 3]) @ T0[:3, :3]
+    local1 = (X1 - T1[:3, 3]) @ T1[:3, :3]
+    assert np.max(np.linalg.norm(local0 - local1, axis=1)) < 0.01
+    # speed-limited, and never faster than SimConfig.scan_rate
+    assert rec["duration"] >= (np.pi / 2) / episode.robot.config.scan_rate - 1e-9
+
+
 def test_grasp_in_empty_air_fails(episode):
     rec = episode.records["air"]
     assert rec["pose"] is not None, "no reachable empty-air pose found"

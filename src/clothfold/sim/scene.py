@@ -152,8 +152,8 @@ class SimConfig:
         How many of the highest points a pick-up tries (when the highest is out of reach), and
         how many grasps it tries at each.
     scan_rate : float
-        Slowest turn rate of the held shirt during a scan [rad/s] (turns may be slower, never
-        faster than the wrist speed limit).
+        Fastest turn rate of the held shirt (scan stops, :meth:`SimRobot.rotate_held`) [rad/s];
+        turns are slower where the wrist speed limit requires it.
     scan_look_below : float
         The head looks this far below the holding TCP during a scan [m].
     scan_shadows : bool
