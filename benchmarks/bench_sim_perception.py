@@ -155,6 +155,7 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
             D,
             min_markers=3,
             max_residual=None,
+            stretch_tolerance=None,
             sigma0=DEFAULT_SIGMA0,
             sigma_slope=DEFAULT_SIGMA_SLOPE,
             shrink=DEFAULT_SHRINK,
@@ -232,6 +233,7 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
         "fused_error_max_mm": round(1000 * float(errs.max()), 1) if errs.size else None,
         "fused_over_5cm": int((errs > 0.05).sum()),
         "estimate": None if est is None else int(est.vertex),
+        "estimate_markers_used": None if est is None else int(est.n_markers),
         "held_vertices": held.tolist(),
         "geodesic_error_cm": (
             None

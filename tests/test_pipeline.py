@@ -275,19 +275,24 @@ def test_rejection_of_a_wrong_marker(mesh, geodesics):
     X = obs.marker_positions.copy()
     X[0] = [0.0, 0.0, -0.9]  # a wrong decode: far below, not where that marker can hang
     bad = replace(obs, marker_positions=X)
-    plain = MarkerEstimator(mesh, geodesics, max_residual=None)(bad)
-    trimmed = MarkerEstimator(mesh, geodesics)(bad)
+    plain = MarkerEstimator(mesh, geodesics, max_residual=None, stretch_tolerance=None)(bad)
     assert geodesics[plain.vertex, held] > 0.05  # the plain estimate is pulled off
-    assert trimmed.vertex == held and trimmed.n_markers == len(ids) - 1
+    # either check alone finds the wrong marker: the residual test and the inextensibility test
+    for kw in ({"stretch_tolerance": None}, {"max_residual": None}, {}):
+        e = MarkerEstimator(mesh, geodesics, **kw)(bad)
+        assert e.vertex == held and e.n_markers == len(ids) - 1
+    est = MarkerEstimator(mesh, geodesics)
+    keep = est.consistent_markers(X, mesh.marker_vertex_array(ids))
+    assert keep.tolist() == [False] + [True] * (len(ids) - 1)
     # with nothing wrong, nothing is rejected
-    assert MarkerEstimator(mesh, geodesics)(obs).n_markers == len(ids)
+    assert est(obs).n_markers == len(ids)
 
 
 def test_without_rejection_it_is_the_papers_estimate(mesh, geodesics):
     ids = mesh.marker_ids[::5][:12]
     obs = _hanging_obs(mesh, geodesics, 60, ids, rng=3)
     kw = {"sigma0": 0.02, "sigma_slope": 0.08, "shrink": 0.1}
-    est = MarkerEstimator(mesh, geodesics, max_residual=None, **kw)
+    est = MarkerEstimator(mesh, geodesics, max_residual=None, stretch_tolerance=None, **kw)
     e = est(obs)
     verts = mesh.marker_vertex_array(ids)
     ref = estimate_grasped_vertex(obs.marker_positions, verts, np.zeros(3), geodesics[verts], **kw)
@@ -305,6 +310,7 @@ def test_estimator_bad_arguments(mesh, geodesics):
         ({"shrink": 1.0}, "shrink"),
         ({"max_residual": -1.0}, "max_residual"),
         ({"max_rejected": 1.0}, "max_rejected"),
+        ({"stretch_tolerance": -0.01}, "stretch_tolerance"),
         ({"geodesics": geodesics[:5]}, r"geodesics: expected shape"),
     ):
         args = {"mesh": mesh, "geodesics": geodesics, **kw}

@@ -428,8 +428,10 @@ class MarkerEstimator:
     normalised residual ``|‖x_i‖ − (1 − shrink) D[i, v*]| / σ_i`` is dropped and the estimate
     repeated while that residual exceeds ``max_residual``, at most ``max_rejected`` of the
     markers and never below ``min_markers``. A wrong decode or a marker located on the wrong
-    layer otherwise pulls the least-squares estimate far off; the paper's plain estimate is
-    ``max_residual=None``.
+    layer otherwise pulls the least-squares estimate far off. Before that, markers that break
+    the paper's own assumption of inextensible cloth are dropped (:meth:`consistent_markers`:
+    two markers farther apart than their geodesic distance cannot both be right). The paper's
+    plain estimate is ``max_residual=None, stretch_tolerance=None``.
 
     Parameters
     ----------
@@ -446,7 +448,10 @@ class MarkerEstimator:
     max_residual : float or None
         Rejection threshold on the normalised residual (``None``: no rejection).
     max_rejected : float
-        Largest fraction of the markers that may be rejected, in [0, 1).
+        Largest fraction of the markers that may be rejected, in [0, 1) (both checks
+        together).
+    stretch_tolerance : float or None
+        Slack [m] of the inextensibility check (``None``: no check).
     """
 
     mesh: TshirtMesh
@@ -457,6 +462,7 @@ class MarkerEstimator:
     shrink: float = SIM_SHRINK
     max_residual: float | None = 3.0
     max_rejected: float = 0.25
+    stretch_tolerance: float | None = 0.03
 
     def __post_init__(self) -> None:
         if not isinstance(self.mesh, TshirtMesh):
@@ -476,10 +482,34 @@ class MarkerEstimator:
             raise InvalidInputError(f"shrink: expected a value in [0, 1), got {self.shrink!r}")
         if self.max_residual is not None:
             check_positive(self.max_residual, "max_residual")
+        if self.stretch_tolerance is not None:
+            check_nonnegative(self.stretch_tolerance, "stretch_tolerance")
         if not 0.0 <= float(self.max_rejected) < 1.0:
             raise InvalidInputError(
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
             )
+
+    def consistent_markers(
+        self, positions: NDArray[np.float64], vertices: NDArray[np.int64]
+    ) -> NDArray[np.bool_]:
+        """(K,) markers kept by the inextensibility check (see the class notes).
+
+        Cloth bends but does not stretch: two markers are never farther apart than their
+        geodesic distance (plus ``stretch_tolerance``). The marker with the most such
+        violations is dropped until none is left, at most ``max_rejected`` of them.
+        """
+        keep = np.ones(len(vertices), bool)
+        if self.stretch_tolerance is None or len(vertices) < 3:
+            return keep
+        E = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+        bad = E > self.geodesics[np.ix_(vertices, vertices)] + self.stretch_tolerance
+        for _ in range(int(np.floor(self.max_rejected * len(vertices)))):
+            counts = (bad & keep[None]).sum(axis=1) * keep
+            worst = int(np.argmax(counts))
+            if counts[worst] == 0:
+                break
+            keep[worst] = False
+        return keep
 
     def __call__(self, obs: Observation) -> VertexEstimate | None:
         """The estimate for the gripper at the origin of the observation's frame.
@@ -498,8 +528,10 @@ class MarkerEstimator:
             return None
         verts = self.mesh.marker_vertex_array(ids)
         D = self.geodesics[verts]
-        keep = np.ones(len(ids), bool)
-        limit = int(np.floor(self.max_rejected * len(ids)))
+        keep = self.consistent_markers(X, verts)
+        if keep.sum() < self.min_markers:
+            return None
+        limit = int(np.floor(self.max_rejected * len(ids))) - int((~keep).sum())
         d_eukl = np.linalg.norm(X, axis=1)
         while True:
             est = estimate_grasped_vertex(
@@ -511,7 +543,7 @@ class MarkerEstimator:
                 sigma_slope=self.sigma_slope,
                 shrink=self.shrink,
             )
-            if self.max_residual is None or limit == 0 or keep.sum() <= self.min_markers:
+            if self.max_residual is None or limit <= 0 or keep.sum() <= self.min_markers:
                 return est
             dg = D[:, est.vertex]
             r = np.abs(d_eukl - (1.0 - self.shrink) * dg) / (self.sigma0 + self.sigma_slope * dg)
