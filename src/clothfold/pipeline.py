@@ -13,6 +13,13 @@ FoldingProcedure` asks for, on any robot whose views follow :class:`clothfold.in
   those predicted to succeed at its operating point (the paper executes only those).
 
 :func:`build_procedure` assembles a ready :class:`~clothfold.procedure.FoldingProcedure`.
+
+The defaults were measured on the simulator's scans (``benchmarks/bench_sim_perception.py``;
+640x480 views, 8 scan stops, head and forearm cameras): cloth-tuned ArUco parameters
+(:data:`CLOTH_MARKER_PARAMETERS`), fold detection on a print-colour-equalised grey image
+(:func:`print_grey_weights`, :data:`CLOTH_FOLD_OPTIONS`) and a Sec. V noise model calibrated on
+the simulated cloth with two consistency checks (:class:`MarkerEstimator`). Each is an extension
+of the paper and says so where it is defined.
 """
 
 from __future__ import annotations
@@ -34,10 +41,7 @@ from ._validation import (
     check_positive,
 )
 from .errors import InvalidInputError
-from .estimation import (
-    VertexEstimate,
-    estimate_grasped_vertex,
-)
+from .estimation import VertexEstimate, estimate_grasped_vertex
 from .garment import TshirtMesh
 from .geodesic import mesh_geodesics
 from .grasping import GraspScorer, GripperModel, sample_grasp_poses
@@ -108,14 +112,18 @@ Measured on simulated scans (``benchmarks/bench_sim_perception.py``): OpenCV's d
 ``minMarkerDistanceRate`` (0.125 of the perimeter) discards neighbouring candidates of the
 shirt's dense marker grid, the full ``errorCorrectionRate`` recovers bits blurred by the cloth's
 curvature and a finer, narrower bit sampling (8 px per cell, 20 % margin) reads bent markers;
-together they decode about 1.4x as many markers per view (recall 0.28 -> 0.40 on one scan), at
-a few wrong decodes per hundred, which the fusion and the estimator's rejection absorb.
-"""
+together they decode about 1.4x as many markers (six scans, 640x480, 8 stops: 661 instead of
+460 detections, 35.5 instead of 28.5 fused markers per scan), of which ~5 % are wrong decodes
+(31; none with OpenCV's defaults), which :class:`MarkerEstimator`'s checks absorb."""
 
 CLOTH_FOLD_OPTIONS: dict[str, Any] = {"sigma": 2.0, "min_response": 2.0, "min_length": 40.0}
 """Fold-detector settings for MuJoCo's soft shadows (:func:`~clothfold.perception.
-detect_fold_lines`): a wider filter and a lower threshold than the detector's defaults, and
-shorter lines (the hanging shirt is ~250 px tall in a 640x480 head view)."""
+detect_fold_lines`), for 640x480 views: a wider filter and a lower threshold than the detector's
+defaults, and shorter lines (the hanging shirt is ~250 px tall in the head view). On the
+simulator's scans they find 0-2 lines in a shadowed view, along the edges of overlapping layers
+(checked visually); MuJoCo's soft shadow maps rarely draw the thin dark shadow lines the paper's
+detector is made for, so most views have none. The lengths are in pixels: at 320x240 scale
+``min_length`` down with the image."""
 
 
 def print_grey_weights(colours: Any) -> NDArray[np.float64]:
