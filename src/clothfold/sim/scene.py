@@ -111,7 +111,9 @@ class SimConfig:
     image_width, image_height : int
         Head and forearm camera resolution [px].
     head_fovy, forearm_fovy : float
-        Vertical field of view [deg].
+        Vertical field of view [deg]. The head camera's 70° is wider than the kinematic model's
+        head cameras (45° / 60°) so that the whole hanging shirt fits at the scan distance
+        (~0.65 m); a deviation standing in for the PR2's wide-angle stereo pair.
     shadow_size : int
         Shadow map size [px].
     n_grasp_slots : int
