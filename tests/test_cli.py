@@ -7,6 +7,7 @@ from clothfold.cli import main
 from clothfold.garment import read_tshirt_mesh
 from clothfold.grasping import (
     FEATURE_NAMES,
+    GraspScorer,
     load_training_csv,
     save_training_csv,
     synthetic_feature_table,
@@ -39,7 +40,10 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
 
     seen = []
 
-    def fake(seed, n_attempts, *, sim_config=None, n_views=4):
+    kwargs = []
+
+    def fake(seed, n_attempts, *, sim_config=None, n_views=4, **kw):
+        kwargs.append(kw)
         seen.append(
             (seed, n_attempts, sim_config.image_width, sim_config.mesh.edge_length, n_views)
         )
@@ -71,3 +75,15 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
     assert load_training_csv(out).X[:, 0].tolist() == [20.0, 21.0, 20.0]
     with pytest.raises(SystemExit, match="--image-size: expected WIDTHxHEIGHT"):
         main([*argv, "--image-size", "big"])
+    # Best-scored selection with a scorer fitted from a training CSV.
+    X, y = synthetic_feature_table(60, rng=1)
+    train = tmp_path / "train.csv"
+    save_training_csv(train, X, y)
+    seen.clear()
+    argv = ["collect-grasps", "--n", "4", "--seed", "5", "--out", str(out), "--quiet"]
+    assert main([*argv, *opts, "--scorer-csv", str(train), "--selection", "best"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["added"] == 1 and info["scorer_csv"] == str(train)
+    assert kwargs[-1]["selection"] == "best" and kwargs[-1]["scorer"].threshold_ == pytest.approx(
+        GraspScorer.from_csv(train, rng=0).threshold_
+    )

@@ -62,6 +62,9 @@ def _collect_grasps(args: argparse.Namespace) -> int:
         options.update(image_width=w, image_height=h)
     if args.scan_rate:
         options["scan_rate"] = args.scan_rate
+    from .grasping import GraspScorer
+
+    scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else None
     shown = dict(options)
     if "edge_length" in options:  # build the mesh once, not in every episode
         from .garment import build_tshirt_mesh
@@ -75,9 +78,11 @@ def _collect_grasps(args: argparse.Namespace) -> int:
         attempts_per_episode=args.per_episode,
         sim_config=SimConfig(**options) if options else None,
         n_views=args.views,
+        scorer=scorer,
+        selection=args.selection,
         progress=not args.quiet,
     )
-    print(json.dumps({**summary, "sim_config": shown}))
+    print(json.dumps({**summary, "sim_config": shown, "scorer_csv": args.scorer_csv}))
     return 0 if summary["rows"] >= args.n else 1
 
 
@@ -134,6 +139,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
     p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
     p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")
+    p.add_argument("--scorer-csv", default=None, help="fit a scorer on this CSV (decision column)")
+    p.add_argument(
+        "--selection",
+        choices=("random", "best"),
+        default="random",
+        help="try valid poses in random order (training) or best-scored first (needs a scorer)",
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_collect_grasps)
 

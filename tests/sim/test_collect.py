@@ -11,7 +11,15 @@ import numpy as np
 import pytest
 
 from clothfold.errors import InvalidInputError
-from clothfold.grasping import FEATURE_NAMES, hairpin_fold_cloud, load_training_csv
+from clothfold.grasping import (
+    FEATURE_NAMES,
+    GraspScorer,
+    grasp_features,
+    hairpin_fold_cloud,
+    load_training_csv,
+    sample_grasp_poses,
+    synthetic_feature_table,
+)
 from clothfold.interface import GraspOutcome, other_arm
 from clothfold.sim import collect
 from clothfold.sim.collect import (
@@ -173,6 +181,10 @@ def test_collect_validates_arguments(tmp_path, kw, match):
         ({"max_candidates": 0}, "max_candidates"),
         ({"max_tries": 0}, "max_tries"),
         ({"max_pickups": 0}, "max_pickups"),
+        ({"selection": "worst"}, "selection: expected one of"),
+        ({"selection": "best"}, "scorer: expected a fitted GraspScorer for 'best', got None"),
+        ({"scorer": GraspScorer()}, r"scorer: .* \(not fitted\)"),
+        ({"scorer": "svm"}, "scorer: expected a fitted GraspScorer or None, got str"),
     ],
 )
 def test_attempts_validate_arguments_before_simulating(kw, match):
@@ -221,8 +233,10 @@ class _FakeRobot:
         self.log.append(("rotate", arm, angle))
         self.yaw[arm] += angle
 
+    min_y: ClassVar[float] = 0.15
+
     def reachable(self, arm, pose):
-        return bool(pose.position[1] > 0.15)
+        return bool(pose.position[1] > self.min_y)
 
     def grasp(self, arm, pose):
         assert arm not in self.closed
@@ -277,7 +291,7 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     # Same seed, same rows (wall times aside); another seed, other grasp points.
     _FakeRobot.outcomes = [True, False, True]
     again = list(grasp_attempts(3, 3, n_views=1))
-    drop = ("wall_time",)
+    drop = ("wall_time", "decision")  # decision: NaN without a scorer
     assert [{k: v for k, v in r.items() if k not in drop} for r in again] == [
         {k: v for k, v in r.items() if k not in drop} for r in rows
     ]
@@ -286,3 +300,39 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     assert [r["space_points"] for r in other] != [r["space_points"] for r in rows] or [
         r["opening"] for r in other
     ] != [r["opening"] for r in rows]
+
+
+def test_best_selection_executes_the_top_scored_pose(monkeypatch):
+    cloud = hairpin_fold_cloud(transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]])
+    obs = SimpleNamespace(
+        points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
+    )
+    monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
+    monkeypatch.setattr(collect, "ScanPerceiver", lambda ids, dictionary: lambda views, arm: obs)
+    monkeypatch.setattr(_FakeRobot, "min_y", -np.inf)  # every pose reachable
+    searches = []
+
+    def spy(pts, nrm, p, **kw):
+        out = sample_grasp_poses(pts, nrm, p, **kw)
+        if out.poses:
+            searches.append((pts, nrm, out.poses))
+        return out
+
+    monkeypatch.setattr(collect, "sample_grasp_poses", spy)
+    scorer = GraspScorer().fit(*synthetic_feature_table(200, rng=0), rng=0)
+    for selection in ("best", "random"):
+        searches.clear()
+        _FakeRobot.outcomes = [True, True, False]
+        rows = list(grasp_attempts(5, 3, n_views=1, scorer=scorer, selection=selection))
+        assert len(searches) == len(rows) == 3  # every pose reachable: one search per row
+        for r, (pts, nrm, poses) in zip(rows, searches, strict=True):
+            d_all = scorer.decision_function(grasp_features(pts, nrm, poses))
+            x = np.array([[r[c] for c in FEATURE_NAMES]])
+            assert r["selection"] == selection
+            assert np.isclose(r["decision"], scorer.decision_function(x)[0])
+            if selection == "best":
+                assert np.isclose(r["decision"], d_all.max())
+            else:
+                assert r["decision"] <= d_all.max() + 1e-12
+    rows = list(grasp_attempts(5, 1, n_views=1))
+    assert rows[0]["selection"] == "random" and math.isnan(rows[0]["decision"])

@@ -37,6 +37,12 @@ Choices and deviations (clothfold's, not the paper's):
   world with the gripper's pose at the end of the scan; the cloud is in the gripper frame). This
   saves about a third of the simulated scan time (measured: 5.1-6.3 s -> ~3.5-4 s per scan on the
   coarse test shirt) without changing what the planner sees.
+* Selection (an extension for the paper's observation in Sec. VII-A that executed grasps succeed
+  more often than the classifier's precision predicts, because the best-scored pose is executed):
+  with ``selection="best"`` and a fitted :class:`~clothfold.grasping.GraspScorer`, the valid poses
+  are tried best-scored first instead of in random order. With a scorer, every row also records
+  the executed pose's decision value (``decision``; NaN without one), so the two selections can be
+  compared on held-out seeds against the scorer's cross-validated precision.
 * A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
   describe the fault, not the grasp).
 
@@ -61,9 +67,9 @@ from typing import Any
 
 import numpy as np
 
-from clothfold._validation import check_positive
+from clothfold._validation import check_choice, check_positive
 from clothfold.errors import InvalidInputError
-from clothfold.grasping import FEATURE_NAMES, grasp_features, sample_grasp_poses
+from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
 from clothfold.interface import View, other_arm
 from clothfold.perception import segment_by_fold_lines
 from clothfold.pipeline import ScanPerceiver
@@ -93,6 +99,8 @@ META_COLUMNS = (
     "n_points",
     "n_valid",
     "turn",
+    "selection",
+    "decision",
     "mesh_vertices",
     "image_width",
     "robot_time",
@@ -107,10 +115,12 @@ The features (:data:`~clothfold.grasping.FEATURE_NAMES`), ``label`` (1 = sensed 
 ``seed`` and ``attempt`` (episode and index in it), ``arm`` (the grasping arm), the truth columns
 (:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached), ``n_points``
 (size of the scanned cloud), ``n_valid`` (valid poses the sampler found), ``turn`` (rotation of the
-held shirt before the grasp [rad]), ``mesh_vertices`` and ``image_width`` (the scene variant),
-``robot_time`` / ``wall_time`` (simulated / wall seconds since the previous row of the episode,
-scan included; the first row of an episode includes the reset and the pick-up), ``reason`` (why a
-grasp failed) and ``version`` (:data:`COLLECTION_VERSION`).
+held shirt before the grasp [rad]), ``selection`` (``random`` or ``best``) and ``decision`` (the
+scorer's decision value of the executed pose, NaN without a scorer), ``mesh_vertices`` and
+``image_width`` (the scene variant), ``robot_time`` / ``wall_time`` (simulated / wall seconds
+since the previous row of the episode, scan included; the first row of an episode includes the
+reset and the pick-up), ``reason`` (why a grasp failed) and ``version``
+(:data:`COLLECTION_VERSION`).
 """
 
 _TURNS = (np.pi / 2, -np.pi / 2, np.pi)
@@ -156,6 +166,8 @@ def grasp_attempts(
     max_candidates: int = 10,
     max_tries: int | None = None,
     max_pickups: int = 3,
+    scorer: GraspScorer | None = None,
+    selection: str = "random",
 ) -> Iterator[dict[str, Any]]:
     """Yield up to ``n_attempts`` executed grasp attempts of one episode, one row each (Sec. VII-A).
 
@@ -179,6 +191,11 @@ def grasp_attempts(
         episode gives up; default ``10 * n_attempts``.
     max_pickups : int
         Pick-ups from the table allowed (the first one included) when the shirt is dropped.
+    scorer : GraspScorer, optional
+        A fitted scorer: records the executed pose's decision value; needed for ``"best"``.
+    selection : {"random", "best"}
+        Order in which valid poses are tried: random (the training protocol, Sec. VI-C) or
+        best-scored first (the folding procedure's choice, Sec. VI-C / VII-A).
 
     Yields
     ------
@@ -190,7 +207,8 @@ def grasp_attempts(
     ------
     InvalidInputError
         For a non-integer or negative ``seed``, ``n_attempts < 1``, ``n_views < 1``, a
-        non-positive ``radius``, or ``max_candidates``, ``max_tries``, ``max_pickups`` < 1.
+        non-positive ``radius``, ``max_candidates``, ``max_tries``, ``max_pickups`` < 1, an
+        unknown ``selection``, or ``"best"`` without a fitted scorer.
     """
     seed = _check_int(seed, "seed", 0)
     n_attempts = _check_int(n_attempts, "n_attempts", 1)
@@ -203,9 +221,32 @@ def grasp_attempts(
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
         )
+    selection = check_choice(selection, "selection", ("random", "best"))
+    _check_scorer(scorer, selection)
     return _attempts(
-        seed, n_attempts, sim_config, n_views, radius, max_candidates, limit, max_pickups
+        seed,
+        n_attempts,
+        sim_config,
+        n_views,
+        radius,
+        max_candidates,
+        limit,
+        max_pickups,
+        scorer,
+        selection,
     )
+
+
+def _check_scorer(scorer: Any, selection: str) -> None:
+    if scorer is None:
+        if selection == "best":
+            raise InvalidInputError("scorer: expected a fitted GraspScorer for 'best', got None")
+        return
+    if not isinstance(scorer, GraspScorer) or scorer.pipeline_ is None:
+        raise InvalidInputError(
+            f"scorer: expected a fitted GraspScorer or None, got {type(scorer).__name__}"
+            + (" (not fitted)" if isinstance(scorer, GraspScorer) else "")
+        )
 
 
 def _attempts(
@@ -217,6 +258,8 @@ def _attempts(
     max_candidates: int,
     limit: int,
     max_pickups: int,
+    scorer: GraspScorer | None,
+    selection: str,
 ) -> Iterator[dict[str, Any]]:
     w_mark = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -251,18 +294,19 @@ def _attempts(
         search = sample_grasp_poses(pts, nrm, p, rng=rng)
         if not search.poses:
             continue
-        order = rng.permutation(len(search.poses))[:max_candidates]
+        if scorer is not None and selection == "best":
+            candidates = scorer.score_poses(pts, nrm, search.poses)[:max_candidates]
+        else:
+            order = rng.permutation(len(search.poses))[:max_candidates]
+            candidates = [search.poses[i] for i in order]
         free = other_arm(arm)
         pose, angle = first_reachable_pose(
-            robot,
-            free,
-            [search.poses[i] for i in order],
-            robot.gripper_pose(arm),
-            turn_angles=_TURNS,
+            robot, free, candidates, robot.gripper_pose(arm), turn_angles=_TURNS
         )
         if pose is None:
             continue  # nothing moved: the same observation serves the next point
         x = grasp_features(pts, nrm, [pose.source])[0]
+        decision = float(scorer.decision_function(x[None])[0]) if scorer else float("nan")
         if angle:
             robot.rotate_held(arm, angle)
         out = robot.grasp(free, pose)
@@ -288,6 +332,8 @@ def _attempts(
             "n_points": n_cloud,
             "n_valid": len(search.poses),
             "turn": float(angle),
+            "selection": selection,
+            "decision": decision,
             **scene,
             "robot_time": t_now - t_mark,
             "wall_time": w_now - w_mark,
@@ -359,12 +405,10 @@ def _prepare(path: Path) -> tuple[int, set[int]]:
     return len(body), {int(r[i_seed]) for r in body}
 
 
-def _episode(
-    seed: int, path: str, n_attempts: int, sim_config: SimConfig | None, n_views: int
-) -> tuple[int, int]:
+def _episode(seed: int, path: str, n_attempts: int, options: dict[str, Any]) -> tuple[int, int]:
     """Run one episode, appending each row as soon as it exists; ``(seed, rows written)``."""
     n = 0
-    for row in grasp_attempts(seed, n_attempts, sim_config=sim_config, n_views=n_views):
+    for row in grasp_attempts(seed, n_attempts, **options):
         _append(Path(path), row)
         n += 1
     return seed, n
@@ -384,6 +428,8 @@ def collect_grasps(
     attempts_per_episode: int = 10,
     sim_config: SimConfig | None = None,
     n_views: int = 4,
+    scorer: GraspScorer | None = None,
+    selection: str = "random",
     progress: bool = True,
 ) -> dict[str, Any]:
     """Collect grasp attempts until ``out`` holds at least ``n`` of them (Sec. VII-A).
@@ -409,6 +455,8 @@ def collect_grasps(
         Scene variant (must be picklable for ``jobs > 1``).
     n_views : int
         Stops of each scan.
+    scorer, selection
+        As in :func:`grasp_attempts` (e.g. ``"best"`` on held-out seeds into another file).
     progress : bool
         Show a progress bar on standard error.
 
@@ -435,6 +483,14 @@ def collect_grasps(
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
         )
+    selection = check_choice(selection, "selection", ("random", "best"))
+    _check_scorer(scorer, selection)
+    options = {
+        "sim_config": sim_config,
+        "n_views": n_views,
+        "scorer": scorer,
+        "selection": selection,
+    }
     from tqdm.auto import tqdm
 
     path = Path(out)
@@ -447,18 +503,14 @@ def collect_grasps(
     if jobs == 1:
         while rows < n and empty < 5:
             k = 0
-            for row in grasp_attempts(
-                next_seed, min(per, n - rows), sim_config=sim_config, n_views=n_views
-            ):
+            for row in grasp_attempts(next_seed, min(per, n - rows), **options):
                 _append(path, row)
                 k += 1
                 bar.update(1)
             rows, episodes, next_seed = rows + k, episodes + 1, next_seed + 1
             empty = 0 if k else empty + 1
     else:
-        rows, episodes = _collect_parallel(
-            path, n, rows, next_seed, jobs, per, sim_config, n_views, bar
-        )
+        rows, episodes = _collect_parallel(path, n, rows, next_seed, jobs, per, options, bar)
     bar.close()
     return _summary(path, have, episodes, time.perf_counter() - start)
 
@@ -470,8 +522,7 @@ def _collect_parallel(
     next_seed: int,
     jobs: int,
     per: int,
-    sim_config: SimConfig | None,
-    n_views: int,
+    options: dict[str, Any],
     bar: Any,
 ) -> tuple[int, int]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -484,7 +535,7 @@ def _collect_parallel(
                 ask = min(per, n - rows - sum(running.values()))
                 if ask < 1:
                     break
-                fut = pool.submit(_episode, next_seed, str(path), ask, sim_config, n_views)
+                fut = pool.submit(_episode, next_seed, str(path), ask, options)
                 running[fut] = ask
                 next_seed += 1
             if not running:
