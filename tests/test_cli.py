@@ -87,3 +87,18 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
     assert kwargs[-1]["selection"] == "best" and kwargs[-1]["scorer"].threshold_ == pytest.approx(
         GraspScorer.from_csv(train, rng=0).threshold_
     )
+
+
+def test_train_scorer_refuses_too_few_samples_with_a_message(tmp_path, capsys):
+    X, y = synthetic_feature_table(30, rng=0)
+    y = np.r_[np.ones(25, int), np.zeros(5, int)]
+    csv = tmp_path / "few.csv"
+    save_training_csv(csv, X, y)
+    assert main(["train-scorer", "--csv", str(csv), "--out", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "train-scorer: error: y: expected at least n_splits=10 samples of each class" in err
+    assert "got 25 positive and 5 negative" in err
+    assert (
+        main(["train-scorer", "--csv", str(csv), "--out", str(tmp_path / "s"), "--folds", "5"]) == 0
+    )
+    assert json.loads(capsys.readouterr().out)["n_splits"] == 5

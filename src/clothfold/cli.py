@@ -7,7 +7,8 @@ Sub-commands::
     clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
     clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
 
-Each prints a JSON summary on standard output; progress goes to standard error.
+Each prints a JSON summary on standard output; progress goes to standard error. Invalid input
+(e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2.
 """
 
 from __future__ import annotations
@@ -163,7 +164,13 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_build_mesh)
 
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    from .errors import InvalidInputError
+
+    try:
+        return int(args.func(args))
+    except InvalidInputError as exc:  # bad input: a message, not a traceback
+        print(f"clothfold {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
