@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+import multiprocessing
 from types import SimpleNamespace
 from typing import ClassVar
 
@@ -336,3 +337,17 @@ def test_best_selection_executes_the_top_scored_pose(monkeypatch):
                 assert r["decision"] <= d_all.max() + 1e-12
     rows = list(grasp_attempts(5, 1, n_views=1))
     assert rows[0]["selection"] == "random" and math.isnan(rows[0]["decision"])
+
+
+def test_parallel_collection_appends_every_row_once(tmp_path, monkeypatch):
+    if multiprocessing.get_start_method() != "fork":
+        pytest.skip("the stand-in reaches the workers only through fork")
+    calls = []
+    monkeypatch.setattr(collect, "grasp_attempts", _fake_attempts(calls))  # inherited by fork
+    out = tmp_path / "g.csv"
+    s = collect_grasps(7, out, seed=20, jobs=2, attempts_per_episode=3, progress=False)
+    rows = _rows(out)
+    assert s["rows"] == s["added"] == len(rows) == 7 and s["episodes"] == 3
+    got = sorted((int(r["seed"]), int(r["attempt"])) for r in rows)
+    assert got == [(20, 0), (20, 1), (20, 2), (21, 0), (21, 1), (21, 2), (22, 0)]
+    assert all(float(r["space_points"]) == 100 * int(r["seed"]) + int(r["attempt"]) for r in rows)
