@@ -100,8 +100,8 @@ class SimRobot:
     config : SimConfig, optional
         Scene variant (mesh, stiffness, cameras, self-collision); default ``SimConfig()``.
     seed : int, optional
-        If given, :meth:`reset` is called with it. Otherwise the shirt hangs flat in the air above
-        the table until :meth:`reset`.
+        If given, :meth:`reset` is called with it. Otherwise the shirt stays at its flat rest
+        shape (the mesh coordinates, standing at the origin) until :meth:`reset` is called.
     kinematics : PR2Kinematics, optional
         The robot kinematics (default ``PR2Kinematics()``).
 
