@@ -60,7 +60,7 @@ def _check_rows(rows, cfg):
         assert r["arm"] in ("left", "right")
         assert int(r["mesh_vertices"]) == cfg.mesh.n_vertices
         assert int(r["image_width"]) == cfg.image_width
-        assert int(r["n_valid"]) >= 1 and int(r["n_points"]) >= 50
+        assert int(r["n_valid"]) >= 1 and int(r["n_points"]) >= 50 and int(r["n_lines"]) >= 0
         assert float(r["robot_time"]) > 0 and float(r["wall_time"]) > 0
         assert int(r["version"]) == COLLECTION_VERSION
 
@@ -264,7 +264,7 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
         points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
     )
     monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
-    monkeypatch.setattr(collect, "ScanPerceiver", lambda ids, dictionary: lambda views, arm: obs)
+    monkeypatch.setattr(collect, "default_perceiver", lambda mesh: lambda views, arm: obs)
     _FakeRobot.outcomes = [True, False, True]
     rows = list(grasp_attempts(3, 3, n_views=1))
     log = _FakeRobot.last.log
@@ -286,7 +286,7 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     for r in rows:
         x = np.array([r[c] for c in FEATURE_NAMES])
         assert np.all(np.isfinite(x)) and r["space_points"] >= 10
-        assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1
+        assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1 and r["n_lines"] == 0
     assert [r["attempt"] for r in rows] == [0, 1, 2]
     assert [r["robot_time"] for r in rows] == [3.0, 3.0, 3.0]
     # Same seed, same rows (wall times aside); another seed, other grasp points.
@@ -309,7 +309,7 @@ def test_best_selection_executes_the_top_scored_pose(monkeypatch):
         points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
     )
     monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
-    monkeypatch.setattr(collect, "ScanPerceiver", lambda ids, dictionary: lambda views, arm: obs)
+    monkeypatch.setattr(collect, "default_perceiver", lambda mesh: lambda views, arm: obs)
     monkeypatch.setattr(_FakeRobot, "min_y", -np.inf)  # every pose reachable
     searches = []
 

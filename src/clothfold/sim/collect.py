@@ -8,9 +8,9 @@ on the cloth surface and physically executed the first valid grasp found".)
 
 Each episode (one seed) drops the shirt, picks it up at its highest point, and then repeats:
 
-1. scan the hanging shirt (:func:`_scan`, below) and perceive it with
-   :class:`~clothfold.pipeline.ScanPerceiver` (registered head-camera cloud with normals, fold
-   lines from the shadowed views, Sec. IV and VI-A);
+1. scan the hanging shirt (:func:`_scan`, below) and perceive it with the folding procedure's
+   perception (:func:`~clothfold.pipeline.default_perceiver`: registered head-camera cloud with
+   normals, fold lines from the shadowed views, Sec. IV and VI-A);
 2. choose a point of the observed cloud uniformly at random (the cloud is a voxel grid, so this is
    uniform over the observed surface);
 3. cut the cloud at the fold lines around it (Sec. VI-A) and sample valid poses (Sec. VI-B);
@@ -72,7 +72,7 @@ from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
 from clothfold.interface import View, other_arm
 from clothfold.perception import segment_by_fold_lines
-from clothfold.pipeline import ScanPerceiver
+from clothfold.pipeline import default_perceiver
 from clothfold.procedure import first_reachable_pose
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.scene import SimConfig
@@ -97,6 +97,7 @@ META_COLUMNS = (
     "arm",
     *TRUTH_COLUMNS,
     "n_points",
+    "n_lines",
     "n_valid",
     "turn",
     "selection",
@@ -114,13 +115,13 @@ CSV_COLUMNS: tuple[str, ...] = (*FEATURE_NAMES, "label", *META_COLUMNS)
 The features (:data:`~clothfold.grasping.FEATURE_NAMES`), ``label`` (1 = sensed success), then:
 ``seed`` and ``attempt`` (episode and index in it), ``arm`` (the grasping arm), the truth columns
 (:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached), ``n_points``
-(size of the scanned cloud), ``n_valid`` (valid poses the sampler found), ``turn`` (rotation of the
-held shirt before the grasp [rad]), ``selection`` (``random`` or ``best``) and ``decision`` (the
-scorer's decision value of the executed pose, NaN without a scorer), ``mesh_vertices`` and
-``image_width`` (the scene variant), ``robot_time`` / ``wall_time`` (simulated / wall seconds
-since the previous row of the episode, scan included; the first row of an episode includes the
-reset and the pick-up), ``reason`` (why a grasp failed) and ``version``
-(:data:`COLLECTION_VERSION`).
+(size of the scanned cloud), ``n_lines`` (3D fold lines it found), ``n_valid`` (valid poses the
+sampler found), ``turn`` (rotation of the held shirt before the grasp [rad]), ``selection``
+(``random`` or ``best``) and ``decision`` (the scorer's decision value of the executed pose, NaN
+without a scorer), ``mesh_vertices`` and ``image_width`` (the scene variant), ``robot_time`` /
+``wall_time`` (simulated / wall seconds since the previous row of the episode, scan included; the
+first row of an episode includes the reset and the pick-up), ``reason`` (why a grasp failed) and
+``version`` (:data:`COLLECTION_VERSION`).
 """
 
 _TURNS = (np.pi / 2, -np.pi / 2, np.pi)
@@ -267,7 +268,7 @@ def _attempts(
     t_mark = 0.0  # robot time restarts at the reset
     mesh = robot.scene.mesh
     scene = {"mesh_vertices": int(mesh.n_vertices), "image_width": int(robot.config.image_width)}
-    perceive = ScanPerceiver(mesh.marker_ids, dictionary=mesh.marker_dictionary)
+    perceive = default_perceiver(mesh)  # the folding procedure's perception
     tries = attempt = 0
     arm = robot.pick_up_highest_point()
     pickups = 1
@@ -315,7 +316,7 @@ def _attempts(
         if out.success:
             robot.release(arm)
             arm = free
-        n_cloud = len(obs.points)
+        n_cloud, n_lines = len(obs.points), len(obs.fold_lines)
         obs = None  # the attempt moved the cloth: rescan
         truth = out.truth or {}
         held = truth.get("held_vertices") or []
@@ -330,6 +331,7 @@ def _attempts(
             "true_layers": int(truth.get("n_layers", 0) or 0),
             "true_vertices": len(held),
             "n_points": n_cloud,
+            "n_lines": n_lines,
             "n_valid": len(search.poses),
             "turn": float(angle),
             "selection": selection,
