@@ -19,6 +19,7 @@ from clothfold.grasping import (
     hairpin_fold_cloud,
     load_training_csv,
     sample_grasp_poses,
+    save_training_csv,
     synthetic_feature_table,
 )
 from clothfold.interface import GraspOutcome, other_arm
@@ -351,3 +352,52 @@ def test_parallel_collection_appends_every_row_once(tmp_path, monkeypatch):
     got = sorted((int(r["seed"]), int(r["attempt"])) for r in rows)
     assert got == [(20, 0), (20, 1), (20, 2), (21, 0), (21, 1), (21, 2), (22, 0)]
     assert all(float(r["space_points"]) == 100 * int(r["seed"]) + int(r["attempt"]) for r in rows)
+
+
+def _write_collection(path, X, y, *, seeds, selection="random", decision=float("nan")):
+    n = len(y)
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=CSV_COLUMNS)
+        w.writeheader()
+        for i in range(n):
+            row = dict.fromkeys(CSV_COLUMNS, 0)
+            row.update(zip(FEATURE_NAMES, X[i], strict=True))
+            row.update(label=int(y[i]), seed=int(seeds[i]), arm="left", version=1)
+            row.update(selection=np.broadcast_to(selection, n)[i])
+            row.update(decision=float(np.broadcast_to(decision, n)[i]), reason="")
+            w.writerow(row)
+
+
+def test_selection_check_compares_executed_success_with_cv_precision(tmp_path):
+    X, y = synthetic_feature_table(200, rng=0)
+    train = tmp_path / "train.csv"
+    _write_collection(train, X, y, seeds=np.arange(200) // 10)
+    scorer = GraspScorer().fit(X, y, rng=0)
+    Xh, yh = synthetic_feature_table(120, rng=5)
+    d = scorer.decision_function(Xh)
+    sel = np.where(np.arange(120) % 3 == 0, "best", "random")
+    held = tmp_path / "held.csv"
+    seeds = np.r_[np.full(10, 19), np.arange(110) // 10 + 100]  # one seed shared with training
+    _write_collection(held, Xh, yh, seeds=seeds, selection=sel, decision=d)
+    out = collect.selection_check(train, held, rng=0)
+    assert out["n_train"] == 200 and out["seeds_overlap"] == 1
+    assert out["threshold"] == scorer.threshold_ and out["cv_precision"] == scorer.report_.precision
+    pred = d >= scorer.threshold_
+    for s in ("best", "random"):
+        m = sel == s
+        assert out[s]["n"] == m.sum() and out[s]["success"] == yh[m].mean()
+        assert out[s]["n_predicted"] == (m & pred).sum()
+        assert out[s]["success_predicted"] == yh[m & pred].mean()
+    # Synthetic features separate the classes: predicted successes succeed more often than all.
+    assert out["random"]["success_predicted"] > out["random"]["success"]
+    # Held-out rows need decision values, known selections and the collection columns.
+    _write_collection(held, Xh, yh, seeds=seeds, selection=sel)
+    with pytest.raises(InvalidInputError, match="heldout_csv: expected finite decision values"):
+        collect.selection_check(train, held)
+    _write_collection(held, Xh, yh, seeds=seeds, selection="first", decision=d)
+    with pytest.raises(InvalidInputError, match=r"selection: expected 'best' or 'random'"):
+        collect.selection_check(train, held)
+    plain = tmp_path / "plain.csv"
+    save_training_csv(plain, X, y)
+    with pytest.raises(InvalidInputError, match="train_csv: not a collection CSV, missing"):
+        collect.selection_check(plain, held)

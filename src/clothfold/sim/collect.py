@@ -42,7 +42,8 @@ Choices and deviations (clothfold's, not the paper's):
   with ``selection="best"`` and a fitted :class:`~clothfold.grasping.GraspScorer`, the valid poses
   are tried best-scored first instead of in random order. With a scorer, every row also records
   the executed pose's decision value (``decision``; NaN without one), so the two selections can be
-  compared on held-out seeds against the scorer's cross-validated precision.
+  compared on held-out seeds against the scorer's cross-validated precision
+  (:func:`selection_check`).
 * A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
   describe the fault, not the grasp).
 
@@ -66,6 +67,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from clothfold._validation import check_choice, check_positive
 from clothfold.errors import InvalidInputError
@@ -83,6 +85,7 @@ __all__ = [
     "TRUTH_COLUMNS",
     "grasp_attempts",
     "collect_grasps",
+    "selection_check",
 ]
 
 COLLECTION_VERSION = 1
@@ -584,3 +587,86 @@ def _summary(path: Path, have: int, episodes: int, wall: float) -> dict[str, Any
             else float("nan"),
         )
     return summary
+
+
+# ---------------------------------------------------------------------- Sec. VII-A check
+
+
+def _share(mask: NDArray[np.bool_], y: NDArray[np.int64]) -> float:
+    return float(np.mean(y[mask])) if np.any(mask) else float("nan")
+
+
+def selection_check(
+    train_csv: str | os.PathLike[str],
+    heldout_csv: str | os.PathLike[str],
+    *,
+    rng: np.random.Generator | int | None = 0,
+) -> dict[str, Any]:
+    """Executed best-scored grasps vs the classifier's precision (paper Sec. VII-A, footnote 1).
+
+    The paper notes that in the folding runs "the actual success rate of grasps in terms of
+    precision was higher than predicted", since only the highest-scored pose of each grasp point
+    is executed. This fits the scorer on ``train_csv`` (its cross-validated precision at the
+    operating point is the prediction) and reads held-out attempts from ``heldout_csv``
+    (collected with the same scorer, other seeds, ``selection`` ``"best"`` and/or ``"random"``):
+
+    Parameters
+    ----------
+    train_csv, heldout_csv : str or path-like
+        Collection CSVs (:data:`CSV_COLUMNS`); the held-out one must have ``decision`` values.
+    rng : numpy.random.Generator or int or None
+        Folds of the cross-validation that chooses the operating point.
+
+    Returns
+    -------
+    dict
+        ``cv_precision``, ``cv_recall``, ``threshold`` (from the training data); for each
+        selection present (``best``, ``random``): ``n``, ``success`` (share of all its executed
+        attempts), ``n_predicted`` and ``success_predicted`` (those with decision >= threshold,
+        i.e. the grasps the procedure would execute; for ``random`` this is the held-out
+        precision); ``seeds_overlap`` (held-out seeds also in the training data, should be 0).
+
+    Raises
+    ------
+    InvalidInputError
+        If a file is not a collection CSV, the held-out rows have no decision values, or the
+        selection column holds other values.
+    """
+    from clothfold.grasping import GraspScorer, load_training_csv
+
+    train, held = load_training_csv(train_csv), load_training_csv(heldout_csv)
+    for name, data in (("train_csv", train), ("heldout_csv", held)):
+        missing = [c for c in META_COLUMNS if c not in data.extra]
+        if missing:
+            raise InvalidInputError(f"{name}: not a collection CSV, missing columns {missing}")
+    d = np.asarray(held.extra["decision"], dtype=np.float64)
+    if not np.all(np.isfinite(d)):
+        raise InvalidInputError(
+            f"heldout_csv: expected finite decision values (collected with a scorer), got "
+            f"{int(np.sum(~np.isfinite(d)))} NaN/inf of {d.size}"
+        )
+    sel = np.asarray(held.extra["selection"]).astype(str)
+    bad = sorted(set(sel.tolist()) - {"best", "random"})
+    if bad:
+        raise InvalidInputError(f"heldout_csv: selection: expected 'best' or 'random', got {bad}")
+    scorer = GraspScorer().fit(train.X, train.y, rng=rng)
+    rep = scorer.report_
+    out: dict[str, Any] = {
+        "n_train": int(train.y.size),
+        "cv_precision": rep.precision if rep else float("nan"),
+        "cv_recall": rep.recall if rep else float("nan"),
+        "threshold": float(scorer.threshold_),
+        "seeds_overlap": len(set(train.extra["seed"].tolist()) & set(held.extra["seed"].tolist())),
+    }
+    pred = d >= scorer.threshold_
+    for s in ("best", "random"):
+        m = sel == s
+        if not np.any(m):
+            continue
+        out[s] = {
+            "n": int(m.sum()),
+            "success": _share(m, held.y),
+            "n_predicted": int((m & pred).sum()),
+            "success_predicted": _share(m & pred, held.y),
+        }
+    return out
