@@ -76,6 +76,7 @@ def simulate(seed: int, args: argparse.Namespace) -> dict[str, Any] | None:
         edge_length=args.edge_length,
         image_width=args.width,
         image_height=args.width * 3 // 4,
+        scan_rate=args.scan_rate,
     )
     robot = SimRobot(cfg)
     t0 = time.perf_counter()
@@ -265,6 +266,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--edge-length", type=float, default=None, help="mesh edge [m] (default mesh)")
     ap.add_argument("--width", type=int, default=640, help="image width [px], height 3/4 of it")
     ap.add_argument("--stops", type=int, default=8, help="stops of the 360° scan")
+    ap.add_argument("--scan-rate", type=float, default=1.0, help="SimConfig.scan_rate [rad/s]")
     ap.add_argument("--false-px", type=float, default=20.0, help="wrong-decode distance [px]")
     ap.add_argument("--perceiver", choices=("default", "legacy"), default="default")
     ap.add_argument("--save-scans", type=Path, default=None)
@@ -276,7 +278,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     rows, failed = [], []
     for seed in args.seeds:
-        name = f"scan_seed{seed}_w{args.width}_s{args.stops}_e{args.edge_length}.pkl"
+        name = f"scan_seed{seed}_w{args.width}_s{args.stops}_e{args.edge_length}"
+        name += ".pkl" if args.scan_rate == 1.0 else f"_r{args.scan_rate}.pkl"
         if args.load_scans is not None:
             with open(args.load_scans / name, "rb") as fh:
                 scan = pickle.load(fh)
@@ -320,6 +323,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             "width": args.width,
             "height": args.width * 3 // 4,
             "stops": args.stops,
+            "scan_rate": args.scan_rate,
             "subsample": args.subsample,
             "scale": args.scale,
             "perceiver": args.perceiver,
