@@ -804,7 +804,12 @@ class SimRobot:
         self._check()
         self._arms[a].opening = float(o1)
 
-    def _open_and_retreat(self, a: str) -> None:
+    def _open_and_retreat(self, a: str, direction: NDArray[np.float64] | None = None) -> None:
+        """Release, open and move ``pregrasp_distance`` along ``direction``.
+
+        The default direction is back along the approach axis; afterwards the gripper's geoms
+        collide with the cloth again.
+        """
         cfg = self.config
         self._slots[a].release(self.data)
         st = self._arms[a]
@@ -813,8 +818,9 @@ class SimRobot:
         st.contents = None
         self._fingers(a, cfg.gripper.max_opening)
         T = self.gripper_pose(a)
+        step = -T[:3, 0] if direction is None else np.asarray(direction, float)
         try:
-            self._move(a, T[:3, 3] - cfg.pregrasp_distance * T[:3, 0], T[:3, :3])
+            self._move(a, T[:3, 3] + cfg.pregrasp_distance * step, T[:3, :3])
         except _Unreachable:
             pass
         self._set_collisions(a, fingers=True, palm=True)
@@ -1120,10 +1126,14 @@ class SimRobot:
         """Sec. III-B step 8: the open-loop fold (both grippers must hold the shoulders).
 
         Sleeves and sides are turned inwards (each gripper turns 60° towards the other while they
-        close in), then the shirt is laid onto the table in one motion: the grippers go down and
-        forwards over the table so the lower part lies down, then back towards the robot, laying
-        the upper part over it (to half the forward reach), and release. Returns whether the
-        motion ran.
+        close in), then the shirt is laid onto the table in one motion: the grippers hold it over
+        the far part of the table with the hem touching down (``SimConfig.fold_x``,
+        ``fold_hem_height``), come back towards the robot and down (``fold_near_x``), so the
+        lower half is laid out away from the robot, then go forwards again just above the table,
+        laying the upper half over the lower one; they let go and lift straight up. Returns
+        whether the motion ran. (The paper gives no more detail than "the sleeves and shirt
+        sides are rotated inwards and the shirt is placed on a table with one folding motion";
+        the key poses are clothfold's.)
         """
         if not all(self.holding(a) for a in ARMS):
             return False
@@ -1132,7 +1142,6 @@ class SimRobot:
     def _fold(self) -> bool:
         cfg = self.config
         top = cfg.table_top
-        near_x = cfg.fold_x
         pl, pr = self.gripper_pose("left")[:3, 3], self.gripper_pose("right")[:3, 3]
         width = float(np.clip(np.linalg.norm((pl - pr)[:2]), 0.08, cfg.verify_width))
         fwd = {
@@ -1140,8 +1149,8 @@ class SimRobot:
             "right": _frame([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
         }
         try:
-            # 1. hold the shirt up in front of the table edge
-            c = np.array([near_x, 0.0, cfg.fold_height])
+            # 1. hold the shirt up over the table
+            c = np.array([cfg.fold_near_x, 0.0, cfg.fold_height])
             self._execute(self._pair_plans(c, width, 0.0, fwd))
             self._settle(cfg.hang_settle_time, min_time=0.2, speed=0.1)
             # 2. sleeves and sides inwards: each gripper turns towards the other, closing in
@@ -1156,15 +1165,45 @@ class SimRobot:
             }
             self._execute(plans)
             self._settle(0.3, min_time=0.3)
-            # 3. one folding motion: forwards and down over the table, then back over itself
-            far = np.array([near_x + cfg.fold_reach, 0.0, top + 0.12])
-            back = np.array([near_x + 0.5 * cfg.fold_reach, 0.0, top + 0.07])
-            for target in (far, back):
+            # 3. one folding motion: the hem touches down far out, the grippers come back and
+            # down (the lower half is laid out away from the robot), then go forwards again low
+            # over it (the upper half is laid over the lower one)
+            far, near = cfg.fold_x, cfg.fold_near_x
+            keys = (
+                np.array([far, 0.0, top + cfg.fold_hem_height]),
+                np.array([near, 0.0, top + 0.5 * cfg.fold_hem_height]),
+                np.array([far, 0.0, top + 0.08]),
+            )
+            for target in keys:
                 self._execute(self._pair_plans(target, 0.7 * width, 0.0, fwd))
         except _Unreachable:
             return False
+        # Let go and lift straight up (backing out along the approach axis would drag the laid
+        # shirt with the palm).
         for a in ARMS:
-            self._open_and_retreat(a)
+            self._slots[a].release(self.data)
+            self._arms[a].closed = False
+            self._arms[a].sensed = 0.0
+            self._arms[a].contents = None
+            self._set_collisions(a, fingers=False, palm=False)
+        self._execute(
+            {},
+            {a: (self._arms[a].opening, cfg.gripper.max_opening) for a in ARMS},
+            min_duration=cfg.gripper_time,
+        )
+        try:
+            self._execute(
+                {
+                    a: self._plan(
+                        a, self.gripper_pose(a)[:3, 3] + 0.15 * _UP, self.gripper_pose(a)[:3, :3]
+                    )
+                    for a in ARMS
+                }
+            )
+        except _Unreachable:
+            pass
+        for a in ARMS:
+            self._set_collisions(a, fingers=True, palm=True)
         self._settle(cfg.settle_time, min_time=0.2)
         self._look_at(self._table_point())
         return True

@@ -171,9 +171,9 @@ class SimConfig:
         Largest gripper spacing during verification and folding [m].
     verify_angles : tuple of float
         Yaw angles of the gripper pair at which verification views are taken [rad].
-    fold_x, fold_height, fold_reach : float
-        Where (x) and how high the grippers hold the shirt before the fold, and how far forwards
-        over the table they lay it [m].
+    fold_x, fold_near_x, fold_height, fold_hem_height : float
+        The fold's far and near x, the grippers' height while the sides turn inwards, and their
+        height above the table when the hem touches down [m] (see :meth:`SimRobot.fold`).
     """
 
     mesh: Any = None
@@ -223,9 +223,10 @@ class SimConfig:
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
-    fold_x: float = 0.55
+    fold_x: float = 0.72
+    fold_near_x: float = 0.5
     fold_height: float = 1.2
-    fold_reach: float = 0.2
+    fold_hem_height: float = 0.55
 
     def __post_init__(self) -> None:
         for name in ("young", "thickness", "mass", "radius", "timestep", "max_speed"):
@@ -273,8 +274,9 @@ class SimConfig:
             "forearm_distance",
             "verify_width",
             "fold_x",
+            "fold_near_x",
             "fold_height",
-            "fold_reach",
+            "fold_hem_height",
         ):
             check_positive(getattr(self, name), name)
         for name in (
