@@ -249,6 +249,8 @@ class _FakeRobot:
         ok = self.outcomes.pop(0)
         self.log.append(("grasp", arm, ok))
         self.time += 2.0
+        if ok is None:  # the motion failed before closing
+            return GraspOutcome(False, reason="unreachable")
         if ok:
             self.closed.add(arm)
         truth = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
@@ -266,7 +268,7 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     )
     monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
     monkeypatch.setattr(collect, "default_perceiver", lambda mesh: lambda views, arm: obs)
-    _FakeRobot.outcomes = [True, False, True]
+    _FakeRobot.outcomes = [True, None, False, True]
     rows = list(grasp_attempts(3, 3, n_views=1))
     log = _FakeRobot.last.log
     assert [r["label"] for r in rows] == [1, 0, 1] == [r["true_success"] for r in rows]
@@ -276,22 +278,25 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     assert [e for e in log if e[0] in ("grasp", "release")] == [
         ("grasp", "right", True),
         ("release", "left"),
+        ("grasp", "left", None),  # never closed: no row
         ("grasp", "left", False),
         ("grasp", "left", True),
         ("release", "right"),
     ]
     # A rescan before every attempt, by the gripper holding the shirt then.
-    assert [e[1] for e in log if e[0] == "scan"] == ["left", "right", "right"]
+    assert [e[1] for e in log if e[0] == "scan"] == ["left", "right", "right", "right"]
     # Turned when the free arm reaches no pose as is (Sec. III-B step 6), not when it does.
-    assert [r["turn"] for r in rows] == [np.pi / 2, np.pi / 2, 0.0]
+    assert [r["turn"] for r in rows] == [np.pi / 2, 0.0, 0.0]
+    turns = [e for e in log if e[0] == "rotate"]
+    assert turns == [("rotate", "left", np.pi / 2), ("rotate", "right", np.pi / 2)]
     for r in rows:
         x = np.array([r[c] for c in FEATURE_NAMES])
         assert np.all(np.isfinite(x)) and r["space_points"] >= 10
         assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1 and r["n_lines"] == 0
     assert [r["attempt"] for r in rows] == [0, 1, 2]
-    assert [r["robot_time"] for r in rows] == [3.0, 3.0, 3.0]
+    assert [r["robot_time"] for r in rows] == [3.0, 6.0, 3.0]  # since the previous row
     # Same seed, same rows (wall times aside); another seed, other grasp points.
-    _FakeRobot.outcomes = [True, False, True]
+    _FakeRobot.outcomes = [True, None, False, True]
     again = list(grasp_attempts(3, 3, n_views=1))
     drop = ("wall_time", "decision")  # decision: NaN without a scorer
     assert [{k: v for k, v in r.items() if k not in drop} for r in again] == [

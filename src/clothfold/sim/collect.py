@@ -45,7 +45,8 @@ Choices and deviations (clothfold's, not the paper's):
   compared on held-out seeds against the scorer's cross-validated precision
   (:func:`selection_check`).
 * A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
-  describe the fault, not the grasp).
+  describe the fault, not the grasp). Nor is a grasp whose motion failed before the gripper closed
+  (``GraspOutcome.truth`` without ``n_layers``): the shirt is rescanned and another point chosen.
 
 :func:`collect_grasps` runs episodes in-process (``jobs=1``) or over processes and appends every
 attempt to a CSV as soon as it is done (each row is written, flushed and synced under a file lock):
@@ -316,6 +317,9 @@ def _attempts(
         out = robot.grasp(free, pose)
         if robot.fault:
             return
+        if "n_layers" not in (out.truth or {}):
+            obs = None  # never closed (a motion out of reach): no attempt; the arm may have moved
+            continue
         if out.success:
             robot.release(arm)
             arm = free
