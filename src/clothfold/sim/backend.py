@@ -110,7 +110,8 @@ class SimRobot:
     Public API: :attr:`fault`, :attr:`time`, :meth:`reset`, :meth:`truth`,
     :meth:`pick_up_highest_point`, :meth:`holding`, :meth:`scan`, :meth:`rotate_held`,
     :meth:`reachable`, :meth:`grasp`, :meth:`release`, :meth:`present_for_verification`,
-    :meth:`fold`, :meth:`gripper_pose`, :meth:`render_view`, :meth:`step` and the attributes
+    :meth:`fold`, :meth:`gripper_pose`, :meth:`marker_positions`, :meth:`render_view`,
+    :meth:`step` and the attributes
     ``config``, ``scene``, ``model``, ``data``, ``kinematics``.
     """
 
