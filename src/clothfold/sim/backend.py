@@ -157,6 +157,7 @@ class SimRobot:
         self._rng = np.random.default_rng(0)
         self._fault = ""
         self._t0 = 0.0
+        self._step_callbacks: list[list[Any]] = []  # [callback, period in steps, steps to go]
         self._arms: dict[str, _ArmState] = {}
         self._init_state()
         if seed is not None:
@@ -277,9 +278,33 @@ class SimRobot:
             for a, (poses, openings) in tracks.items():
                 self._apply_gripper(a, poses[i], float(openings[i]))
             mujoco.mj_step(m, d)
+            if self._step_callbacks:
+                self._tick()
             if (i + 1) % check_every == 0:
                 self._check()
         self._check()
+
+    def _tick(self) -> None:
+        for entry in self._step_callbacks:
+            entry[2] -= 1
+            if entry[2] <= 0:
+                entry[2] = entry[1]
+                entry[0](self)
+
+    def add_step_callback(self, callback: Any, period: float) -> None:
+        """Call ``callback(robot)`` every ``period`` seconds of simulated time (e.g. video frames).
+
+        The callback must only read the simulation (render, record); it runs between physics
+        steps, so anything it changes would change the run.
+        """
+        if not callable(callback):
+            raise InvalidInputError(f"callback: expected a callable, got {type(callback).__name__}")
+        n = max(1, round(check_positive(period, "period") / self.config.timestep))
+        self._step_callbacks.append([callback, n, n])
+
+    def remove_step_callback(self, callback: Any) -> None:
+        """Stop calling ``callback`` (no error if it was not registered)."""
+        self._step_callbacks = [e for e in self._step_callbacks if e[0] is not callback]
 
     def step(self, duration: float) -> None:
         """Let the simulation run for ``duration`` [s] with the grippers still."""

@@ -12,6 +12,7 @@ outline with the simulator's ground truth. Everything random comes from ``seed``
 
 from __future__ import annotations
 
+import os
 from typing import Any
 
 from clothfold.experiments import fold_quality
@@ -21,6 +22,7 @@ from clothfold.pipeline import build_procedure
 from clothfold.procedure import EpisodeRecord, ProcedureConfig
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.scene import SimConfig
+from clothfold.sim.video import EpisodeVideo
 
 __all__ = ["run_episode", "ideal_fold_outline"]
 
@@ -43,6 +45,7 @@ def run_episode(
     config: ProcedureConfig | None = None,
     scorer: GraspScorer | None = None,
     policy: Any = None,
+    video: str | os.PathLike[str] | None = None,
 ) -> EpisodeRecord:
     """Run one episode on a fresh simulator and return its record.
 
@@ -58,6 +61,9 @@ def run_episode(
         Grasp score function (Sec. VI-C); without one the sampler's order is used.
     policy : object with ``rank``, optional
         Grasp-point policy; the paper's greedy policy by default.
+    video : str or path-like, optional
+        Write an MP4 of the episode from a viewing camera, the current step written on it
+        (:class:`~clothfold.sim.video.EpisodeVideo`; needs the ``viz`` extra).
 
     Returns
     -------
@@ -66,10 +72,20 @@ def run_episode(
     """
     robot = SimRobot(sim_config, seed=int(seed))
     mesh = robot.scene.mesh
-    proc = build_procedure(
-        robot, mesh, scorer=scorer, policy=policy, config=config, truth=robot.truth
-    )
-    record = proc.run(rng=int(seed))
+    recorder = EpisodeVideo(robot, video) if video is not None else None
+    try:
+        proc = build_procedure(
+            robot if recorder is None else recorder.narrated,
+            mesh,
+            scorer=scorer,
+            policy=policy,
+            config=config,
+            truth=robot.truth,
+        )
+        record = proc.run(rng=int(seed))
+    finally:
+        if recorder is not None:
+            recorder.close()
     record.seed = int(seed)
     if any(s.kind == "fold" and s.info.get("ran") for s in record.steps):
         truth = robot.truth()
