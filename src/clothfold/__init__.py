@@ -40,7 +40,13 @@ from .perception import (
     register_views,
     segment_by_fold_lines,
 )
-from .pipeline import CloudGraspPlanner, MarkerEstimator, ScanPerceiver, build_procedure
+from .pipeline import (
+    CloudGraspPlanner,
+    MarkerEstimator,
+    ScanPerceiver,
+    build_procedure,
+    default_perceiver,
+)
 from .policy import GraspPointRanking, GreedyPolicy, rank_grasp_points
 from .procedure import EpisodeRecord, FoldingProcedure, Observation, ProcedureConfig
 
@@ -99,6 +105,7 @@ __all__ = [
     "MarkerEstimator",
     "CloudGraspPlanner",
     "build_procedure",
+    "default_perceiver",
     "summarise_episodes",
     "wilson_interval",
     "write_report",
