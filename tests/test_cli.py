@@ -102,3 +102,24 @@ def test_train_scorer_refuses_too_few_samples_with_a_message(tmp_path, capsys):
         main(["train-scorer", "--csv", str(csv), "--out", str(tmp_path / "s"), "--folds", "5"]) == 0
     )
     assert json.loads(capsys.readouterr().out)["n_splits"] == 5
+
+
+def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, capsys, monkeypatch):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord
+
+    calls = []
+
+    def fake_run_episode(seed, *, video=None, **kw):
+        calls.append((seed, video))
+        return EpisodeRecord(success=seed % 2 == 0, reason="folded", grasps=3, seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    out = tmp_path / "fold"
+    argv = ["fold", "--episodes", "3", "--seed", "4", "--out", str(out), "--video", "--quiet"]
+    assert main(argv) == 0
+    assert [s for s, _ in calls] == [4, 5, 6]
+    assert calls[0][1] == out / "episode_4.mp4" and calls[1][1] is None and calls[2][1] is None
+    summary = json.loads(capsys.readouterr().out)["summary"]
+    assert summary["episodes"] == 3 and summary["successes"] == 2
+    assert (out / "report.md").exists() and (out / "report.json").exists()

@@ -22,19 +22,35 @@ from pathlib import Path
 __all__ = ["main"]
 
 
+def _fold_episode(seed: int, *, video_dir: str | None = None, video_seed: int = -1, **kw):
+    """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``."""
+    from .sim.episode import run_episode
+
+    video = None
+    if video_dir is not None and seed == video_seed:
+        video = Path(video_dir) / f"episode_{seed}.mp4"
+    return run_episode(seed, video=video, **kw)
+
+
 def _fold(args: argparse.Namespace) -> int:
     from .experiments import format_report_markdown, run_episodes, summarise_episodes, write_report
     from .geodesic import mesh_geodesics
     from .grasping import GraspScorer
     from .procedure import ProcedureConfig
     from .sim import SimConfig
-    from .sim.episode import run_episode
     from .sim.scene import resolve_mesh
 
     sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
     config = ProcedureConfig(max_grasps=args.max_grasps, n_views=args.views)
     scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else None
-    episode = functools.partial(run_episode, sim_config=sim_config, config=config, scorer=scorer)
+    episode = functools.partial(
+        _fold_episode,
+        sim_config=sim_config,
+        config=config,
+        scorer=scorer,
+        video_dir=args.out if args.video else None,
+        video_seed=args.seed,
+    )
     seeds = list(range(args.seed, args.seed + args.episodes))
     records = run_episodes(episode, seeds, jobs=args.jobs, progress=not args.quiet)
     geodesics = mesh_geodesics(resolve_mesh(sim_config))
@@ -124,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
     p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
     p.add_argument("--scorer-csv", default=None, help="grasp training CSV for the SVM scorer")
+    p.add_argument(
+        "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
+    )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_fold)
 
