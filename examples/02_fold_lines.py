@@ -12,7 +12,7 @@ ArUco markers on its panels; it is ray-cast into an RGB / depth image. The scrip
 
 Needs only the core dependencies plus matplotlib (Agg backend). Run::
 
-    .venv/bin/python examples/02_fold_lines.py --out /tmp/folds
+    .venv/bin/python examples/02_fold_lines.py --out out_02
 """
 
 from __future__ import annotations
