@@ -20,6 +20,7 @@ from clothfold.garment import (
     OBJ_FILENAME,
     PANEL_GAP,
     SHOULDER_GRASP_OFFSET,
+    SHOULDER_MARKER_IDS,
     SIZE_CHART,
     TEXTURE_FILENAME,
     TEXTURE_RESOLUTION,
@@ -343,13 +344,38 @@ def test_marker_ids_and_sides(mesh):
     sides = mesh.marker_sides
     front, back = ids[sides == 0], ids[sides == 1]
     assert len(front) >= 30 and len(back) >= 30
-    assert np.all(front < BACK_MARKER_ID_OFFSET) and np.all(back >= BACK_MARKER_ID_OFFSET)
-    assert np.all(back < 100)  # DICT_4X4_100
-    assert mesh.marker_dictionary == MARKER_DICTIONARY == "DICT_4X4_100"
+    grid_f, grid_b = front[front < 100], back[back < 100]
+    assert np.all(grid_f < BACK_MARKER_ID_OFFSET) and np.all(grid_b >= BACK_MARKER_ID_OFFSET)
+    assert front[-2:].tolist() == list(SHOULDER_MARKER_IDS[:2])
+    assert back[-2:].tolist() == list(SHOULDER_MARKER_IDS[2:])
+    assert mesh.marker_dictionary == MARKER_DICTIONARY == "DICT_4X4_250"
     assert 0.05 <= mesh.marker_size <= 0.06
     # dense grid: quiet zones (one cell each side) 1 cm apart
     assert abs(mesh.marker_pitch - (mesh.marker_size * 8 / 6 + 0.01)) < 1e-9
     assert set(mesh.marker_vertices) == set(ids.tolist())
+
+
+@pytest.mark.parametrize("size", ["S", "M", "XL"])
+def test_shoulder_markers_sit_next_to_the_shoulders(size):
+    m = build_tshirt_mesh(size, 0.05)
+    pos = {int(i): m.marker_positions[k] for k, i in enumerate(m.marker_ids)}
+    side = {int(i): int(m.marker_sides[k]) for k, i in enumerate(m.marker_ids)}
+    q = m.marker_size * 8 / 6  # quiet-zone square
+    for n, mid in enumerate(SHOULDER_MARKER_IDS):
+        shoulder = m.vertices[m.shoulder_vertices[n % 2]]
+        assert side[mid] == n // 2  # front-left, front-right, back-left, back-right
+        d = np.linalg.norm(pos[mid][[0, 2]] - shoulder[[0, 2]])
+        assert d < 0.055, (size, mid, d)  # its centre lies ~4.5 cm below the shoulder seam
+        # the grid's nearest marker is much farther: the shoulder marker is what makes the
+        # shoulder part identifiable
+        grid = [i for i in pos if i < 100 and side[i] == side[mid]]
+        far = min(np.linalg.norm(pos[i][[0, 2]] - shoulder[[0, 2]]) for i in grid)
+        assert far > d + 0.04
+        # quiet zones do not overlap any other marker's on the same side
+        for i in pos:
+            if i != mid and side[i] == side[mid]:
+                cheb = np.max(np.abs(pos[i][[0, 2]] - pos[mid][[0, 2]]))
+                assert cheb >= q - 1e-9
 
 
 def test_marker_vertex_is_nearest_on_its_side(mesh):
@@ -463,9 +489,9 @@ def test_marker_vertex_array(mesh):
     got = mesh.marker_vertex_array(ids)
     assert got.dtype == np.int64 and np.array_equal(got, expected)
     assert np.array_equal(mesh.marker_vertex_array([]), np.zeros(0, dtype=np.int64))
-    with pytest.raises(InvalidInputError, match=r"ids: expected printed marker ids .*\[100\]"):
-        mesh.marker_vertex_array([0, 100])
-    with pytest.raises(InvalidInputError, match=r"front 0\.\.49, back 50\.\.99"):
+    with pytest.raises(InvalidInputError, match=r"ids: expected printed marker ids .*\[104\]"):
+        mesh.marker_vertex_array([0, 104])
+    with pytest.raises(InvalidInputError, match=r"\(0\.\.103\)"):
         mesh.marker_vertex_array([-1])
     with pytest.raises(InvalidInputError, match="ids: expected integer indices"):
         mesh.marker_vertex_array([1.5])

@@ -88,9 +88,11 @@ a zero-mean residual biases the estimate towards the markers. 0.075 is the mean 
 slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`; see ``benchmarks/bench_core.py``.
 """
 
-DEFAULT_SHOULDER_TOLERANCE = 0.05
-"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 5 cm, about two edge
-lengths of the default mesh (3 cm edges) — the estimate cannot be finer than a vertex."""
+DEFAULT_SHOULDER_TOLERANCE = 0.07
+"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 7 cm. The estimate cannot
+be finer than a vertex (4.3 cm edges on the default mesh), and the shoulder markers, the nearest
+identifiable points, snap to vertices 3.1–6.0 cm from the shoulder vertices of the default mesh
+(``garment.SHOULDER_MARKER_IDS``). The paper gives no figure."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -303,7 +305,7 @@ def verify_shoulder_grasp(
         :func:`~clothfold.geodesic.mesh_geodesics` table is used.
     tolerance : float, optional
         Largest geodesic distance [m] between an estimate and its shoulder, > 0. Default
-        :data:`DEFAULT_SHOULDER_TOLERANCE` (5 cm ≈ two edges of the default mesh).
+        :data:`DEFAULT_SHOULDER_TOLERANCE` (7 cm).
 
     Returns
     -------

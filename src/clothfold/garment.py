@@ -70,6 +70,7 @@ __all__ = [
     "TEXTURE_RESOLUTION",
     "CLOTH_COLOR",
     "SHOULDER_GRASP_OFFSET",
+    "SHOULDER_MARKER_IDS",
     "FORMAT_VERSION",
     "OBJ_FILENAME",
     "TEXTURE_FILENAME",
@@ -122,8 +123,9 @@ MIN_TRIANGLE_QUALITY = 0.1
 """Smallest accepted triangle quality ``4√3·A / Σl²`` (1 for an equilateral triangle); MuJoCo
 turns slivers below it into NaNs (``notes/mujoco-flex.md`` §1)."""
 
-MARKER_DICTIONARY = "DICT_4X4_100"
-"""OpenCV ArUco dictionary of the printed markers (``cv2.aruco.DICT_4X4_100``)."""
+MARKER_DICTIONARY = "DICT_4X4_250"
+"""OpenCV ArUco dictionary of the printed markers (``cv2.aruco.DICT_4X4_250``; its first 100
+markers are those of ``DICT_4X4_100``, which the grid uses)."""
 
 TEXTURE_RESOLUTION = 800.0
 """Texture atlas resolution [px/m] (8 px per cm of cloth)."""
@@ -140,7 +142,14 @@ MARKER_QUIET_ZONE = _QUIET_PX / TEXTURE_RESOLUTION
 """Width of the white margin printed around each marker [m]."""
 
 BACK_MARKER_ID_OFFSET = 50
-"""Front markers have ids ``0 .. 49``, back markers ``50 .. 99`` (``DICT_4X4_100`` has 100)."""
+"""Grid markers: front ids ``0 .. 49``, back ids ``50 .. 99``."""
+
+SHOULDER_MARKER_IDS: tuple[int, int, int, int] = (100, 101, 102, 103)
+"""Ids of the four shoulder markers: front-left, front-right, back-left, back-right (wearer's left
+at +x). Each is printed as close to its shoulder grasp point as it fits (see
+:func:`build_tshirt_mesh`): without them the grid leaves the shoulder parts bare (the nearest grid
+marker is ~12 cm from a shoulder on the default shirt) and no grasp point near a shoulder can be
+identified."""
 
 CLOTH_COLOR: tuple[int, int, int] = (188, 206, 230)
 """RGB colour of the cloth between the markers: a light blue, distinguishable from the white quiet
@@ -152,6 +161,8 @@ points "on the shoulder parts next to the collar" where the robot holds the shir
 
 _MARKER_EDGE_CLEARANCE = 0.01  # printed quiet zone at least this far inside the outline [m]
 _MARKER_GAP = 0.01  # cloth-coloured gap between neighbouring quiet zones [m]
+_SHOULDER_MARKER_CLEARANCE = 0.002  # shoulder markers: quiet zone this far inside the outline [m]
+_SHOULDER_MARKER_SEARCH = 0.12  # shoulder markers: search radius around the grasp point [m]
 
 FORMAT_VERSION = 1
 """Version of the on-disk format written by :func:`write_tshirt_mesh`."""
@@ -280,7 +291,8 @@ class TshirtMesh:
     face_side: NDArray[np.int8]
     """(F,) 0 for a front-panel face, 1 for a back-panel face."""
     marker_ids: NDArray[np.int64]
-    """(K,) printed marker ids, ascending (front ids < 50 <= back ids)."""
+    """(K,) printed marker ids, ascending: grid front ``0 .. 49``, grid back ``50 .. 99``, then the
+    shoulder markers :data:`SHOULDER_MARKER_IDS`; :attr:`marker_sides` tells the side."""
     marker_vertices: dict[int, int]
     """Marker id -> mesh vertex nearest to the marker centre (among the vertices of its side)."""
     marker_faces: NDArray[np.int64]
@@ -295,7 +307,7 @@ class TshirtMesh:
     marker_size: float
     """Side length of a marker's black square [m]."""
     marker_dictionary: str
-    """OpenCV ArUco dictionary name (``"DICT_4X4_100"``)."""
+    """OpenCV ArUco dictionary name (``"DICT_4X4_250"``)."""
     shoulder_vertices: tuple[int, int]
     """(left, right) shoulder grasp vertices: on the shoulder seams, next to the neck opening
     (:data:`SHOULDER_GRASP_OFFSET` from it), left at +x."""
@@ -380,8 +392,8 @@ class TshirtMesh:
         if np.any(bad):
             unknown = np.unique(q[bad])[:10].tolist()
             raise InvalidInputError(
-                f"ids: expected printed marker ids (front {_id_ranges(known[known < 50])}, "
-                f"back {_id_ranges(known[known >= 50])}), got unknown id(s) {unknown}"
+                f"ids: expected printed marker ids ({_id_ranges(known)}), "
+                f"got unknown id(s) {unknown}"
             )
         return self._marker_vertex_table[pos_c]
 
@@ -393,9 +405,13 @@ class TshirtMesh:
 
 
 def _id_ranges(ids: NDArray[np.int64]) -> str:
+    """Sorted ids as contiguous runs, e.g. ``"0..47, 50..97, 100..103"``."""
     if ids.size == 0:
         return "none"
-    return f"{int(ids.min())}..{int(ids.max())}"
+    ids = np.sort(ids)
+    breaks = np.flatnonzero(np.diff(ids) != 1) + 1
+    runs = np.split(ids, breaks)
+    return ", ".join(f"{int(r[0])}..{int(r[-1])}" if r.size > 1 else str(int(r[0])) for r in runs)
 
 
 # --------------------------------------------------------------------------------------------
@@ -699,17 +715,22 @@ def _outline(dims: TshirtDimensions, side: int) -> NDArray[np.float64]:
     return np.vstack([corners[:6], neck[1:-1], corners[6:]])
 
 
-def _fit_mask(atlas: _Atlas, outline: NDArray[np.float64], side: int) -> NDArray[np.int64]:
+def _fit_mask(
+    atlas: _Atlas,
+    outline: NDArray[np.float64],
+    side: int,
+    clearance: float = _MARKER_EDGE_CLEARANCE,
+) -> NDArray[np.int64]:
     """Integral image of the atlas pixels where no marker may be printed.
 
-    Pixels outside the panel outline or closer than ``_MARKER_EDGE_CLEARANCE`` to it.
+    Pixels outside the panel outline or closer than ``clearance`` [m] to it.
     """
     mask = np.zeros((atlas.height, atlas.width), dtype=np.uint8)
     shift = 4
     poly = np.round((atlas.to_pixel(outline, side) - 0.5) * (1 << shift)).astype(np.int32)
     cv2.fillPoly(mask, [poly], 255, lineType=cv2.LINE_8, shift=shift)
     dist = cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    bad = (dist < _MARKER_EDGE_CLEARANCE * TEXTURE_RESOLUTION).astype(np.uint8)
+    bad = (dist < clearance * TEXTURE_RESOLUTION).astype(np.uint8)
     return cv2.integral(bad, sdepth=cv2.CV_32S).astype(np.int64)
 
 
@@ -727,14 +748,22 @@ def _square_fits(tl: NDArray[np.int64], integral: NDArray[np.int64]) -> NDArray[
 
 
 @functools.lru_cache(maxsize=8)
-def _marker_layout(size: str) -> tuple[_Atlas, tuple[NDArray[np.float64], NDArray[np.float64]]]:
-    """Texture atlas layout and marker centres (atlas pixels) of the front and back panels.
+def _marker_layout(
+    size: str,
+) -> tuple[_Atlas, tuple[NDArray[np.float64], NDArray[np.float64]], tuple[list[int], list[int]]]:
+    """Texture atlas layout, marker centres (atlas pixels) and ids of the front and back panels.
 
     A regular square grid, symmetric about the centre line, at the densest pitch (quiet zone +
     ``_MARKER_GAP``) that keeps at most 50 markers per side; of the candidate grid offsets the one
     with the most markers wins. Markers are placed only where the whole quiet zone lies at least
     ``_MARKER_EDGE_CLEARANCE`` inside the exact outline, so the layout does not depend on the mesh
     resolution. Centres sit on integer pixels, so every cell of the printed marker is whole pixels.
+
+    Then one shoulder marker per shoulder and side (:data:`SHOULDER_MARKER_IDS`): the integer
+    centre nearest to the shoulder grasp point (:func:`_shoulder_points`) whose quiet zone lies
+    ``_SHOULDER_MARKER_CLEARANCE`` inside the outline and does not overlap any grid marker's
+    quiet zone (quiet zones may touch: each keeps its own one-cell margin); where the grid leaves
+    no room near the shoulder, the grid markers in the way are dropped (:func:`_shoulder_centre`).
     """
     dims = tshirt_dimensions(size)
     corners = _corners(dims)
@@ -768,11 +797,68 @@ def _marker_layout(size: str) -> tuple[_Atlas, tuple[NDArray[np.float64], NDArra
             best = max(feasible, key=lambda o: len(o[0]) + len(o[1]))
         else:
             pitch += 1
-    out = []
-    for cand in best:
+    out, ids = [], []
+    shoulders = _shoulder_points(dims)
+    for side, cand in enumerate(best):
         order = np.lexsort((cand[:, 0], cand[:, 1]))  # rows top to bottom, then left to right
-        out.append(_readonly(cand[order].astype(np.float64)))
-    return atlas, (out[0], out[1])
+        grid = cand[order]
+        strict = _fit_mask(atlas, _outline(dims, side), side, _SHOULDER_MARKER_CLEARANCE)
+        extra = []
+        for p in shoulders:
+            centre, keep = _shoulder_centre(atlas, p, side, strict, grid)
+            grid = grid[keep]
+            extra.append(centre[None])
+        out.append(_readonly(np.vstack([grid, *extra]).astype(np.float64)))
+        first = 0 if side == 0 else BACK_MARKER_ID_OFFSET
+        ids.append(
+            list(range(first, first + len(grid))) + list(SHOULDER_MARKER_IDS[2 * side :][:2])
+        )
+    return atlas, (out[0], out[1]), (ids[0], ids[1])
+
+
+def _shoulder_points(dims: TshirtDimensions) -> NDArray[np.float64]:
+    """(2, 2) the (left, right) shoulder grasp points (x, z).
+
+    On each shoulder seam, :data:`SHOULDER_GRASP_OFFSET` from the neck opening.
+    """
+    c = _corners(dims)
+    pts = []
+    for neck, shoulder in ((5, 4), (6, 7)):
+        d = c[shoulder] - c[neck]
+        pts.append(c[neck] + SHOULDER_GRASP_OFFSET * d / np.linalg.norm(d))
+    return np.array(pts)
+
+
+def _shoulder_centre(
+    atlas: _Atlas,
+    point: NDArray[np.float64],
+    side: int,
+    integral: NDArray[np.int64],
+    grid: NDArray[np.int64],
+) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
+    """Integer centre (2,) of the shoulder marker for ``point`` and the grid markers it keeps.
+
+    The nearest centre whose quiet zone fits inside the outline and leaves every grid quiet zone
+    whole, unless one that only fits the outline is more than ``_MARKER_GAP`` nearer: then that
+    one, and the grid markers it overlaps are dropped (returned mask False).
+    """
+    half_q = _MARKER_PX // 2 + _QUIET_PX
+    target = atlas.to_pixel(point[None], side)[0]
+    r = math.ceil(_SHOULDER_MARKER_SEARCH * TEXTURE_RESOLUTION)
+    ys, xs = np.mgrid[-r : r + 1, -r : r + 1]
+    c = np.column_stack([xs.ravel(), ys.ravel()]) + np.round(target).astype(np.int64)
+    c = c[_square_fits(c - half_q, integral)]
+    if c.shape[0] == 0:
+        raise ClothfoldError("no shoulder marker fits near a shoulder (internal error)")
+    d = np.sqrt(np.sum((c - target) ** 2, axis=1))
+    free = np.ones(c.shape[0], dtype=bool)
+    if grid.size:
+        free = np.all(np.abs(c[:, None, :] - grid[None, :, :]).max(axis=2) >= 2 * half_q, axis=1)
+    best = c[np.argmin(d)]
+    if np.any(free) and d[free].min() <= d.min() + _MARKER_GAP * TEXTURE_RESOLUTION:
+        best = c[free][np.argmin(d[free])]
+    keep = np.abs(grid - best[None]).max(axis=1) >= 2 * half_q if grid.size else free[:0]
+    return best.astype(np.int64), keep
 
 
 def _render_texture(
@@ -937,7 +1023,7 @@ def build_tshirt_mesh(
     vertices = np.column_stack([all2d[:, 0], y, all2d[:, 1]])
 
     # ---- texture atlas, UVs
-    atlas, centres = _marker_layout(size)
+    atlas, centres, ids = _marker_layout(size)
     uv_list, face_uv = [], np.empty_like(faces)
     t_off = 0
     for side in (0, 1):
@@ -951,10 +1037,6 @@ def build_tshirt_mesh(
     uv = np.vstack(uv_list)
 
     # ---- markers
-    ids = [
-        list(range(len(centres[0]))),
-        [BACK_MARKER_ID_OFFSET + i for i in range(len(centres[1]))],
-    ]
     if len(centres[0]) == 0 or len(centres[1]) == 0:
         raise ClothfoldError("no marker fits on a panel (internal error)")
     texture = _render_texture(atlas, centres, ids)
@@ -980,7 +1062,9 @@ def build_tshirt_mesh(
         m_pos.append(pos)
         m_corners.append(cpos)
         m_verts.append(side_verts[nn])
-    marker_vertices_arr = np.concatenate(m_verts).astype(np.int64)
+    by_id = np.argsort(np.array(m_ids, dtype=np.int64), kind="stable")  # ascending ids
+    m_ids = [m_ids[i] for i in by_id]
+    marker_vertices_arr = np.concatenate(m_verts).astype(np.int64)[by_id]
 
     # ---- landmarks and openings
     shoulders = []
@@ -1007,10 +1091,10 @@ def build_tshirt_mesh(
         face_side=_readonly(face_side),
         marker_ids=_readonly(np.array(m_ids, dtype=np.int64)),
         marker_vertices={int(i): int(v) for i, v in zip(m_ids, marker_vertices_arr, strict=True)},
-        marker_faces=_readonly(np.concatenate(m_faces).astype(np.int64)),
-        marker_barycentric=_readonly(np.vstack(m_bary)),
-        marker_positions=_readonly(np.vstack(m_pos)),
-        marker_corners=_readonly(np.concatenate(m_corners)),
+        marker_faces=_readonly(np.concatenate(m_faces).astype(np.int64)[by_id]),
+        marker_barycentric=_readonly(np.vstack(m_bary)[by_id]),
+        marker_positions=_readonly(np.vstack(m_pos)[by_id]),
+        marker_corners=_readonly(np.concatenate(m_corners)[by_id]),
         marker_size=float(MARKER_SIZE),
         marker_dictionary=MARKER_DICTIONARY,
         shoulder_vertices=(shoulders[0], shoulders[1]),

@@ -42,7 +42,7 @@ from ._validation import (
 )
 from .errors import InvalidInputError
 from .estimation import VertexEstimate, estimate_grasped_vertex
-from .garment import TshirtMesh
+from .garment import MARKER_DICTIONARY, TshirtMesh
 from .geodesic import mesh_geodesics
 from .grasping import GraspScorer, GripperModel, sample_grasp_poses
 from .interface import Arm, PoseLike, Robot, View
@@ -248,7 +248,7 @@ class ScanPerceiver:
     """
 
     known_ids: Any
-    dictionary: str = "DICT_4X4_100"
+    dictionary: str = MARKER_DICTIONARY
     voxel_size: float = 0.006
     normal_radius: float = 0.02
     cloud_cameras: tuple[str, ...] = ("head",)
