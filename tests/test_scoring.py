@@ -163,3 +163,24 @@ def test_plot_roc(tmp_path, separable_report):
     assert len(ax2.get_lines()) == len(ax.get_lines()) - 1
     with pytest.raises(InvalidInputError, match="report"):
         plot_roc({"auc": 1.0})
+
+
+# --- the shipped data and the default scorer -------------------------------------------------
+
+
+def test_shipped_grasp_data_and_default_scorer():
+    from clothfold.grasping import default_scorer, grasp_data_path
+
+    path = grasp_data_path()
+    data = load_training_csv(path)
+    assert data.X.shape == (len(data.y), len(FEATURE_NAMES)) and np.all(np.isfinite(data.X))
+    assert set(np.unique(data.y)) == {0, 1}
+    # one collection protocol, the packaged shirt; the sensed label agrees with the truth
+    assert set(data.extra["version"].tolist()) == {1.0}
+    assert set(data.extra["mesh_vertices"].tolist()) == {525.0}
+    assert np.mean(data.y == data.extra["true_success"]) >= 0.95
+    scorer = default_scorer()
+    assert default_scorer() is scorer  # fitted once per process
+    ref = GraspScorer.from_csv(path, rng=0)
+    np.testing.assert_array_equal(scorer.decision_function(data.X), ref.decision_function(data.X))
+    assert scorer.threshold_ == ref.threshold_

@@ -42,7 +42,10 @@ def _fold(args: argparse.Namespace) -> int:
 
     sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
     config = ProcedureConfig(max_grasps=args.max_grasps, n_views=args.views)
-    scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else None
+    if args.no_scorer:
+        scorer = None
+    else:
+        scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else "default"
     episode = functools.partial(
         _fold_episode,
         sim_config=sim_config,
@@ -139,7 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--views", type=int, default=8, help="views per 360° scan")
     p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
     p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
-    p.add_argument("--scorer-csv", default=None, help="grasp training CSV for the SVM scorer")
+    p.add_argument(
+        "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
+    )
+    p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
     p.add_argument(
         "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
     )

@@ -44,7 +44,7 @@ from .errors import InvalidInputError
 from .estimation import VertexEstimate, estimate_grasped_vertex
 from .garment import MARKER_DICTIONARY, TshirtMesh
 from .geodesic import mesh_geodesics
-from .grasping import GraspScorer, GripperModel, sample_grasp_poses
+from .grasping import GraspScorer, GripperModel, default_scorer, sample_grasp_poses
 from .interface import Arm, PoseLike, Robot, View
 from .perception import (
     MarkerDetections,
@@ -634,7 +634,7 @@ def build_procedure(
     mesh: TshirtMesh,
     *,
     geodesics: NDArray[np.floating] | None = None,
-    scorer: GraspScorer | None = None,
+    scorer: GraspScorer | str | None = "default",
     policy: Any = None,
     config: ProcedureConfig | None = None,
     perceiver: ScanPerceiver | None = None,
@@ -644,10 +644,23 @@ def build_procedure(
     """A :class:`~clothfold.procedure.FoldingProcedure` with the default components.
 
     ``policy`` defaults to the paper's :class:`~clothfold.policy.GreedyPolicy`; ``truth``
-    (e.g. ``SimRobot.truth``) is recorded for evaluation only.
+    (e.g. ``SimRobot.truth``) is recorded for evaluation only. ``scorer`` is a fitted
+    :class:`~clothfold.grasping.GraspScorer`, ``"default"`` (the default:
+    :func:`~clothfold.grasping.default_scorer`, fitted on the shipped simulator grasps) or
+    ``None`` (no scoring: the sampler's order, every valid pose kept). ``planner`` overrides it.
     """
     if not isinstance(mesh, TshirtMesh):
         raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(mesh).__name__}")
+    if isinstance(scorer, str):
+        if scorer != "default":
+            raise InvalidInputError(
+                f"scorer: expected a GraspScorer, 'default' or None, got {scorer!r}"
+            )
+        scorer = default_scorer() if planner is None else None
+    elif scorer is not None and not isinstance(scorer, GraspScorer):
+        raise InvalidInputError(
+            f"scorer: expected a GraspScorer, 'default' or None, got {type(scorer).__name__}"
+        )
     D = mesh_geodesics(mesh) if geodesics is None else np.asarray(geodesics)
     cfg = config or ProcedureConfig()
     return FoldingProcedure(

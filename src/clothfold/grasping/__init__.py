@@ -13,11 +13,14 @@ from .features import FEATURE_NAMES, grasp_features
 from .gripper import BOX_NAMES, GraspPose, GripperModel, count_points_in_boxes
 from .sampling import GraspSearch, sample_grasp_poses
 from .scoring import (
+    GRASP_DATA_FILENAME,
     PAPER_OPERATING_POINT,
     GraspScorer,
     ScorerReport,
     TrainingData,
+    default_scorer,
     evaluate_scorer,
+    grasp_data_path,
     load_training_csv,
     plot_roc,
     save_training_csv,
@@ -50,6 +53,9 @@ __all__ = [
     "save_training_csv",
     "load_training_csv",
     "plot_roc",
+    "GRASP_DATA_FILENAME",
+    "grasp_data_path",
+    "default_scorer",
     # synthetic data
     "SyntheticCloud",
     "hairpin_fold_cloud",

@@ -18,22 +18,28 @@ Here:
   F-measure); it is stored with the model as :attr:`GraspScorer.threshold_`;
 * persistence: the training data as CSV is the canonical artifact (columns
   :data:`~clothfold.grasping.FEATURE_NAMES`, ``label`` and optional metadata);
-  :meth:`GraspScorer.from_csv` refits from it. No pickles.
+  :meth:`GraspScorer.from_csv` refits from it. No pickles;
+* :func:`default_scorer` is the scorer the folding procedure uses unless told otherwise: fitted,
+  on first use, from the grasp attempts collected in the simulator and shipped with the package
+  (:func:`grasp_data_path`, written by ``clothfold collect-grasps``; Sec. VII-A).
 """
 
 from __future__ import annotations
 
 import csv
+import functools
+import importlib.resources
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from clothfold._validation import as_array, as_points, as_rng, check_positive
-from clothfold.errors import InvalidInputError
+from clothfold.errors import ClothfoldError, InvalidInputError
 from clothfold.interface import PoseLike
 
 from .features import FEATURE_NAMES, grasp_features
@@ -48,7 +54,13 @@ __all__ = [
     "save_training_csv",
     "load_training_csv",
     "plot_roc",
+    "GRASP_DATA_FILENAME",
+    "grasp_data_path",
+    "default_scorer",
 ]
+
+GRASP_DATA_FILENAME = "grasp_attempts.csv"
+"""File name of the shipped simulator grasp attempts (package data / the repository's ``data/``)."""
 
 PAPER_OPERATING_POINT: dict[str, float] = {
     "precision": 0.76,
@@ -552,3 +564,49 @@ def plot_roc(
     if path is not None:
         ax.figure.savefig(os.fspath(path), dpi=120)
     return ax
+
+
+# ---------------------------------------------------------------------- the default scorer
+
+
+def grasp_data_path() -> Path:
+    """The shipped grasp-attempt CSV (:data:`GRASP_DATA_FILENAME`) the default scorer is fitted on.
+
+    Looks for the wheel's package data ``clothfold/data/`` first, then for the repository's
+    ``data/`` (editable install or source checkout).
+
+    Raises
+    ------
+    ClothfoldError
+        If neither exists.
+    """
+    candidates: list[Path] = []
+    try:
+        candidates.append(Path(str(importlib.resources.files("clothfold") / "data")))
+    except (ModuleNotFoundError, TypeError):  # pragma: no cover - clothfold is importable here
+        pass
+    candidates.append(Path(__file__).resolve().parents[3] / "data")
+    for c in candidates:
+        if (c / GRASP_DATA_FILENAME).is_file():
+            return c / GRASP_DATA_FILENAME
+    raise ClothfoldError(
+        f"shipped grasp data {GRASP_DATA_FILENAME} not found (looked in "
+        + ", ".join(str(c) for c in candidates)
+        + "); collect it with `clothfold collect-grasps --n 500 --out data/grasp_attempts.csv`"
+    )
+
+
+@functools.lru_cache(maxsize=1)
+def default_scorer() -> GraspScorer:
+    """The grasp scorer clothfold uses by default, fitted once per process on first use.
+
+    :meth:`GraspScorer.from_csv` on :func:`grasp_data_path` with ``rng=0`` (the threshold's
+    cross-validation folds), so every process gets the same model. Fitting takes well under a
+    second for the shipped ~500 rows. The returned object is shared: do not refit it.
+
+    Raises
+    ------
+    ClothfoldError
+        If the shipped data is missing.
+    """
+    return GraspScorer.from_csv(grasp_data_path(), rng=0)

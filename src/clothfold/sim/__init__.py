@@ -7,7 +7,8 @@ its GL backend when it is first imported, so import :mod:`clothfold.sim` before 
 display fails.
 
 Public names: :class:`SimRobot` (implements :class:`clothfold.interface.Robot`, plus
-``reset(seed)`` and ``truth()``) and :class:`SimConfig` (scene variants).
+``reset(seed)`` and ``truth()``), :class:`SimConfig` (scene variants) and
+:func:`run_episode` (one folding episode end to end, returning its record).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .backend import SimRobot
+from .episode import run_episode
 from .scene import SimConfig
 
-__all__ = ["SimRobot", "SimConfig"]
+__all__ = ["SimRobot", "SimConfig", "run_episode"]

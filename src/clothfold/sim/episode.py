@@ -43,7 +43,7 @@ def run_episode(
     *,
     sim_config: SimConfig | None = None,
     config: ProcedureConfig | None = None,
-    scorer: GraspScorer | None = None,
+    scorer: GraspScorer | str | None = "default",
     policy: Any = None,
     video: str | os.PathLike[str] | None = None,
 ) -> EpisodeRecord:
@@ -57,8 +57,9 @@ def run_episode(
         Scene variant (mesh resolution, stiffness, cameras).
     config : ProcedureConfig, optional
         Limits of the procedure (grasp budget, time limits, views per scan).
-    scorer : GraspScorer, optional
-        Grasp score function (Sec. VI-C); without one the sampler's order is used.
+    scorer : GraspScorer, "default" or None
+        Grasp score function (Sec. VI-C): by default the one fitted on the shipped simulator
+        grasps (:func:`clothfold.grasping.default_scorer`); ``None`` keeps the sampler's order.
     policy : object with ``rank``, optional
         Grasp-point policy; the paper's greedy policy by default.
     video : str or path-like, optional
