@@ -167,6 +167,14 @@ def test_greedy_walk_to_both_shoulders_and_fold():
     assert rec.robot_time == pytest.approx(robot.time)
 
 
+def test_on_step_sees_every_step_as_it_ends():
+    seen = []
+    rec = make_procedure(FakeRobot(start=10, reach=3)).run(rng=0, on_step=seen.append)
+    assert seen == rec.steps and len(seen) > 5
+    with pytest.raises(InvalidInputError, match="on_step: expected a callable"):
+        make_procedure(FakeRobot()).run(rng=0, on_step="print")
+
+
 def test_start_at_shoulder_needs_one_grasp_when_other_shoulder_visible():
     robot = FakeRobot(start=0, reach=V)
     rec = make_procedure(robot).run(rng=0)

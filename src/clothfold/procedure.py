@@ -300,6 +300,7 @@ class FoldingProcedure:
         self.policy = policy
         self.config = config or ProcedureConfig()
         self.truth = truth
+        self._on_step: Callable[[StepRecord], None] | None = None
 
     # -- helpers -------------------------------------------------------------------------------
     def _at_shoulder(self, vertex: int) -> int | None:
@@ -308,9 +309,10 @@ class FoldingProcedure:
         return i if d[i] <= self.config.shoulder_tolerance else None
 
     def _record(self, rec: EpisodeRecord, kind: str, t0: float, w0: float, **info: Any) -> None:
-        rec.steps.append(
-            StepRecord(kind, self.robot.time - t0, _time.perf_counter() - w0, _jsonable(info))
-        )
+        step = StepRecord(kind, self.robot.time - t0, _time.perf_counter() - w0, _jsonable(info))
+        rec.steps.append(step)
+        if self._on_step is not None:
+            self._on_step(step)
 
     def _over_limits(self, rec: EpisodeRecord, wall_start: float) -> str:
         if self.robot.fault:
@@ -330,8 +332,30 @@ class FoldingProcedure:
         return None if held is None else [int(v) for v in held]
 
     # -- the loop ------------------------------------------------------------------------------
-    def run(self, *, rng: np.random.Generator | int | None = None) -> EpisodeRecord:
-        """Run one episode from the shirt lying on the table to folded (or a documented end)."""
+    def run(
+        self,
+        *,
+        rng: np.random.Generator | int | None = None,
+        on_step: Callable[[StepRecord], None] | None = None,
+    ) -> EpisodeRecord:
+        """Run one episode from the shirt lying on the table to folded (or a documented end).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int, optional
+            Every random choice of the procedure (grasp sampling) comes from it.
+        on_step : callable, optional
+            Called with each :class:`StepRecord` as soon as the step ends (logging, progress).
+
+        Returns
+        -------
+        EpisodeRecord
+        """
+        if on_step is not None and not callable(on_step):
+            raise InvalidInputError(
+                f"on_step: expected a callable or None, got {type(on_step).__name__}"
+            )
+        self._on_step = on_step
         rng = as_rng(rng)
         cfg = self.config
         rec = EpisodeRecord()

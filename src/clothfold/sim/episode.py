@@ -13,13 +13,14 @@ outline with the simulator's ground truth. Everything random comes from ``seed``
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
 
 from clothfold.experiments import fold_quality
 from clothfold.garment import tshirt_dimensions
 from clothfold.grasping import GraspScorer
 from clothfold.pipeline import build_procedure
-from clothfold.procedure import EpisodeRecord, ProcedureConfig
+from clothfold.procedure import EpisodeRecord, ProcedureConfig, StepRecord
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.scene import SimConfig
 from clothfold.sim.video import EpisodeVideo
@@ -46,6 +47,7 @@ def run_episode(
     scorer: GraspScorer | str | None = "default",
     policy: Any = None,
     video: str | os.PathLike[str] | None = None,
+    on_step: Callable[[StepRecord], None] | None = None,
 ) -> EpisodeRecord:
     """Run one episode on a fresh simulator and return its record.
 
@@ -65,6 +67,8 @@ def run_episode(
     video : str or path-like, optional
         Write an MP4 of the episode from a viewing camera, the current step written on it
         (:class:`~clothfold.sim.video.EpisodeVideo`; needs the ``viz`` extra).
+    on_step : callable, optional
+        Called with each :class:`~clothfold.procedure.StepRecord` as it ends (live logging).
 
     Returns
     -------
@@ -83,7 +87,7 @@ def run_episode(
             config=config,
             truth=robot.truth,
         )
-        record = proc.run(rng=int(seed))
+        record = proc.run(rng=int(seed), on_step=on_step)
     finally:
         if recorder is not None:
             recorder.close()
