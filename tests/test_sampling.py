@@ -40,7 +40,7 @@ def _assert_all_valid(points, search, gripper=None, limit=None):
 def test_fold_yields_a_pinching_pose(fold, fold_search):
     s = fold_search
     assert s.success and s.n_valid >= len(s.poses) > 0
-    assert s.n_samples == 256 and s.n_evaluations == 256 * 8
+    assert s.n_samples == 256 and s.n_evaluations == 256 * 8 * 4  # 8 rolls x 4 back-offs
     assert s.n_collisions + s.n_empty + s.n_valid == s.n_samples
     best = s.best
     # pinches the fold: closes across the two sheets, approaches the ridge from outside

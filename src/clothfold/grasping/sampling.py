@@ -26,11 +26,16 @@ Implementation choices (extensions / details the paper leaves open):
   neighbours within ``border_radius`` are one-sided, i.e. their centroid lies more than
   ``border_ratio × border_radius`` from the point in the tangent plane (a half disc gives 0.42, a
   full disc 0), or fewer than 3 neighbours; the ``near_border`` flag overrides it.
-* Roll: ``n_roll`` angles in ``[0, π)`` (the gripper is symmetric under a half turn).
+* Local adjustment (paper: "moving the simulated gripper pose along its roll axis, such that it
+  is not in collision, but the number of points in the space between the fingers is
+  maximized"): back-offs ``0 .. max_backoff`` along the approach axis, each combined with
+  ``n_roll`` roll angles in ``[0, π)`` (the gripper is symmetric under a half turn; the roll is
+  an addition to the paper). Without back-off a tree whose root collides never grows.
   Lateral centring and opening: the outermost points (along the closing axis) of the space box at
   full opening set the centre; the opening is their spread plus ``opening_margin`` on each side
   (at most ``max_opening``).
-* Valid: no point in either finger or the palm, at least ``min_space_points`` in the space box.
+* Valid: no point in either finger or the palm, at least ``min_space_points`` in the space box,
+  the deepest of them at least ``min_depth`` behind the fingertips.
 * Ranking (best first), ``heuristic = n_space / opening * align * exp(-(d / search_radius)²)``:
   points between the fingers per metre of opening (how densely the cloth fills the grip, cf.
   GraspNet's count per box volume; the opening is floored at 1 mm here), times ``align``, the mean
@@ -167,8 +172,13 @@ def _adjust(
     g: GripperModel,
     rolls: NDArray[np.float64],
     margin: float,
+    backoffs: NDArray[np.float64] | None = None,
 ) -> _Adjusted:
-    """Roll, lateral and opening adjustment of samples ``(c, a)`` on the cropped cloud.
+    """Roll, back-off, lateral and opening adjustment of samples ``(c, a)`` on the cropped cloud.
+
+    ``backoffs`` (>= 0, first 0) are distances the gripper may move back along its approach
+    axis; every (back-off, roll) pair is tried and the collision-free one with the most space
+    points wins (the smallest back-off, then the first roll, on ties).
 
     The points are transformed once per sample; only those that can fall in a box at some roll
     angle (``-finger_length - palm_depth <= x <= 0`` and within the boxes' radius about the
@@ -182,10 +192,11 @@ def _adjust(
     z0 = np.cross(a, y0)
     R0 = np.stack([a, y0, z0], axis=2)
     tcp = c + a * (L / 2)
+    backs = np.zeros(1) if backoffs is None else np.asarray(backoffs, dtype=np.float64)
     local = _local_coordinates(crop, tcp, R0)  # (S, 3, M)
     x, y, z = local[:, 0], local[:, 1], local[:, 2]
     r_max = max(np.hypot(wp / 2, hp / 2), np.hypot(omax / 2 + t, h / 2))
-    keep = (x >= -L - D) & (x <= 0.0) & (y * y + z * z <= r_max * r_max)
+    keep = (x >= -L - D - backs.max()) & (x <= 0.0) & (y * y + z * z <= r_max * r_max)
     n_keep = np.count_nonzero(keep, axis=1)
     Mk = max(int(n_keep.max()) if S else 0, 1)
     order = np.argsort(~keep, axis=1, kind="stable")[:, :Mk]
@@ -194,15 +205,19 @@ def _adjust(
     xs = np.where(valid_slot, np.take_along_axis(x, order, 1), far).astype(np.float32)
     ys = np.where(valid_slot, np.take_along_axis(y, order, 1), far).astype(np.float32)
     zs = np.where(valid_slot, np.take_along_axis(z, order, 1), far).astype(np.float32)
-    xband = (xs >= -L) & (xs <= 0.0)
-    xpalm = (xs >= -L - D) & (xs <= -L)
-    K = rolls.shape[0]
+    nR = rolls.shape[0]
+    K = nR * backs.shape[0]  # (back-off, roll) pairs, back-off major
     n_space = np.zeros((K, S), dtype=np.int64)
     n_coll = np.zeros((K, S), dtype=np.int64)
     ctrs = np.zeros((K, S))
     opens = np.zeros((K, S))
     inf = np.float32(np.inf)
-    for k, th in enumerate(rolls):
+    for k in range(K):
+        th, back = rolls[k % nR], backs[k // nR]
+        if k % nR == 0:  # moving the gripper back by `back` moves the points forward
+            xb = xs + np.float32(back)
+            xband = (xb >= -L) & (xb <= 0.0)
+            xpalm = (xb >= -L - D) & (xb <= -L)
         cs, sn = np.float32(np.cos(th)), np.float32(np.sin(th))
         yk = cs * ys + sn * zs
         azk = np.abs(cs * zs - sn * ys)
@@ -222,14 +237,15 @@ def _adjust(
         ctrs[k] = ctr
         opens[k] = o
     key = np.where(n_coll == 0, n_space, -1 - n_coll)  # (K, S)
-    best = np.argmax(key, axis=0)  # first best roll on ties
+    best = np.argmax(key, axis=0)  # smallest back-off, first roll, on ties
     idx = np.arange(S)
-    th = rolls[best]
+    th = rolls[best % nR]
+    back = backs[best // nR][:, None]
     cs2, sn2 = np.cos(th)[:, None], np.sin(th)[:, None]
     ynew = cs2 * y0 + sn2 * z0
     znew = -sn2 * y0 + cs2 * z0
     R = np.stack([a, ynew, znew], axis=2)
-    shift = ctrs[best, idx][:, None] * ynew
+    shift = ctrs[best, idx][:, None] * ynew - back * a
     return _Adjusted(
         position=tcp + shift,
         rotation=R,
@@ -266,6 +282,9 @@ def sample_grasp_poses(
     border_ratio: float = 0.2,
     max_poses: int | None = None,
     tree: cKDTree | None = None,
+    max_backoff: float = 0.03,
+    backoff_step: float = 0.01,
+    min_depth: float = 0.01,
 ) -> GraspSearch:
     """Sample valid gripper poses around a desired grasp point (paper Sec. VI-B).
 
@@ -303,6 +322,16 @@ def sample_grasp_poses(
         Keep at most this many poses (the best ones); ``None`` keeps all.
     tree : scipy.spatial.cKDTree, optional
         A tree built on ``points``, to reuse across calls.
+    max_backoff, backoff_step : float
+        The paper's local adjustment "along its roll axis": each sample may also move back along
+        its approach axis by ``0, backoff_step, 2 backoff_step, ...`` up to ``max_backoff`` [m],
+        keeping the collision-free offset with the most space points. ``0`` adjusts roll,
+        centre and opening only. Default 3 cm: on the simulator's hanging shirt (seed 7, first
+        scan) it finds valid poses for 26 of 30 seen markers instead of 8.
+    min_depth : float
+        A valid pose holds cloth at least this far behind the fingertips [m] (its deepest
+        space-box point); rejects poses whose fingertips only skim a surface, which back-offs
+        would otherwise produce on a flat sheet.
 
     Returns
     -------
@@ -328,6 +357,10 @@ def sample_grasp_poses(
     K = _check_int(n_roll, "n_roll", 1)
     min_space = _check_int(min_space_points, "min_space_points", 1)
     radius = check_nonnegative(search_radius, "search_radius")
+    b_max = check_nonnegative(max_backoff, "max_backoff")
+    b_step = check_positive(backoff_step, "backoff_step")
+    depth_min = check_nonnegative(min_depth, "min_depth")
+    backs = np.arange(int(np.floor(b_max / b_step + 1e-9)) + 1) * b_step
     step = check_positive(step_size, "step_size")
     astep = check_positive(angle_step, "angle_step")
     margin = check_nonnegative(opening_margin, "opening_margin")
@@ -365,7 +398,7 @@ def sample_grasp_poses(
     n_trees = len(names)
 
     centre_local = np.array([-g.finger_length / 2, 0.0, 0.0])
-    crop_r = radius + g.bounding_radius(centre_local) + margin
+    crop_r = radius + g.bounding_radius(centre_local) + margin + b_max
     crop_idx = np.sort(np.asarray(tree.query_ball_point(p0, crop_r), dtype=np.int64))
     crop = pts[crop_idx]
     crop_n = nrm[crop_idx] / lengths[crop_idx, None]
@@ -376,7 +409,7 @@ def sample_grasp_poses(
     node_tree = np.arange(n_trees)
     results: list[tuple[_Adjusted, NDArray[np.int64]]] = []
 
-    res = _adjust(crop, node_c, node_a, g, rolls, margin)
+    res = _adjust(crop, node_c, node_a, g, rolls, margin, backs)
     results.append((res, node_tree.copy()))
     free = ~res.collision
     node_c = np.where(free[:, None], res.centre, node_c)  # roots stay in the trees
@@ -397,7 +430,7 @@ def sample_grasp_poses(
         r_c = np.linalg.norm(off_c, axis=1, keepdims=True)
         new_c = np.where(r_c > radius, p0 + off_c * (radius / np.maximum(r_c, 1e-12)), new_c)
         new_a = _slerp(node_a[j], qa, astep)
-        res = _adjust(crop, new_c, new_a, g, rolls, margin)
+        res = _adjust(crop, new_c, new_a, g, rolls, margin, backs)
         results.append((res, tid))
         free = ~res.collision
         node_c = np.concatenate([node_c, res.centre[free]])
@@ -423,6 +456,7 @@ def sample_grasp_poses(
         C, H = g.box_arrays(opening[vi])
         recount = np.zeros((vi.size, len(BOX_NAMES)), dtype=np.int64)
         align = np.zeros(vi.size)
+        depth = np.zeros(vi.size)
         for s in range(0, vi.size, 64):
             sl = slice(s, s + 64)
             local = _local_coordinates(crop, position[vi[sl]], rotation[vi[sl]])
@@ -432,8 +466,9 @@ def sample_grasp_poses(
                 inside &= np.abs(local[:, k] - C[sl, 3, k : k + 1]) <= H[sl, 3, k : k + 1]
             n_close = np.abs(rotation[vi[sl], :, 1] @ crop_n.T)  # |normal · closing axis|
             align[sl] = (n_close * inside).sum(axis=1) / np.maximum(inside.sum(axis=1), 1)
+            depth[sl] = np.where(inside, -local[:, 0], -np.inf).max(axis=1)
         re_coll = recount[:, :3].sum(axis=1) > 0
-        keep = ~re_coll & (recount[:, 3] >= min_space)
+        keep = ~re_coll & (recount[:, 3] >= min_space) & (depth >= depth_min)
         n_collisions += int(np.count_nonzero(re_coll))  # float32 boundary cases, re-classified
         n_empty += int(np.count_nonzero(~re_coll & ~keep))
         vi, recount, align = vi[keep], recount[keep], align[keep]
@@ -465,7 +500,7 @@ def sample_grasp_poses(
         closest_normal=n0.copy(),
         near_border=is_border,
         n_samples=n_drawn,
-        n_evaluations=n_drawn * K,
+        n_evaluations=n_drawn * K * len(backs),
         n_collisions=n_collisions,
         n_empty=n_empty,
         n_valid=int(vi.size),

@@ -89,8 +89,12 @@ __all__ = [
     "selection_check",
 ]
 
-COLLECTION_VERSION = 1
-"""Version of the collection protocol, stored in every row."""
+COLLECTION_VERSION = 2
+"""Version of the collection protocol, stored in every row. 1: the sampler adjusted roll, centre
+and opening only; 2: it also backs off along the approach axis (the paper's "moving the simulated
+gripper pose along its roll axis", :func:`~clothfold.grasping.sample_grasp_poses`
+``max_backoff``). The features and the label mean the same in both, so the scorer learns from
+every row."""
 
 TRUTH_COLUMNS = ("true_success", "true_layers", "true_vertices")
 """Simulator ground truth of each attempt (evaluation only; the scorer learns ``label``)."""
