@@ -318,3 +318,30 @@ def test_default_mesh_shoulder_verification(tshirt_table):
     hem = int(mesh.openings["hem"][0])
     bad = verify_shoulder_grasp(estimate(left), estimate(hem), mesh.shoulder_vertices, D)
     assert not bad.ok and bad.distances[1] > 0.3
+
+
+def test_prior_cost_and_grasp_target_prior():
+    from clothfold.estimation import grasp_target_prior
+
+    D = strip(9, 0.03)
+    # one marker at vertex 4, 6 cm below: vertices 2 and 6 explain it equally well
+    X = np.array([[0.0, 0.0, -0.06]])
+    mv = np.array([4])
+    plain = estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], shrink=0.0)
+    with_prior = estimate_grasped_vertex(
+        X, mv, np.zeros(3), D[mv], shrink=0.0, prior_cost=grasp_target_prior(D[6])
+    )
+    assert with_prior.vertex == 6 and plain.vertex in (2, 6)
+    np.testing.assert_allclose(with_prior.cost - plain.cost, grasp_target_prior(D[6]))
+    c = grasp_target_prior(D[0], sigma=0.03, miss_rate=0.2)
+    assert c[0] == 0.0 and np.all(np.diff(c) > 0) and c.max() <= -np.log(0.2) + 1e-12
+    with pytest.raises(InvalidInputError, match=r"prior_cost: expected shape \(9,\)"):
+        estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], prior_cost=np.zeros(8))
+    with pytest.raises(InvalidInputError, match="prior_cost: expected values >= 0"):
+        estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], prior_cost=-np.ones(9))
+    with pytest.raises(InvalidInputError, match="prior_cost"):
+        estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], prior_cost=np.full(9, np.nan))
+    with pytest.raises(InvalidInputError, match="miss_rate"):
+        grasp_target_prior(D[0], miss_rate=1.5)
+    with pytest.raises(InvalidInputError, match="geodesics_to_target"):
+        grasp_target_prior(-D[0])

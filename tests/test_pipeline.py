@@ -377,3 +377,37 @@ def test_build_procedure_wires_the_defaults(mesh, geodesics):
     )
     with pytest.raises(InvalidInputError, match="mesh: expected a TshirtMesh"):
         build_procedure(_Robot(), object())
+
+
+def test_target_prior_sharpens_the_estimate_and_yields_to_clear_evidence(mesh, geodesics):
+    rng = np.random.default_rng(5)
+    est = MarkerEstimator(mesh, geodesics)
+    plain = MarkerEstimator(mesh, geodesics, target_sigma=None)
+    D, V, edge = geodesics, len(mesh.vertices), mesh.edge_length
+    hits = {"ml": 0, "map": 0, "far": 0}
+    n = 60
+
+    def hit(e, held):
+        return e is not None and D[e.vertex, held] <= 1.2 * edge
+
+    for _ in range(n):
+        held = int(rng.integers(V))
+        near = np.flatnonzero((D[held] > 0) & (D[held] <= 1.2 * edge))
+        aimed = int(rng.choice(near))  # the grasp aimed one edge off the held vertex
+        far = int(rng.choice(np.flatnonzero(D[held] > 0.3)))  # caught another layer
+        few = rng.choice(mesh.marker_ids, 5, replace=False)
+        obs = _hanging_obs(mesh, D, held, few, rng=rng)
+        hits["ml"] += hit(plain(obs), held)
+        hits["map"] += hit(est(obs, target_vertex=aimed), held)
+        many = rng.choice(mesh.marker_ids, 12, replace=False)
+        obs12 = _hanging_obs(mesh, D, held, many, rng=rng)
+        hits["far"] += hit(est(obs12, target_vertex=far), held)
+    assert hits["map"] > hits["ml"] + 0.05 * n  # 5 markers: the aimed vertex decides
+    assert hits["far"] >= 0.8 * n  # 12 markers outweigh a prior 30+ cm off
+    # no target, or target_sigma=None: the paper's estimate
+    obs = _hanging_obs(mesh, D, 40, mesh.marker_ids[:6], rng=1)
+    assert est(obs).vertex == plain(obs, target_vertex=300).vertex
+    with pytest.raises(InvalidInputError, match="target_vertex"):
+        est(obs, target_vertex=V)
+    with pytest.raises(InvalidInputError, match="target_sigma"):
+        MarkerEstimator(mesh, geodesics, target_sigma=0.0)

@@ -175,6 +175,32 @@ def test_on_step_sees_every_step_as_it_ends():
         make_procedure(FakeRobot()).run(rng=0, on_step="print")
 
 
+def test_estimator_with_target_vertex_gets_the_aimed_vertex():
+    robot = FakeRobot(start=10, reach=3)
+    proc = make_procedure(robot)
+    inner, calls = proc.estimate, []
+
+    def estimate(obs, target_vertex=None):
+        calls.append((obs.info["arm"], target_vertex))
+        return inner(obs)
+
+    proc = make_procedure(robot)
+    proc.estimate, proc._estimate_takes_target = estimate, True
+    rec = proc.run(rng=0)
+    assert rec.success
+    grasped = [(s.info["arm"], s.info["vertex"]) for s in rec.steps if s.kind == "grasp"]
+    # after the pick-up nothing was aimed at (None is not passed); after each grasp the
+    # holding arm's aimed vertex is
+    assert calls[0] == (robot_first_arm(rec), None)
+    assert [c for c in calls[1 : len(grasped)]] == grasped[:-1]
+    # a plain estimate(obs) callable is called with the observation only
+    assert make_procedure(FakeRobot(start=10, reach=3)).run(rng=0).success
+
+
+def robot_first_arm(rec):
+    return rec.steps[0].info["arm"]
+
+
 def test_start_at_shoulder_needs_one_grasp_when_other_shoulder_visible():
     robot = FakeRobot(start=0, reach=V)
     rec = make_procedure(robot).run(rng=0)

@@ -58,6 +58,9 @@ __all__ = [
     "DEFAULT_SIGMA_SLOPE",
     "DEFAULT_SHRINK",
     "DEFAULT_SHOULDER_TOLERANCE",
+    "DEFAULT_TARGET_SIGMA",
+    "DEFAULT_TARGET_MISS_RATE",
+    "grasp_target_prior",
     "VertexEstimate",
     "estimate_grasped_vertex",
     "ShoulderGraspCheck",
@@ -87,6 +90,14 @@ stretch, so ``‖x_i − x_g‖`` is at most, and on average a little less than,
 a zero-mean residual biases the estimate towards the markers. 0.075 is the mean of the default
 slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`; see ``benchmarks/bench_core.py``.
 """
+
+DEFAULT_TARGET_SIGMA = 0.05
+"""Default spread [m] of :func:`grasp_target_prior`: about one edge of the default mesh plus the
+marker's position error (median 1.4 cm in the simulator's scans)."""
+
+DEFAULT_TARGET_MISS_RATE = 0.2
+"""Default share of successful grasps that hold the shirt far from the aimed vertex (another
+layer caught): 2 of 10 in a simulator episode (seed 7)."""
 
 DEFAULT_SHOULDER_TOLERANCE = 0.07
 """Default geodesic tolerance [m] for "the gripper holds the shoulder": 7 cm. The estimate cannot
@@ -153,6 +164,7 @@ def estimate_grasped_vertex(
     sigma_slope: float = DEFAULT_SIGMA_SLOPE,
     shrink: float = DEFAULT_SHRINK,
     log_sigma_term: bool = False,
+    prior_cost: ArrayLike | None = None,
 ) -> VertexEstimate:
     """Maximum-likelihood estimate of the held mesh vertex from observed markers (paper Sec. V).
 
@@ -189,6 +201,10 @@ def estimate_grasped_vertex(
     log_sigma_term : bool, optional
         Add the Gaussian normalisation ``Σ_i log σ(D[i, v])`` to the cost. The paper's equation
         drops it (default False, faithful); True is the exact negative log-likelihood.
+    prior_cost : (V,) array_like of float, optional
+        Extension (maximum a posteriori): a negative log prior over the vertices, added to the
+        cost, finite and >= 0 — e.g. :func:`grasp_target_prior` around the vertex the gripper
+        aimed at. ``None`` (default) is the paper's maximum likelihood.
 
     Returns
     -------
@@ -248,8 +264,61 @@ def estimate_grasped_vertex(
     cost = 0.5 * np.einsum("kv,kv->v", r, r)
     if log_sigma_term:
         cost += np.log(sigma).sum(axis=0)
+    if prior_cost is not None:
+        prior = as_array(prior_cost, "prior_cost", (n_vertices,))
+        if prior.min() < 0:
+            raise InvalidInputError(f"prior_cost: expected values >= 0, got {float(prior.min())}")
+        cost = cost + prior
     cost.setflags(write=False)
     return VertexEstimate(vertex=int(np.argmin(cost)), cost=cost, n_markers=k)
+
+
+def grasp_target_prior(
+    geodesics_to_target: ArrayLike,
+    sigma: float = DEFAULT_TARGET_SIGMA,
+    miss_rate: float = DEFAULT_TARGET_MISS_RATE,
+) -> NDArray[np.float64]:
+    """Negative log prior of the held vertex around the vertex a grasp aimed at.
+
+    Extension to the paper's maximum likelihood (Sec. V): after a successful grasp at a marker
+    the robot knows which vertex it aimed at; the held vertex is near it, unless the grasp
+    caught another layer. The prior is a mixture of a Gaussian in the geodesic distance ``d``
+    to the target and, with weight ``miss_rate``, a uniform part:
+    ``cost(d) = −log((1 − ε) exp(−½ (d / σ)²) + ε)``, 0 at the target and never above
+    ``−log ε``. Passed as ``prior_cost`` to :func:`estimate_grasped_vertex`, it decides between
+    vertices the markers cannot tell apart (4.3 cm edges, a few markers) and yields to clear
+    marker evidence for another part of the shirt.
+
+    Parameters
+    ----------
+    geodesics_to_target : (V,) array_like of float
+        Geodesic distance [m] from the target vertex to every vertex (a row of the table).
+    sigma : float, optional
+        Spread [m], > 0; default :data:`DEFAULT_TARGET_SIGMA`.
+    miss_rate : float, optional
+        Weight ε of the uniform part, in (0, 1]; default :data:`DEFAULT_TARGET_MISS_RATE`.
+
+    Returns
+    -------
+    (V,) float64
+        The prior cost, 0 at the target.
+
+    Examples
+    --------
+    >>> c = grasp_target_prior([0.0, 0.05, 1.0], sigma=0.05, miss_rate=0.2)
+    >>> [round(float(v), 3) for v in c]
+    [0.0, 0.378, 1.609]
+    """
+    d = as_array(geodesics_to_target, "geodesics_to_target", (None,), min_len=1)
+    if d.min() < 0:
+        raise InvalidInputError(
+            f"geodesics_to_target: expected distances >= 0, got {float(d.min())}"
+        )
+    s = check_positive(sigma, "sigma")
+    eps = check_positive(miss_rate, "miss_rate")
+    if eps > 1.0:
+        raise InvalidInputError(f"miss_rate: expected a value in (0, 1], got {miss_rate!r}")
+    return 0.0 - np.log((1.0 - eps) * np.exp(-0.5 * (d / s) ** 2) + eps)
 
 
 @dataclass(frozen=True)

@@ -35,13 +35,19 @@ from numpy.typing import NDArray
 from ._validation import (
     as_array,
     as_image,
+    as_index,
     as_indices,
     as_vector,
     check_nonnegative,
     check_positive,
 )
 from .errors import InvalidInputError
-from .estimation import VertexEstimate, estimate_grasped_vertex
+from .estimation import (
+    DEFAULT_TARGET_SIGMA,
+    VertexEstimate,
+    estimate_grasped_vertex,
+    grasp_target_prior,
+)
 from .garment import MARKER_DICTIONARY, TshirtMesh
 from .geodesic import mesh_geodesics
 from .grasping import GraspScorer, GripperModel, default_scorer, sample_grasp_poses
@@ -460,6 +466,10 @@ class MarkerEstimator:
         together).
     stretch_tolerance : float or None
         Slack [m] of the inextensibility check (``None``: no check).
+    target_sigma : float or None
+        Spread [m] of the prior around the vertex the holding gripper aimed at, when the caller
+        passes ``target_vertex`` (:func:`~clothfold.estimation.grasp_target_prior`; an extension:
+        maximum a posteriori). ``None`` ignores ``target_vertex`` (the paper's estimate).
     """
 
     mesh: TshirtMesh
@@ -471,6 +481,7 @@ class MarkerEstimator:
     max_residual: float | None = 3.0
     max_rejected: float = 0.25
     stretch_tolerance: float | None = 0.03
+    target_sigma: float | None = DEFAULT_TARGET_SIGMA
 
     def __post_init__(self) -> None:
         if not isinstance(self.mesh, TshirtMesh):
@@ -492,6 +503,8 @@ class MarkerEstimator:
             check_positive(self.max_residual, "max_residual")
         if self.stretch_tolerance is not None:
             check_nonnegative(self.stretch_tolerance, "stretch_tolerance")
+        if self.target_sigma is not None:
+            check_positive(self.target_sigma, "target_sigma")
         if not 0.0 <= float(self.max_rejected) < 1.0:
             raise InvalidInputError(
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
@@ -519,11 +532,17 @@ class MarkerEstimator:
             keep[worst] = False
         return keep
 
-    def __call__(self, obs: Observation) -> VertexEstimate | None:
+    def __call__(self, obs: Observation, target_vertex: int | None = None) -> VertexEstimate | None:
         """The estimate for the gripper at the origin of the observation's frame.
 
-        ``n_markers`` of the result counts the markers kept after the rejection.
+        ``target_vertex`` is the vertex the holding gripper aimed at when it grasped (None after
+        a pick-up or when unknown); see ``target_sigma``. ``n_markers`` of the result counts the
+        markers kept after the rejection.
         """
+        prior = None
+        if target_vertex is not None and self.target_sigma is not None:
+            v = as_index(target_vertex, "target_vertex", len(self.mesh.vertices))
+            prior = grasp_target_prior(self.geodesics[v], self.target_sigma)
         ids = np.asarray(obs.marker_ids, dtype=np.int64).reshape(-1)
         X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
         if len(X) != len(ids):
@@ -550,6 +569,7 @@ class MarkerEstimator:
                 sigma0=self.sigma0,
                 sigma_slope=self.sigma_slope,
                 shrink=self.shrink,
+                prior_cost=prior,
             )
             if self.max_residual is None or limit <= 0 or keep.sum() <= self.min_markers:
                 return est

@@ -23,6 +23,7 @@ a dropped shirt is picked up again; a robot fault ends the episode with its reas
 
 from __future__ import annotations
 
+import inspect
 import time as _time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -88,8 +89,13 @@ class GraspPlanner(Protocol):
         ...
 
 
-Estimator = Callable[[Observation], Any]
-"""Maps an observation to an estimate with ``.vertex`` (paper Sec. V) or ``None``."""
+Estimator = Callable[..., Any]
+"""Maps an observation to an estimate with ``.vertex`` (paper Sec. V) or ``None``.
+
+Called as ``estimate(observation)``; an estimator whose signature has a ``target_vertex``
+parameter is called as ``estimate(observation, target_vertex=v)`` when the holding gripper got
+the shirt by grasping at vertex ``v`` (None after a pick-up), see
+:class:`~clothfold.pipeline.MarkerEstimator`."""
 
 
 @dataclass(frozen=True)
@@ -301,12 +307,29 @@ class FoldingProcedure:
         self.config = config or ProcedureConfig()
         self.truth = truth
         self._on_step: Callable[[StepRecord], None] | None = None
+        self._targets: dict[str, int | None] = {}
+        try:
+            self._estimate_takes_target = "target_vertex" in inspect.signature(estimate).parameters
+        except (TypeError, ValueError):  # builtins and the like: plain estimate(obs)
+            self._estimate_takes_target = False
 
     # -- helpers -------------------------------------------------------------------------------
     def _at_shoulder(self, vertex: int) -> int | None:
         d = self.geodesics[list(self.shoulders), vertex]
         i = int(np.argmin(d))
         return i if d[i] <= self.config.shoulder_tolerance else None
+
+    def _estimate(self, obs: Observation, arm: Arm) -> Any:
+        target = self._targets.get(arm)
+        if target is not None and self._estimate_takes_target:
+            return self.estimate(obs, target_vertex=target)
+        return self.estimate(obs)
+
+    def _release(self, rec: EpisodeRecord, arm: Arm) -> None:
+        t0, w0 = self.robot.time, _time.perf_counter()
+        self.robot.release(arm)
+        self._targets[arm] = None
+        self._record(rec, "release", t0, w0, arm=arm)
 
     def _record(self, rec: EpisodeRecord, kind: str, t0: float, w0: float, **info: Any) -> None:
         step = StepRecord(kind, self.robot.time - t0, _time.perf_counter() - w0, _jsonable(info))
@@ -356,6 +379,7 @@ class FoldingProcedure:
                 f"on_step: expected a callable or None, got {type(on_step).__name__}"
             )
         self._on_step = on_step
+        self._targets = {}
         rng = as_rng(rng)
         cfg = self.config
         rec = EpisodeRecord()
@@ -390,7 +414,7 @@ class FoldingProcedure:
                 continue
             w0 = _time.perf_counter()
             obs = self.perceive(views, arm)
-            est = self.estimate(obs)
+            est = self._estimate(obs, arm)
             info: dict[str, Any] = {"arm": arm, "n_markers": len(obs.marker_ids), **obs.info}
             if est is not None:
                 info["vertex"] = int(est.vertex)
@@ -416,9 +440,7 @@ class FoldingProcedure:
             idle_cycles = 0
             new_arm, both = outcome
             if not both:
-                t0, w0 = self.robot.time, _time.perf_counter()
-                self.robot.release(arm)
-                self._record(rec, "release", t0, w0, arm=arm)
+                self._release(rec, arm)
                 arm = new_arm
                 continue
             # Both grippers believed to hold the shoulders: verify (step 7).
@@ -433,10 +455,7 @@ class FoldingProcedure:
                 return finish("folded" if folded else "fold failed", success=folded)
             if verifications >= cfg.max_verifications:
                 return finish("verification failed")
-            drop = other_arm(keep)
-            t0, w0 = self.robot.time, _time.perf_counter()
-            self.robot.release(drop)
-            self._record(rec, "release", t0, w0, arm=drop)
+            self._release(rec, other_arm(keep))
             arm = keep
 
     def _pick_up(self, rec: EpisodeRecord) -> Arm | None:
@@ -444,6 +463,7 @@ class FoldingProcedure:
             rec.pickups += 1
             t0, w0 = self.robot.time, _time.perf_counter()
             arm = self.robot.pick_up_highest_point()
+            self._targets = {}
             self._record(rec, "pickup", t0, w0, arm=arm)
             if arm is not None:
                 return arm
@@ -504,6 +524,7 @@ class FoldingProcedure:
                 if self.robot.holding(free):
                     self.robot.release(free)
                 return None
+            self._targets[free] = vertex
             target = self._at_shoulder(vertex)
             both = at is not None and target is not None and target != at
             return free, both
@@ -518,7 +539,7 @@ class FoldingProcedure:
         views = self.robot.present_for_verification()
         held: dict[str, int | None] = {}
         for arm in ("left", "right"):
-            est = self.estimate(self.perceive(views, arm)) if views else None
+            est = self._estimate(self.perceive(views, arm), arm) if views else None
             held[arm] = None if est is None else int(est.vertex)
         sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
         ok = sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
