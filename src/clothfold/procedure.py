@@ -415,7 +415,12 @@ class FoldingProcedure:
             w0 = _time.perf_counter()
             obs = self.perceive(views, arm)
             est = self._estimate(obs, arm)
-            info: dict[str, Any] = {"arm": arm, "n_markers": len(obs.marker_ids), **obs.info}
+            info: dict[str, Any] = {
+                "arm": arm,
+                "n_markers": len(obs.marker_ids),
+                "marker_ids": sorted(int(i) for i in obs.marker_ids),
+                **obs.info,
+            }
             if est is not None:
                 info["vertex"] = int(est.vertex)
                 truth = self._truth_held(arm)

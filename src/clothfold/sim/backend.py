@@ -1024,6 +1024,9 @@ class SimRobot:
     def scan(self, arm: Arm, n_views: int) -> list[View]:
         """Sec. III-B step 2 / IV-B: turn the shirt held by ``arm`` 360° in ``n_views`` stops.
 
+        The stops are at ``k · 360° / n_views``; the shirt is left at the last one (the closing
+        turn back to 0° would add no view).
+
         The holding gripper first goes to ``SimConfig.scan_position``, pointing up. At every stop
         the head camera captures an RGB view without shadows (markers) and, if
         ``SimConfig.scan_shadows``, one with shadows (folds); the free arm, moving up and down
@@ -1069,9 +1072,7 @@ class SimRobot:
                 views.append(self._view("head", shadows=True, arm=a))
             if use_free:
                 views.append(self._view(f"{free}_forearm", arm=a))
-        if n > 1:  # complete the 360° turn
-            self._rotate(a, 2 * np.pi / n)
-        return views
+        return views  # the last stop is (n - 1) / n of the turn: the closing step adds no view
 
     def _forearm_view_plan(self, free: str, centre: NDArray, k: int) -> MotionPlan | None:
         """A motion of the free arm that points its forearm camera at the shirt.

@@ -162,7 +162,8 @@ class SimConfig:
         Also capture a shadowed head image at every scan stop (fold detection).
     forearm_heights : tuple of float
         Heights of the free arm's forearm-camera target relative to the look point, cycled over
-        the scan stops (the arm moves up and down, paper Sec. IV-B) [m].
+        the scan stops (the arm moves up and down, paper Sec. IV-B) [m]. The default moves it
+        every other stop: a stop without an arm motion only waits for the wrist.
     forearm_distance : float
         Lateral distance of the free gripper from the hanging shirt during a scan [m].
     verify_position : (3,) float
@@ -218,7 +219,7 @@ class SimConfig:
     scan_rate: float = 1.0
     scan_look_below: float = 0.25
     scan_shadows: bool = True
-    forearm_heights: tuple[float, ...] = (0.15, -0.2)
+    forearm_heights: tuple[float, ...] = (0.15, 0.15, -0.2, -0.2)
     forearm_distance: float = 0.45
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
