@@ -123,3 +123,26 @@ def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, caps
     summary = json.loads(capsys.readouterr().out)["summary"]
     assert summary["episodes"] == 3 and summary["successes"] == 2
     assert (out / "report.md").exists() and (out / "report.json").exists()
+
+
+def test_fold_steps_prints_each_step(tmp_path, capsys, monkeypatch):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord, StepRecord
+
+    def fake_run_episode(seed, *, video=None, on_step=None, **kw):
+        rec = EpisodeRecord(reason="grasp budget exhausted", seed=seed)
+        for step in (
+            StepRecord("pickup", 4.5, 20.0, {"arm": "left"}),
+            StepRecord("scan", 9.0, 40.0),
+        ):
+            rec.steps.append(step)
+            if on_step is not None:
+                on_step(step)
+        return rec
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    argv = ["fold", "--episodes", "1", "--seed", "3", "--out", str(tmp_path), "--quiet", "--steps"]
+    assert main(argv) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0].startswith("seed 3: pickup") and '"arm": "left"' in err[0]
+    assert err[1].startswith("seed 3: scan") and "robot    9.0 s" in err[1]

@@ -22,14 +22,38 @@ from pathlib import Path
 __all__ = ["main"]
 
 
-def _fold_episode(seed: int, *, video_dir: str | None = None, video_seed: int = -1, **kw):
+class _StepPrinter:
+    """Prints each step of an episode to standard error as it ends (``clothfold fold --steps``)."""
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+
+    def __call__(self, step) -> None:
+        keys = ("arm", "vertex", "n_markers", "n_poses", "success", "reason", "ok", "ran")
+        info = {k: step.info[k] for k in keys if k in step.info and step.info[k] != ""}
+        print(
+            f"seed {self.seed}: {step.kind:<8} robot {step.robot_time:6.1f} s "
+            f"wall {step.wall_time:6.1f} s {json.dumps(info, default=str)}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _fold_episode(
+    seed: int,
+    *,
+    video_dir: str | None = None,
+    video_seed: int = -1,
+    steps: bool = False,
+    **kw,
+):
     """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``."""
     from .sim.episode import run_episode
 
     video = None
     if video_dir is not None and seed == video_seed:
         video = Path(video_dir) / f"episode_{seed}.mp4"
-    return run_episode(seed, video=video, **kw)
+    return run_episode(seed, video=video, on_step=_StepPrinter(seed) if steps else None, **kw)
 
 
 def _fold(args: argparse.Namespace) -> int:
@@ -53,6 +77,7 @@ def _fold(args: argparse.Namespace) -> int:
         scorer=scorer,
         video_dir=args.out if args.video else None,
         video_seed=args.seed,
+        steps=args.steps,
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
     records = run_episodes(episode, seeds, jobs=args.jobs, progress=not args.quiet)
@@ -146,6 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
     p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
+    p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
     p.add_argument(
         "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
     )
