@@ -80,7 +80,10 @@ def test_markers_fused_in_the_gripper_frame_over_gripper_yaws(turning_scan):
     assert obs.marker_ids.tolist() == [5, 6, 7]
     true = np.array([cur.panel_point(j, 0.5, 0.5) for j in range(3)])  # gripper frame
     assert np.linalg.norm(obs.marker_positions - true, axis=1).max() < 0.006
-    np.testing.assert_array_equal(obs.gripper_pose, views[0].gripper_pose)
+    # the frame's world pose is where the scan leaves the gripper (the last view's): the
+    # procedure maps planned poses to the world with it
+    assert not np.allclose(views[0].gripper_pose, views[-1].gripper_pose)
+    np.testing.assert_array_equal(obs.gripper_pose, views[-1].gripper_pose)
     assert obs.info["markers_per_view"] == [3, 3, 3]
     # the cloud is registered in the gripper frame too: every point on the zig-zag surface
     pts = obs.points

@@ -376,7 +376,7 @@ class ScanPerceiver:
         return Observation(
             marker_ids=fused.ids,
             marker_positions=fused.positions,
-            gripper_pose=views[0].gripper_pose,
+            gripper_pose=views[-1].gripper_pose,  # where the scan leaves the gripper
             points=points,
             normals=normals,
             fold_lines=lines,
