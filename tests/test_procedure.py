@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from clothfold.errors import InvalidInputError
-from clothfold.interface import GraspOutcome, Robot
+from clothfold.interface import GraspOutcome, Robot, other_arm
 from clothfold.policy import GreedyPolicy
 from clothfold.procedure import FoldingProcedure, Observation, ProcedureConfig
 
@@ -305,3 +305,24 @@ def test_config_validation():
             plan=None,
             policy=None,
         )
+
+
+def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
+    # held at shoulder 0, only vertex 1 visible: the paper's rule lets go of the shoulder and
+    # walks back and forth; keep_shoulder keeps it and gives up on vertex 1 instead
+    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=6)
+    robot = FakeRobot(start=0, reach=1)
+    paper = make_procedure(robot, config=cfg).run(rng=0)
+    assert paper.reason == "grasp budget exhausted" and not paper.success
+    released = [s.info["arm"] for s in paper.steps if s.kind == "release"]
+    first_holder = paper.steps[0].info["arm"]
+    assert released[0] == first_holder  # the shoulder is let go at once
+    robot = FakeRobot(start=0, reach=1)
+    keep = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=6, keep_shoulder=True)
+    rec = make_procedure(robot, config=keep).run(rng=0)
+    grasped = [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
+    assert grasped == [1]  # tried once, then not again while the shoulder is held
+    released = [s.info["arm"] for s in rec.steps if s.kind == "release"]
+    assert released == [other_arm(rec.steps[0].info["arm"])]  # the new grasp, not the shoulder
+    assert robot.held.get(rec.steps[0].info["arm"]) == 0
+    assert rec.reason == "no reachable valid grasp pose"

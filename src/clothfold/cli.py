@@ -65,7 +65,9 @@ def _fold(args: argparse.Namespace) -> int:
     from .sim.scene import resolve_mesh
 
     sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
-    config = ProcedureConfig(max_grasps=args.max_grasps, n_views=args.views)
+    config = ProcedureConfig(
+        max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=args.keep_shoulder
+    )
     if args.no_scorer:
         scorer = None
     else:
@@ -172,6 +174,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
     p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
+    p.add_argument(
+        "--keep-shoulder",
+        action="store_true",
+        help="keep a held shoulder; release the new grasp (ProcedureConfig.keep_shoulder)",
+    )
     p.add_argument(
         "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
     )

@@ -124,6 +124,13 @@ class ProcedureConfig:
     """Geodesic distance [m] within which a held vertex counts as a shoulder."""
     turn_angles: tuple[float, ...] = (np.pi / 2, -np.pi / 2, np.pi)
     """Turns of the held shirt tried when a pose is out of reach (Sec. III-B step 6) [rad]."""
+    keep_shoulder: bool = False
+    """Extension, off by default (the paper releases the other gripper after every successful
+    grasp): when the holding gripper is believed at a shoulder and the new grasp is not believed
+    at the other one, release the *new* grasp instead, keep the shoulder, and do not try that
+    point again while the same gripper holds the shirt. In the simulator the paper's rule walks
+    back and forth between points ~12 cm from either shoulder (Sec. VII-B: "very close but not
+    close enough"), losing a held shoulder each time."""
 
     def __post_init__(self) -> None:
         for name in ("n_views", "max_grasps", "max_candidates", "max_pickups"):
@@ -308,6 +315,7 @@ class FoldingProcedure:
         self.truth = truth
         self._on_step: Callable[[StepRecord], None] | None = None
         self._targets: dict[str, int | None] = {}
+        self._futile: set[int] = set()  # keep_shoulder: points not to grasp again for now
         try:
             self._estimate_takes_target = "target_vertex" in inspect.signature(estimate).parameters
         except (TypeError, ValueError):  # builtins and the like: plain estimate(obs)
@@ -380,6 +388,7 @@ class FoldingProcedure:
             )
         self._on_step = on_step
         self._targets = {}
+        self._futile = set()
         rng = as_rng(rng)
         cfg = self.config
         rec = EpisodeRecord()
@@ -445,7 +454,12 @@ class FoldingProcedure:
             idle_cycles = 0
             new_arm, both = outcome
             if not both:
+                if cfg.keep_shoulder and self._at_shoulder(held_vertex) is not None:
+                    self._futile.add(int(self._targets.get(new_arm) or -1))
+                    self._release(rec, new_arm)  # keep the shoulder
+                    continue
                 self._release(rec, arm)
+                self._futile = set()
                 arm = new_arm
                 continue
             # Both grippers believed to hold the shoulders: verify (step 7).
@@ -469,6 +483,7 @@ class FoldingProcedure:
             t0, w0 = self.robot.time, _time.perf_counter()
             arm = self.robot.pick_up_highest_point()
             self._targets = {}
+            self._futile = set()
             self._record(rec, "pickup", t0, w0, arm=arm)
             if arm is not None:
                 return arm
@@ -489,11 +504,12 @@ class FoldingProcedure:
         cand_vertices = np.array([self.marker_vertices[int(i)] for i in ids], dtype=np.int64)
         w0 = _time.perf_counter()
         ranking = self.policy.rank(cand_vertices, held_vertex, self.shoulders, self.geodesics)
-        order = [int(v) for v in ranking.vertices][: cfg.max_candidates]
+        order = [int(v) for v in ranking.vertices if int(v) not in self._futile]
+        order = order[: cfg.max_candidates]
         G = obs.gripper_pose
         tried = 0
         for vertex in order:
-            if vertex == held_vertex:
+            if vertex == held_vertex or vertex in self._futile:
                 continue
             tried += 1
             p_g = positions[int(np.flatnonzero(cand_vertices == vertex)[0])]
