@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import importlib.resources
 import json
 import math
 from dataclasses import dataclass, field
@@ -50,6 +49,7 @@ import trimesh
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import Delaunay, cKDTree
 
+from ._resources import data_dirs
 from ._validation import as_array, as_points, check_choice, check_positive
 from .errors import ClothfoldError, InvalidInputError
 
@@ -1370,13 +1370,7 @@ def tshirt_mesh_path() -> Path:
     ClothfoldError
         If neither exists.
     """
-    candidates: list[Path] = []
-    try:
-        packaged = importlib.resources.files("clothfold") / "data" / "tshirt_mesh"
-        candidates.append(Path(str(packaged)))
-    except (ModuleNotFoundError, TypeError):  # pragma: no cover - clothfold is importable here
-        pass
-    candidates.append(Path(__file__).resolve().parents[2] / "data" / "tshirt_mesh")
+    candidates = [d / "tshirt_mesh" for d in data_dirs()]
     for c in candidates:
         if (c / OBJ_FILENAME).is_file() and (c / METADATA_FILENAME).is_file():
             return c

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import importlib.resources
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from clothfold._resources import data_dirs
 from clothfold._validation import as_array, as_points, as_rng, check_positive
 from clothfold.errors import ClothfoldError, InvalidInputError
 from clothfold.interface import PoseLike
@@ -580,12 +580,7 @@ def grasp_data_path() -> Path:
     ClothfoldError
         If neither exists.
     """
-    candidates: list[Path] = []
-    try:
-        candidates.append(Path(str(importlib.resources.files("clothfold") / "data")))
-    except (ModuleNotFoundError, TypeError):  # pragma: no cover - clothfold is importable here
-        pass
-    candidates.append(Path(__file__).resolve().parents[3] / "data")
+    candidates = data_dirs()
     for c in candidates:
         if (c / GRASP_DATA_FILENAME).is_file():
             return c / GRASP_DATA_FILENAME
