@@ -14,7 +14,12 @@ import pytest
 from clothfold.errors import InvalidInputError
 from clothfold.interface import GraspOutcome, Robot, other_arm
 from clothfold.policy import GreedyPolicy
-from clothfold.procedure import FoldingProcedure, Observation, ProcedureConfig
+from clothfold.procedure import (
+    FoldingProcedure,
+    Observation,
+    ProcedureConfig,
+    first_reachable_pose,
+)
 
 V = 11
 H = 0.05
@@ -326,3 +331,121 @@ def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
     assert released == [other_arm(rec.steps[0].info["arm"])]  # the new grasp, not the shoulder
     assert robot.held.get(rec.steps[0].info["arm"]) == 0
     assert rec.reason == "no reachable valid grasp pose"
+
+
+# -- ProcedureConfig.reobserve: plan on what the camera sees now ---------------------------------
+
+
+class StopView:
+    """A scan stop's view: its own gripper pose (the last stop's is the identity) and camera."""
+
+    def __init__(self, tag, k=0):
+        self.tag = tag
+        self.gripper_pose = np.eye(4)
+        self.gripper_pose[2, 3] = 1e-3 * k  # distinct poses: only the last stop is at 0
+        self.camera_pose = np.eye(4)
+        self.camera_pose[:3, 3] = (-2.0, 0.0, 0.0)  # the camera looks along +x at the shirt
+
+
+class LookingRobot(FakeRobot):
+    def scan(self, arm, n_views):
+        FakeRobot.scan(self, arm, n_views)
+        if n_views == 1:
+            return [StopView("look")]
+        return [StopView("stop", n_views - 1 - k) for k in range(n_views)]
+
+
+def make_looking_procedure(robot, last_stop, config=None):
+    """``last_stop(ids) -> (ids, points)``: what the scan's last stop shows of the window."""
+    proc = make_procedure(
+        robot, config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=1)
+    )
+    plans = []
+
+    def perceive(views, arm):
+        v = robot.held.get(arm)
+        ids = np.arange(max(0, v - robot.reach), min(V, v + robot.reach + 1))
+        tag = "scan" if len(views) > 1 else views[0].tag
+        pts = np.zeros((0, 3))
+        if tag == "stop":  # the last stop alone
+            tag = "last"
+            ids, pts = last_stop(ids)
+        pos = np.c_[ids + 1, np.zeros((len(ids), 2))].astype(float)
+        if tag == "look":
+            pos[:, 2] = 0.01  # fresh positions differ from the fused ones
+        return Observation(ids, pos, np.eye(4), points=pts, info={"arm": arm, "tag": tag})
+
+    def plan(obs, p, rng):
+        plans.append((obs.info.get("tag"), tuple(np.round(p, 3))))
+        pose = type("P", (), {})()
+        pose.position, pose.rotation, pose.opening = np.asarray(p, float), np.eye(3), 0.05
+        return [pose]
+
+    proc.perceive, proc.plan = perceive, plan
+    return proc, plans
+
+
+def test_reobserve_plans_on_the_last_stop_when_it_sees_the_marker():
+    robot = LookingRobot(start=10, reach=3)
+    proc, plans = make_looking_procedure(robot, lambda ids: (ids, np.zeros((0, 3))))
+    rec = proc.run(rng=0)
+    # held 10 sees 7..10; the greedy choice is 7, seen at the last stop: no turn, no look
+    assert plans == [("last", (8.0, 0.0, 0.0))]
+    assert robot.turned == [] and "look" not in kinds(rec)
+    grasp_plan = next(s for s in rec.steps if s.kind == "plan")
+    assert grasp_plan.info["located"] == "seen" and grasp_plan.info["vertex"] == 7
+
+
+def test_reobserve_plans_on_the_last_stops_cloud_around_an_unseen_marker():
+    cloud = np.array([[8.0, 0.0, 0.0]]) + 0.005 * np.random.default_rng(0).standard_normal((12, 3))
+    robot = LookingRobot(start=10, reach=3)
+    proc, plans = make_looking_procedure(robot, lambda ids: (ids[ids != 7], cloud))
+    rec = proc.run(rng=0)
+    assert plans == [("last", (8.0, 0.0, 0.0))]  # the fused position, on the fresh cloud
+    assert robot.turned == []
+    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
+
+
+def test_reobserve_turns_an_unseen_point_to_the_camera_and_looks_again():
+    robot = LookingRobot(start=10, reach=3)
+    proc, plans = make_looking_procedure(robot, lambda ids: (ids[:0], np.zeros((0, 3))))
+    rec = proc.run(rng=0)
+    # marker 7 at +x in the gripper frame, the camera at -x: turn by 180°, look, plan on the look
+    assert len(robot.turned) == 1 and abs(robot.turned[0]) == pytest.approx(np.pi)
+    assert plans == [("look", (8.0, 0.0, 0.01))]
+    looks = [s for s in rec.steps if s.kind == "look"]
+    assert len(looks) == 1 and looks[0].info["why"] == "face the camera"
+    assert robot.n_scans == 2  # the scan and the one-stop look
+    assert [s.info["vertex"] for s in rec.steps if s.kind == "grasp"] == [7]
+
+
+def test_without_reobserve_the_scans_observation_is_planned_on():
+    robot = LookingRobot(start=10, reach=3)
+    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=1, reobserve=False)
+    proc, plans = make_looking_procedure(robot, lambda ids: (ids[:0], np.zeros((0, 3))), cfg)
+    proc.run(rng=0)
+    assert plans == [("scan", (8.0, 0.0, 0.0))] and robot.turned == []
+
+
+def test_first_reachable_pose_checks_at_most_max_poses_per_turn():
+    class Counting:
+        checks = 0
+
+        def reachable(self, arm, pose):
+            self.checks += 1
+            return False
+
+    poses = []
+    for x in range(10):
+        p = type("P", (), {})()
+        p.position, p.rotation, p.opening = np.array([x + 1.0, 0, 0]), np.eye(3), 0.05
+        poses.append(p)
+    robot = Counting()
+    assert first_reachable_pose(robot, "left", poses, np.eye(4), turn_angles=(np.pi,)) == (None, 0)
+    assert robot.checks == 20
+    robot = Counting()
+    first_reachable_pose(robot, "left", poses, np.eye(4), turn_angles=(np.pi,), max_poses=3)
+    assert robot.checks == 6
+    for bad in (0, 2.5, True):
+        with pytest.raises(InvalidInputError, match="max_poses"):
+            first_reachable_pose(robot, "left", poses, np.eye(4), max_poses=bad)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import inspect
 import time as _time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -124,6 +124,26 @@ class ProcedureConfig:
     """Geodesic distance [m] within which a held vertex counts as a shoulder."""
     turn_angles: tuple[float, ...] = (np.pi / 2, -np.pi / 2, np.pi)
     """Turns of the held shirt tried when a pose is out of reach (Sec. III-B step 6) [rad]."""
+    max_reach_checks: int = 25
+    """Best-ranked poses of a grasp point whose reachability is checked, per turn (IK is the
+    expensive part of planning; see :func:`first_reachable_pose`)."""
+    reobserve: bool = True
+    """Extension, on by default: plan each grasp on what the camera sees *now* rather than on the
+    cloud registered from all scan stops. The hanging shirt keeps swinging and twisting between
+    stops (in the simulator ~3 cm RMS in the gripper frame), so a pose planned on the fused cloud
+    often closes on air. The grasp point is planned on the scan's last stop (the shirt as it
+    hangs when the grasp starts) when that view sees the point's marker or has cloud around its
+    fused position; otherwise the held shirt is first turned so that the point faces the camera
+    and looked at again (a one-stop ``robot.scan(arm, 1)``). After a turn for reach (Sec. III-B
+    step 6) the point is looked at and planned again. ``False``: the paper's single plan on the
+    scan's observation."""
+    fresh_radius: float = 0.03
+    """``reobserve``: the last view "covers" a point with ``fresh_min_points`` cloud points
+    within this distance of it [m]."""
+    fresh_min_points: int = 10
+    """``reobserve``: see ``fresh_radius``."""
+    face_min_angle: float = np.deg2rad(20.0)
+    """``reobserve``: smaller turns towards the camera are not worth a new look [rad]."""
     keep_shoulder: bool = False
     """Extension, off by default (the paper releases the other gripper after every successful
     grasp): when the holding gripper is believed at a shoulder and the new grasp is not believed
@@ -133,12 +153,19 @@ class ProcedureConfig:
     close enough"), losing a held shoulder each time."""
 
     def __post_init__(self) -> None:
-        for name in ("n_views", "max_grasps", "max_candidates", "max_pickups"):
+        for name in (
+            "n_views",
+            "max_grasps",
+            "max_candidates",
+            "max_pickups",
+            "fresh_min_points",
+            "max_reach_checks",
+        ):
             if int(getattr(self, name)) < 1:
                 raise InvalidInputError(
                     f"{name}: expected an integer >= 1, got {getattr(self, name)}"
                 )
-        for name in ("max_robot_time", "max_wall_time", "shoulder_tolerance"):
+        for name in ("max_robot_time", "max_wall_time", "shoulder_tolerance", "fresh_radius"):
             check_positive(getattr(self, name), name)
 
 
@@ -233,6 +260,7 @@ def first_reachable_pose(
     gripper_pose: NDArray[np.float64],
     *,
     turn_angles: Sequence[float] = (),
+    max_poses: int | None = None,
 ) -> tuple[PoseLike | None, float]:
     """The first pose (best first) that ``arm`` reaches, as is or after turning the held shirt.
 
@@ -241,11 +269,23 @@ def first_reachable_pose(
     (whose world pose is ``gripper_pose``); every pose is tried unturned first, then turned about
     the vertical axis through the holding gripper by each of ``turn_angles`` in turn.
 
+    Only the first ``max_poses`` poses are checked (``None``: all). Every check is an IK
+    problem, and the sampler returns many near-duplicate poses (back-offs × rolls): on the
+    simulator checking 170 poses under four turns took ~20 s, most of a planning step.
+
     Returns
     -------
     (pose, angle)
         The reachable pose in the world frame and the turn [rad] it needs, or ``(None, 0.0)``.
     """
+    if max_poses is not None:
+        if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer):
+            raise InvalidInputError(
+                f"max_poses: expected an integer >= 1 or None, got {max_poses!r}"
+            )
+        if max_poses < 1:
+            raise InvalidInputError(f"max_poses: expected an integer >= 1 or None, got {max_poses}")
+        poses = list(poses)[: int(max_poses)]
     G = np.asarray(gripper_pose, dtype=float)
     world = [(G @ _pose_matrix(p), float(p.opening), p) for p in poses]
     for angle in (0.0, *turn_angles):
@@ -255,6 +295,23 @@ def first_reachable_pose(
             if robot.reachable(arm, cand):
                 return cand, float(angle)
     return None, 0.0
+
+
+def _last_stop(views: Sequence[View]) -> list[View]:
+    """The views of a scan's last stop: those taken at the last view's gripper pose."""
+    views = list(views)
+    if not views:
+        return []
+    G = getattr(views[-1], "gripper_pose", None)
+    if G is None:
+        return views[-1:]
+    G = np.asarray(G, dtype=float)
+    return [
+        v
+        for v in views
+        if getattr(v, "gripper_pose", None) is not None
+        and np.allclose(np.asarray(v.gripper_pose, dtype=float), G, atol=1e-6)
+    ]
 
 
 class FoldingProcedure:
@@ -445,7 +502,7 @@ class FoldingProcedure:
             failed_scans = 0
             held_vertex = int(est.vertex)
             grasps_before = rec.grasps
-            outcome = self._regrasp(rec, arm, obs, held_vertex, rng)
+            outcome = self._regrasp(rec, arm, obs, held_vertex, rng, views)
             if outcome is None:  # no reachable valid pose, or the grasp failed: rescan
                 idle_cycles = 0 if rec.grasps > grasps_before else idle_cycles + 1
                 if idle_cycles >= cfg.max_idle_cycles:
@@ -489,8 +546,83 @@ class FoldingProcedure:
                 return arm
         return None
 
+    # -- re-observation (ProcedureConfig.reobserve) ------------------------------------------
+    def _covers(self, obs: Observation, point: NDArray[np.float64]) -> bool:
+        pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
+        if len(pts) == 0:
+            return False
+        near = np.linalg.norm(pts - point, axis=1) <= self.config.fresh_radius
+        return int(np.count_nonzero(near)) >= self.config.fresh_min_points
+
+    @staticmethod
+    def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | None:
+        hit = np.flatnonzero(np.asarray(obs.marker_ids) == marker)
+        return None if len(hit) == 0 else np.asarray(obs.marker_positions, float)[int(hit[0])]
+
+    def _face_angle(
+        self, obs: Observation, point: NDArray[np.float64], views: Sequence[View]
+    ) -> float | None:
+        """Turn [rad] about the vertical bringing ``point`` (gripper frame) towards the camera."""
+        cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+        if cam is None:
+            return None
+        G = np.asarray(obs.gripper_pose, dtype=float)
+        g = G[:3, 3]
+        r = (G[:3, :3] @ point)[:2]
+        c = (np.asarray(cam.camera_pose, dtype=float)[:3, 3] - g)[:2]
+        if np.linalg.norm(r) < 0.02 or np.linalg.norm(c) < 1e-6:  # on the axis: no side faces
+            return None
+        a = np.arctan2(c[1], c[0]) - np.arctan2(r[1], r[0])
+        return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+    def _look(self, rec: EpisodeRecord, arm: Arm, why: str) -> tuple[Observation, list[View]]:
+        t0, w0 = self.robot.time, _time.perf_counter()
+        views = list(self.robot.scan(arm, 1))
+        obs = self.perceive(views, arm)
+        self._record(rec, "look", t0, w0, arm=arm, why=why, n_markers=len(obs.marker_ids))
+        return obs, views
+
+    def _locate(
+        self,
+        rec: EpisodeRecord,
+        arm: Arm,
+        scan_obs: Observation,
+        fresh: Observation,
+        fresh_views: list[View],
+        marker: int,
+        point: NDArray[np.float64],
+        *,
+        may_turn: bool = True,
+    ) -> tuple[Observation, list[View], NDArray[np.float64], str]:
+        """(observation to plan on, its views, grasp point, how it was found)."""
+        seen = self._marker_position(fresh, marker)
+        if seen is not None:
+            return fresh, fresh_views, seen, "seen"
+        if self._covers(fresh, point):
+            return fresh, fresh_views, point, "cloud"
+        angle = self._face_angle(fresh, point, fresh_views) if may_turn else None
+        if angle is not None and abs(angle) >= self.config.face_min_angle:
+            t0, w0 = self.robot.time, _time.perf_counter()
+            self.robot.rotate_held(arm, angle)
+            self._record(rec, "turn", t0, w0, arm=arm, angle=angle, why="face the camera")
+            if self.robot.fault or not self.robot.holding(arm):
+                return fresh, fresh_views, point, "stale"
+            fresh, fresh_views = self._look(rec, arm, "face the camera")
+            return self._locate(
+                rec, arm, scan_obs, fresh, fresh_views, marker, point, may_turn=False
+            )
+        # Nothing fresh around the point: the scan's cloud, in the gripper's current frame
+        # (gripper-frame coordinates do not change when the holding gripper turns).
+        return replace(scan_obs, gripper_pose=fresh.gripper_pose), fresh_views, point, "stale"
+
     def _regrasp(
-        self, rec: EpisodeRecord, arm: Arm, obs: Observation, held_vertex: int, rng
+        self,
+        rec: EpisodeRecord,
+        arm: Arm,
+        obs: Observation,
+        held_vertex: int,
+        rng,
+        views: Sequence[View] = (),
     ) -> tuple[Arm, bool] | None:
         """Steps 4–6. Returns (new holding arm, both shoulders believed held) or None."""
         cfg = self.config
@@ -506,16 +638,38 @@ class FoldingProcedure:
         ranking = self.policy.rank(cand_vertices, held_vertex, self.shoulders, self.geodesics)
         order = [int(v) for v in ranking.vertices if int(v) not in self._futile]
         order = order[: cfg.max_candidates]
-        G = obs.gripper_pose
+        if cfg.reobserve:
+            fresh_views = _last_stop(views)
+            fresh = self.perceive(fresh_views, arm) if fresh_views else obs
         tried = 0
         for vertex in order:
             if vertex == held_vertex or vertex in self._futile:
                 continue
             tried += 1
-            p_g = positions[int(np.flatnonzero(cand_vertices == vertex)[0])]
-            poses = self.plan(obs, p_g, rng)
+            k = int(np.flatnonzero(cand_vertices == vertex)[0])
+            p_g, marker = positions[k], int(ids[k])
+            info: dict[str, Any] = {}
+            plan_obs = obs
+            if cfg.reobserve:
+                n_steps = len(rec.steps)
+                plan_obs, fresh_views, p_g, how = self._locate(
+                    rec, arm, obs, fresh, fresh_views, marker, p_g
+                )
+                if how != "stale":
+                    fresh = plan_obs
+                info["located"] = how
+                if self.robot.fault or not self.robot.holding(arm):
+                    return None
+                if len(rec.steps) > n_steps:  # the turn and the look are steps of their own
+                    w0 = _time.perf_counter()
+            poses = self.plan(plan_obs, p_g, rng)
             chosen, angle = first_reachable_pose(
-                self.robot, free, poses, G, turn_angles=self.config.turn_angles
+                self.robot,
+                free,
+                poses,
+                plan_obs.gripper_pose,
+                turn_angles=cfg.turn_angles,
+                max_poses=cfg.max_reach_checks,
             )
             self._record(
                 rec,
@@ -527,12 +681,40 @@ class FoldingProcedure:
                 n_poses=len(poses),
                 reachable=chosen is not None,
                 turn=angle,
+                **info,
             )
             w0 = _time.perf_counter()
             if chosen is None:
                 continue
             if angle:
+                t0 = self.robot.time
                 self.robot.rotate_held(arm, angle)
+                self._record(rec, "turn", t0, w0, arm=arm, angle=angle, why="reach")
+                if cfg.reobserve and not self.robot.fault and self.robot.holding(arm):
+                    fresh, fresh_views = self._look(rec, arm, "after the turn for reach")
+                    w0 = _time.perf_counter()
+                    plan2, _, p2, how = self._locate(
+                        rec, arm, obs, fresh, fresh_views, marker, p_g, may_turn=False
+                    )
+                    poses = self.plan(plan2, p2, rng)
+                    again, _ = first_reachable_pose(
+                        self.robot, free, poses, plan2.gripper_pose, max_poses=cfg.max_reach_checks
+                    )
+                    self._record(
+                        rec,
+                        "plan",
+                        self.robot.time,
+                        w0,
+                        arm=free,
+                        vertex=vertex,
+                        n_poses=len(poses),
+                        reachable=again is not None,
+                        turn=0.0,
+                        located=how,
+                    )
+                    if again is not None:  # else: the turned pose of the first plan
+                        chosen = again
+                w0 = _time.perf_counter()
             t0, w0 = self.robot.time, _time.perf_counter()
             out = self.robot.grasp(free, chosen)
             rec.grasps += 1
