@@ -125,6 +125,35 @@ def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, caps
     assert (out / "report.md").exists() and (out / "report.json").exists()
 
 
+def test_fold_saves_each_episode_and_a_rerun_resumes(tmp_path, capsys, monkeypatch):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord
+
+    calls = []
+
+    def fake_run_episode(seed, *, video=None, **kw):
+        calls.append(seed)
+        if seed == 2 and len(calls) < 4:
+            raise KeyboardInterrupt  # the first run is cut off in its third episode
+        return EpisodeRecord(success=True, reason="folded", grasps=seed + 1, seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    out = tmp_path / "fold"
+    argv = ["fold", "--episodes", "4", "--seed", "0", "--out", str(out), "--quiet"]
+    with pytest.raises(KeyboardInterrupt):
+        main(argv)
+    assert sorted(p.name for p in (out / "episodes").iterdir()) == ["seed_0.json", "seed_1.json"]
+    assert not (out / "report.json").exists()
+    (out / "episodes" / "seed_1.json").write_text('{"seed": 1, "gras')  # cut short: run again
+    capsys.readouterr()
+    assert main(argv) == 0
+    assert calls == [0, 1, 2, 1, 2, 3]  # seed 0 was kept
+    summary = json.loads(capsys.readouterr().out)["summary"]
+    assert summary["episodes"] == 4 and summary["successes"] == 4
+    episodes = json.loads((out / "report.json").read_text())["episodes"]
+    assert [e["grasps"] for e in episodes] == [1, 2, 3, 4]
+
+
 def test_fold_steps_prints_each_step(tmp_path, capsys, monkeypatch):
     import clothfold.sim.episode as episode_module
     from clothfold.procedure import EpisodeRecord, StepRecord

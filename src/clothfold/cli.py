@@ -18,6 +18,7 @@ import functools
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 __all__ = ["main"]
 
@@ -82,7 +83,28 @@ def _fold(args: argparse.Namespace) -> int:
         steps=args.steps,
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
-    records = run_episodes(episode, seeds, jobs=args.jobs, progress=not args.quiet)
+    saved = Path(args.out) / "episodes"  # one JSON per finished episode: a rerun resumes
+    saved.mkdir(parents=True, exist_ok=True)
+    done: dict[int, Any] = {}
+    for s in seeds:
+        f = saved / f"seed_{s}.json"
+        if f.is_file():
+            try:
+                done[s] = json.loads(f.read_text())
+            except json.JSONDecodeError:  # cut short while written: run it again
+                f.unlink()
+    if done and not args.quiet:
+        print(f"resuming: {len(done)} of {len(seeds)} episodes already in {saved}", file=sys.stderr)
+
+    def save(seed: int, record: Any) -> None:
+        tmp = saved / f".seed_{seed}.json.tmp"
+        tmp.write_text(json.dumps(record.to_dict()))
+        tmp.replace(saved / f"seed_{seed}.json")
+
+    todo = [s for s in seeds if s not in done]
+    new = run_episodes(episode, todo, jobs=args.jobs, progress=not args.quiet, on_result=save)
+    done.update(zip(todo, new, strict=True))
+    records = [done[s] for s in seeds]
     geodesics = mesh_geodesics(resolve_mesh(sim_config))
     summary = summarise_episodes(records, geodesics=geodesics)
     paths = write_report(summary, records, args.out)
@@ -165,7 +187,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0, help="first seed; episode i uses seed + i")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument("--out", default="runs/fold", help="report directory")
+    p.add_argument(
+        "--out",
+        default="runs/fold",
+        help="report directory; episodes already saved in OUT/episodes are not run again",
+    )
     p.add_argument("--views", type=int, default=8, help="views per 360° scan")
     p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
     p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")

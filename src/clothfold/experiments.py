@@ -343,32 +343,44 @@ def run_episodes(
     *,
     jobs: int = 1,
     progress: bool = True,
+    on_result: Callable[[int, EpisodeRecord], None] | None = None,
 ) -> list[EpisodeRecord]:
     """Run ``episode(seed)`` for every seed, over ``jobs`` processes, with a progress bar.
 
     ``episode`` must be picklable (a module-level function or a :func:`functools.partial` of one)
-    when ``jobs > 1``. Results come back in the order of ``seeds``.
+    when ``jobs > 1``. Results come back in the order of ``seeds``; ``on_result(seed, record)``
+    is called in this process as soon as each episode ends (e.g. to save it, so that a long run
+    that is interrupted keeps the episodes already done: ``clothfold fold`` does).
     """
     from tqdm.auto import tqdm
 
     seeds = [int(s) for s in seeds]
     if int(jobs) < 1:
         raise InvalidInputError(f"jobs: expected an integer >= 1, got {jobs}")
+    if on_result is not None and not callable(on_result):
+        raise InvalidInputError(
+            f"on_result: expected a callable or None, got {type(on_result).__name__}"
+        )
+
+    def done(seed: int, record: EpisodeRecord) -> None:
+        results[seed] = record
+        if on_result is not None:
+            on_result(seed, record)
+        bar.update()
+
     bar = tqdm(total=len(seeds), desc="episodes", unit="ep", disable=not progress)
     results: dict[int, EpisodeRecord] = {}
     try:
         if jobs == 1:
             for s in seeds:
-                results[s] = episode(s)
-                bar.update()
+                done(s, episode(s))
         else:
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
             with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
                 futures = {pool.submit(episode, s): s for s in seeds}
                 for fut in as_completed(futures):
-                    results[futures[fut]] = fut.result()
-                    bar.update()
+                    done(futures[fut], fut.result())
     finally:
         bar.close()
     return [results[s] for s in seeds]
