@@ -355,8 +355,9 @@ class LookingRobot(FakeRobot):
         return [StopView("stop", n_views - 1 - k) for k in range(n_views)]
 
 
-def make_looking_procedure(robot, last_stop, config=None):
-    """``last_stop(ids) -> (ids, points)``: what the scan's last stop shows of the window."""
+def make_looking_procedure(robot, last_stop, config=None, look=None):
+    """``last_stop(ids) -> (ids, points)``: what the scan's last stop shows of the window;
+    ``look`` the same for a one-stop look (default: the whole window, no cloud)."""
     proc = make_procedure(
         robot, config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=1)
     )
@@ -370,6 +371,8 @@ def make_looking_procedure(robot, last_stop, config=None):
         if tag == "stop":  # the last stop alone
             tag = "last"
             ids, pts = last_stop(ids)
+        elif tag == "look" and look is not None:
+            ids, pts = look(ids)
         pos = np.c_[ids + 1, np.zeros((len(ids), 2))].astype(float)
         if tag == "look":
             pos[:, 2] = 0.01  # fresh positions differ from the fused ones
@@ -449,3 +452,17 @@ def test_first_reachable_pose_checks_at_most_max_poses_per_turn():
     for bad in (0, 2.5, True):
         with pytest.raises(InvalidInputError, match="max_poses"):
             first_reachable_pose(robot, "left", poses, np.eye(4), max_poses=bad)
+
+
+def test_reobserve_skips_a_point_it_cannot_find_after_turning_it_to_the_camera():
+    robot = LookingRobot(start=10, reach=3)
+    hide_7 = lambda ids: (ids[ids != 7], np.zeros((0, 3)))  # noqa: E731
+    proc, plans = make_looking_procedure(robot, hide_7, look=hide_7)
+    rec = proc.run(rng=0)
+    steps = [s for s in rec.steps if s.kind == "plan" and "vertex" in s.info]
+    assert steps[0].info["vertex"] == 7 and steps[0].info["located"] == "lost"
+    assert steps[0].info["n_poses"] == 0
+    # the next candidate (8) is seen in the look: planned there and grasped
+    assert steps[1].info["vertex"] == 8 and steps[1].info["located"] == "seen"
+    assert plans == [("look", (9.0, 0.0, 0.01))]
+    assert [s.info["vertex"] for s in rec.steps if s.kind == "grasp"] == [8]

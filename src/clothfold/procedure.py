@@ -26,7 +26,7 @@ from __future__ import annotations
 import inspect
 import time as _time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -134,7 +134,8 @@ class ProcedureConfig:
     often closes on air. The grasp point is planned on the scan's last stop (the shirt as it
     hangs when the grasp starts) when that view sees the point's marker or has cloud around its
     fused position; otherwise the held shirt is first turned so that the point faces the camera
-    and looked at again (a one-stop ``robot.scan(arm, 1)``). After a turn for reach (Sec. III-B
+    and looked at again (a one-stop ``robot.scan(arm, 1)``); a point still neither seen nor
+    covered is skipped (the step records ``located="lost"``). After a turn for reach (Sec. III-B
     step 6) the point is looked at and planned again. ``False``: the paper's single plan on the
     scan's observation."""
     fresh_radius: float = 0.03
@@ -586,7 +587,6 @@ class FoldingProcedure:
         self,
         rec: EpisodeRecord,
         arm: Arm,
-        scan_obs: Observation,
         fresh: Observation,
         fresh_views: list[View],
         marker: int,
@@ -594,7 +594,12 @@ class FoldingProcedure:
         *,
         may_turn: bool = True,
     ) -> tuple[Observation, list[View], NDArray[np.float64], str]:
-        """(observation to plan on, its views, grasp point, how it was found)."""
+        """Where the grasp point is now: (the current observation, its views, the point, how).
+
+        ``how`` is ``"seen"`` (its marker is in the current view), ``"cloud"`` (the current
+        cloud is around its fused position) or ``"lost"`` (neither, also after turning it to the
+        camera: not to be planned on). The observation is the latest look's (after a turn).
+        """
         seen = self._marker_position(fresh, marker)
         if seen is not None:
             return fresh, fresh_views, seen, "seen"
@@ -606,14 +611,12 @@ class FoldingProcedure:
             self.robot.rotate_held(arm, angle)
             self._record(rec, "turn", t0, w0, arm=arm, angle=angle, why="face the camera")
             if self.robot.fault or not self.robot.holding(arm):
-                return fresh, fresh_views, point, "stale"
+                return fresh, fresh_views, point, "lost"
             fresh, fresh_views = self._look(rec, arm, "face the camera")
-            return self._locate(
-                rec, arm, scan_obs, fresh, fresh_views, marker, point, may_turn=False
-            )
-        # Nothing fresh around the point: the scan's cloud, in the gripper's current frame
-        # (gripper-frame coordinates do not change when the holding gripper turns).
-        return replace(scan_obs, gripper_pose=fresh.gripper_pose), fresh_views, point, "stale"
+            return self._locate(rec, arm, fresh, fresh_views, marker, point, may_turn=False)
+        # Nothing current around the point: where it is now is not known. (Planned on the scan's
+        # cloud, such grasps caught cloth 30-60 cm from the aimed point in the simulator.)
+        return fresh, fresh_views, point, "lost"
 
     def _regrasp(
         self,
@@ -652,14 +655,19 @@ class FoldingProcedure:
             plan_obs = obs
             if cfg.reobserve:
                 n_steps = len(rec.steps)
-                plan_obs, fresh_views, p_g, how = self._locate(
-                    rec, arm, obs, fresh, fresh_views, marker, p_g
+                fresh, fresh_views, p_g, how = self._locate(
+                    rec, arm, fresh, fresh_views, marker, p_g
                 )
-                if how != "stale":
-                    fresh = plan_obs
+                plan_obs = fresh
                 info["located"] = how
                 if self.robot.fault or not self.robot.holding(arm):
                     return None
+                if how == "lost":
+                    self._record(
+                        rec, "plan", self.robot.time, w0, arm=free, vertex=vertex, n_poses=0, **info
+                    )
+                    w0 = _time.perf_counter()
+                    continue
                 if len(rec.steps) > n_steps:  # the turn and the look are steps of their own
                     w0 = _time.perf_counter()
             poses = self.plan(plan_obs, p_g, rng)
@@ -694,9 +702,9 @@ class FoldingProcedure:
                     fresh, fresh_views = self._look(rec, arm, "after the turn for reach")
                     w0 = _time.perf_counter()
                     plan2, _, p2, how = self._locate(
-                        rec, arm, obs, fresh, fresh_views, marker, p_g, may_turn=False
+                        rec, arm, fresh, fresh_views, marker, p_g, may_turn=False
                     )
-                    poses = self.plan(plan2, p2, rng)
+                    poses = self.plan(plan2, p2, rng) if how != "lost" else []
                     again, _ = first_reachable_pose(
                         self.robot, free, poses, plan2.gripper_pose, max_poses=cfg.max_reach_checks
                     )
