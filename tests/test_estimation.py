@@ -187,10 +187,10 @@ def test_verify_shoulder_grasp_known_answers():
     res = verify_shoulder_grasp(7, 1, sh, D)  # swapped, one edge off each
     assert res.ok and res.shoulder_of == (1, 0)
     np.testing.assert_allclose(res.distances, (0.03, 0.03))
-    res = verify_shoulder_grasp(0, 5, sh, D)  # b three edges (9 cm) off: beyond 7 cm
+    res = verify_shoulder_grasp(0, 4, sh, D)  # b four edges (12 cm) off: beyond 10 cm
     assert not res.ok and res.shoulder_of == (0, 1)
-    np.testing.assert_allclose(res.distances, (0.0, 0.09))
-    assert verify_shoulder_grasp(0, 6, sh, D).ok  # two edges (6 cm): within the default 7 cm
+    np.testing.assert_allclose(res.distances, (0.0, 0.12))
+    assert verify_shoulder_grasp(0, 5, sh, D).ok  # three edges (9 cm): within the default 10 cm
     assert not verify_shoulder_grasp(0, 6, sh, D, tolerance=0.05).ok
     res = verify_shoulder_grasp(0, 1, sh, D)  # both at the left shoulder
     assert not res.ok

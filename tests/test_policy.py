@@ -46,11 +46,11 @@ def test_no_shoulder_held_targets_the_nearer_shoulder():
 
 def test_near_tolerance_and_min_separation():
     D = strip()
-    r = rank_grasp_points([5, 9], [0, 10], D, held_vertex=3)  # 9 cm > 7 cm: not a shoulder
+    r = rank_grasp_points([5, 9], [0, 10], D, held_vertex=4)  # 12 cm > 10 cm: not a shoulder
     assert r.held_shoulder is None and r.vertices.tolist() == [9, 5]
     r = rank_grasp_points([5, 9], [0, 10], D, held_vertex=2, near_tolerance=0.05)  # 6 > 5 cm
     assert r.held_shoulder is None and r.vertices.tolist() == [9, 5]
-    r = rank_grasp_points([5, 9], [0, 10], D, held_vertex=2)  # 6 cm <= the default 7 cm
+    r = rank_grasp_points([5, 9], [0, 10], D, held_vertex=3)  # 9 cm <= the default 10 cm
     assert r.held_shoulder == 0 and r.targets.tolist() == [10]
     r = rank_grasp_points([3, 4, 9], [0, 10], D, held_vertex=2, min_separation=0.06)
     assert r.vertices.tolist() == [9] and r.dropped.tolist() == [3, 4]

@@ -142,7 +142,7 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
         estimate=estimate,
         plan=plan,
         policy=GreedyPolicy(near_tolerance=0.01),
-        config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01),
+        config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01),
         truth=robot.truth,
     )
 
@@ -243,7 +243,9 @@ def test_verification_failure_goes_back_to_scanning():
 
 def test_verification_gives_up_after_limit():
     robot = FakeRobot(start=5, reach=V)
-    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_verifications=2)
+    cfg = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_verifications=2
+    )
     rec = make_procedure(robot, wrong_verification=10, config=cfg).run(rng=0)
     assert not rec.success and rec.reason == "verification failed"
     assert not robot.folded
@@ -251,7 +253,7 @@ def test_verification_gives_up_after_limit():
 
 def test_budget_exhausted():
     robot = FakeRobot(start=5, reach=3, fail_grasps=set(range(100)))
-    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=4)
+    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=4)
     rec = make_procedure(robot, config=cfg).run(rng=0)
     assert not rec.success and rec.reason == "grasp budget exhausted"
     assert rec.grasps == 4 and rec.failed_grasps == 4
@@ -315,7 +317,9 @@ def test_config_validation():
 def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
     # held at shoulder 0, only vertex 1 visible: the paper's rule lets go of the shoulder and
     # walks back and forth; keep_shoulder keeps it and gives up on vertex 1 instead
-    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=6)
+    cfg = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=6, keep_shoulder=False
+    )
     robot = FakeRobot(start=0, reach=1)
     paper = make_procedure(robot, config=cfg).run(rng=0)
     assert paper.reason == "grasp budget exhausted" and not paper.success
@@ -323,7 +327,9 @@ def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
     first_holder = paper.steps[0].info["arm"]
     assert released[0] == first_holder  # the shoulder is let go at once
     robot = FakeRobot(start=0, reach=1)
-    keep = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=6, keep_shoulder=True)
+    keep = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=6, keep_shoulder=True
+    )
     rec = make_procedure(robot, config=keep).run(rng=0)
     grasped = [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
     assert grasped == [1]  # tried once, then not again while the shoulder is held
@@ -359,7 +365,9 @@ def make_looking_procedure(robot, last_stop, config=None, look=None):
     """``last_stop(ids) -> (ids, points)``: what the scan's last stop shows of the window;
     ``look`` the same for a one-stop look (default: the whole window, no cloud)."""
     proc = make_procedure(
-        robot, config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=1)
+        robot,
+        config=config
+        or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=1),
     )
     plans = []
 
@@ -424,7 +432,9 @@ def test_reobserve_turns_an_unseen_point_to_the_camera_and_looks_again():
 
 def test_without_reobserve_the_scans_observation_is_planned_on():
     robot = LookingRobot(start=10, reach=3)
-    cfg = ProcedureConfig(n_views=4, shoulder_tolerance=0.01, max_grasps=1, reobserve=False)
+    cfg = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=1, reobserve=False
+    )
     proc, plans = make_looking_procedure(robot, lambda ids: (ids[:0], np.zeros((0, 3))), cfg)
     proc.run(rng=0)
     assert plans == [("scan", (8.0, 0.0, 0.0))] and robot.turned == []
@@ -466,3 +476,22 @@ def test_reobserve_skips_a_point_it_cannot_find_after_turning_it_to_the_camera()
     assert steps[1].info["vertex"] == 8 and steps[1].info["located"] == "seen"
     assert plans == [("look", (9.0, 0.0, 0.01))]
     assert [s.info["vertex"] for s in rec.steps if s.kind == "grasp"] == [8]
+
+
+def test_a_grasp_aimed_near_the_other_shoulder_goes_to_verification():
+    # held at shoulder 0, the other shoulder (3) out of view: the best point is 2, 5 cm from it
+    for tol, verified in ((0.01, False), (0.06, True)):
+        cfg = ProcedureConfig(
+            n_views=4, shoulder_tolerance=0.01, target_tolerance=tol, max_grasps=2
+        )
+        rec = make_procedure(FakeRobot(start=0, reach=2), config=cfg).run(rng=0)
+        assert next(s.info["vertex"] for s in rec.steps if s.kind == "grasp") == 2
+        assert ("verify" in kinds(rec)) is verified
+        if verified:  # the estimate says 2 is no shoulder: keep the shoulder, let 2 go
+            v = next(s for s in rec.steps if s.kind == "verify")
+            assert v.info["ok"] is False and set(v.info["held"].values()) == {0, 2}
+            i = kinds(rec).index("verify")
+            assert rec.steps[i + 1].kind == "release"
+            assert rec.steps[i + 1].info["arm"] != rec.steps[0].info["arm"]
+    with pytest.raises(InvalidInputError, match="target_tolerance"):
+        ProcedureConfig(target_tolerance=0)

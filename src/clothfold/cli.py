@@ -67,7 +67,7 @@ def _fold(args: argparse.Namespace) -> int:
 
     sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
     config = ProcedureConfig(
-        max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=args.keep_shoulder
+        max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=not args.paper_release
     )
     if args.no_scorer:
         scorer = None
@@ -201,9 +201,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
     p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
     p.add_argument(
-        "--keep-shoulder",
+        "--paper-release",
         action="store_true",
-        help="keep a held shoulder; release the new grasp (ProcedureConfig.keep_shoulder)",
+        help="the paper's rule: after any grasp not at the other shoulder release the held one "
+        "(ProcedureConfig.keep_shoulder=False)",
     )
     p.add_argument(
         "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"

@@ -99,11 +99,14 @@ DEFAULT_TARGET_MISS_RATE = 0.2
 """Default share of successful grasps that hold the shirt far from the aimed vertex (another
 layer caught): 2 of 10 in a simulator episode (seed 7)."""
 
-DEFAULT_SHOULDER_TOLERANCE = 0.07
-"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 7 cm. The estimate cannot
-be finer than a vertex (4.3 cm edges on the default mesh), and the shoulder markers, the nearest
-identifiable points, snap to vertices 3.1–6.0 cm from the shoulder vertices of the default mesh
-(``garment.SHOULDER_MARKER_IDS``). The paper gives no figure."""
+DEFAULT_SHOULDER_TOLERANCE = 0.10
+"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 10 cm. The paper gives no
+figure. The estimate cannot be finer than a vertex (4.3 cm edges on the default mesh), the
+shoulder markers, the nearest identifiable points, snap to vertices 3.1–6.0 cm from the shoulder
+vertices (``garment.SHOULDER_MARKER_IDS``), and a gripper holds a patch of cloth, not a point: on
+the simulator a grasp aimed at a shoulder marker held vertices 0–4.5 cm from the shoulder while
+the estimate (a held vertex too, error 0) was the patch's far end, 8.8 cm away (seed 2). With
+7 cm such held shoulders were taken for other points and let go."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -374,7 +377,7 @@ def verify_shoulder_grasp(
         :func:`~clothfold.geodesic.mesh_geodesics` table is used.
     tolerance : float, optional
         Largest geodesic distance [m] between an estimate and its shoulder, > 0. Default
-        :data:`DEFAULT_SHOULDER_TOLERANCE` (7 cm).
+        :data:`DEFAULT_SHOULDER_TOLERANCE` (10 cm).
 
     Returns
     -------

@@ -104,7 +104,7 @@ def rank_grasp_points(
         The (estimated) vertex the holding gripper holds; None if unknown.
     near_tolerance : float, optional
         Geodesic distance [m] within which the held vertex counts as holding a shoulder.
-        Default 7 cm (:data:`clothfold.estimation.DEFAULT_SHOULDER_TOLERANCE`).
+        Default 10 cm (:data:`clothfold.estimation.DEFAULT_SHOULDER_TOLERANCE`).
     min_separation : float, optional
         Candidates with geodesic distance <= this to the held vertex are dropped [m]; the default
         0 drops only the held vertex itself. Ignored when ``held_vertex`` is None.

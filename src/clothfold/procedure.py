@@ -145,13 +145,19 @@ class ProcedureConfig:
     """``reobserve``: see ``fresh_radius``."""
     face_min_angle: float = np.deg2rad(20.0)
     """``reobserve``: smaller turns towards the camera are not worth a new look [rad]."""
-    keep_shoulder: bool = False
-    """Extension, off by default (the paper releases the other gripper after every successful
-    grasp): when the holding gripper is believed at a shoulder and the new grasp is not believed
-    at the other one, release the *new* grasp instead, keep the shoulder, and do not try that
-    point again while the same gripper holds the shirt. In the simulator the paper's rule walks
-    back and forth between points ~12 cm from either shoulder (Sec. VII-B: "very close but not
-    close enough"), losing a held shoulder each time."""
+    keep_shoulder: bool = True
+    """Extension, on by default (``False``: the paper, which releases the other gripper after
+    every successful grasp): when the holding gripper is believed at a shoulder and the new grasp
+    is not believed at the other one, release the *new* grasp instead, keep the shoulder, and do
+    not try that point again while the same gripper holds the shirt. In the simulator the paper's
+    rule walks back and forth between points ~12 cm from either shoulder (Sec. VII-B: "very close
+    but not close enough"), losing a held shoulder each time."""
+    target_tolerance: float = 0.15
+    """Extension: while one gripper is believed at a shoulder, a successful grasp *aimed* within
+    this geodesic distance [m] of the other shoulder goes to verification (Sec. III-B step 7),
+    which estimates both held points and decides. A grasp holds a patch around its aim (in the
+    simulator a grasp aimed 12 cm from a shoulder held the shoulder vertex itself), so the aim
+    alone says too little; the paper's test is the aim at the shoulder."""
 
     def __post_init__(self) -> None:
         for name in (
@@ -166,7 +172,13 @@ class ProcedureConfig:
                 raise InvalidInputError(
                     f"{name}: expected an integer >= 1, got {getattr(self, name)}"
                 )
-        for name in ("max_robot_time", "max_wall_time", "shoulder_tolerance", "fresh_radius"):
+        for name in (
+            "max_robot_time",
+            "max_wall_time",
+            "shoulder_tolerance",
+            "fresh_radius",
+            "target_tolerance",
+        ):
             check_positive(getattr(self, name), name)
 
 
@@ -380,10 +392,11 @@ class FoldingProcedure:
             self._estimate_takes_target = False
 
     # -- helpers -------------------------------------------------------------------------------
-    def _at_shoulder(self, vertex: int) -> int | None:
+    def _at_shoulder(self, vertex: int, tolerance: float | None = None) -> int | None:
         d = self.geodesics[list(self.shoulders), vertex]
         i = int(np.argmin(d))
-        return i if d[i] <= self.config.shoulder_tolerance else None
+        tol = self.config.shoulder_tolerance if tolerance is None else tolerance
+        return i if d[i] <= tol else None
 
     def _estimate(self, obs: Observation, arm: Arm) -> Any:
         target = self._targets.get(arm)
@@ -736,7 +749,7 @@ class FoldingProcedure:
                     self.robot.release(free)
                 return None
             self._targets[free] = vertex
-            target = self._at_shoulder(vertex)
+            target = self._at_shoulder(vertex, cfg.target_tolerance)
             both = at is not None and target is not None and target != at
             return free, both
         self._record(
