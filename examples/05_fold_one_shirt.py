@@ -8,7 +8,7 @@ the episode record and a Table I style report (JSON + Markdown) into ``--out``.
 Needs only the core install (MuJoCo renders headless through EGL). A coarse mesh
 (``--edge-length 0.06``) and small images run several times faster than the default shirt.
 
-    python examples/05_fold_one_shirt.py --seed 7 --out runs/one_shirt
+    python examples/05_fold_one_shirt.py --seed 0 --out runs/one_shirt
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from clothfold.sim.scene import resolve_mesh
 
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/one_shirt")
     parser.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
     parser.add_argument("--image-size", type=int, nargs=2, default=None, metavar=("W", "H"))
