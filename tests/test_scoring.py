@@ -176,7 +176,7 @@ def test_shipped_grasp_data_and_default_scorer():
     assert data.X.shape == (len(data.y), len(FEATURE_NAMES)) and np.all(np.isfinite(data.X))
     assert set(np.unique(data.y)) == {0, 1}
     # one collection protocol, the packaged shirt; the sensed label agrees with the truth
-    assert set(data.extra["version"].tolist()) <= {1.0, 2.0}  # COLLECTION_VERSION
+    assert set(data.extra["version"].tolist()) <= {1.0, 2.0, 3.0}  # COLLECTION_VERSION
     assert set(data.extra["mesh_vertices"].tolist()) == {525.0}
     assert np.mean(data.y == data.extra["true_success"]) >= 0.95
     scorer = default_scorer()

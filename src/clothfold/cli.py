@@ -222,7 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
     p.add_argument("--out", default="data/grasp_attempts.csv", help="collection CSV (appended)")
     p.add_argument("--per-episode", type=int, default=10, help="attempts per episode (seed)")
-    p.add_argument("--views", type=int, default=4, help="stops per scan")
+    p.add_argument(
+        "--views", type=int, default=4, help="random turn before each view: one of VIEWS stops"
+    )
     p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
     p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
     p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")

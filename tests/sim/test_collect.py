@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import itertools
 import math
 import multiprocessing
 from types import SimpleNamespace
@@ -208,6 +209,7 @@ class _FakeRobot:
         self.fault, self.time, self.log = "", 0.0, []
         self.closed: set[str] = set()
         self.yaw = {"left": 0.0, "right": 0.0}
+        self.grasp_yaw: list[float] = []
         self.outcomes = list(_FakeRobot.outcomes)
         _FakeRobot.last = self
 
@@ -248,6 +250,7 @@ class _FakeRobot:
         assert np.allclose(pose.rotation, G[:3, :3] @ src.rotation)
         ok = self.outcomes.pop(0)
         self.log.append(("grasp", arm, ok))
+        self.grasp_yaw.append(self.yaw[other_arm(arm)] % (2 * np.pi))
         self.time += 2.0
         if ok is None:  # the motion failed before closing
             return GraspOutcome(False, reason="unreachable")
@@ -269,8 +272,9 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     monkeypatch.setattr(collect, "SimRobot", _FakeRobot)
     monkeypatch.setattr(collect, "default_perceiver", lambda mesh: lambda views, arm: obs)
     _FakeRobot.outcomes = [True, None, False, True]
-    rows = list(grasp_attempts(3, 3, n_views=1))
-    log = _FakeRobot.last.log
+    rows = list(grasp_attempts(3, 3, n_views=4, max_tries=200))
+    robot = _FakeRobot.last
+    log = robot.log
     assert [r["label"] for r in rows] == [1, 0, 1] == [r["true_success"] for r in rows]
     assert [r["true_vertices"] for r in rows] == [2, 0, 2]
     # Success: the shirt passes to the grasping gripper, the other releases and grasps next.
@@ -283,27 +287,36 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
         ("grasp", "left", True),
         ("release", "right"),
     ]
-    # A rescan before every attempt, by the gripper holding the shirt then.
-    assert [e[1] for e in log if e[0] == "scan"] == ["left", "right", "right", "right"]
-    # Turned when the free arm reaches no pose as is (Sec. III-B step 6), not when it does.
-    assert [r["turn"] for r in rows] == [np.pi / 2, 0.0, 0.0]
-    turns = [e for e in log if e[0] == "rotate"]
-    assert turns == [("rotate", "left", np.pi / 2), ("rotate", "right", np.pi / 2)]
+    # Version 3: every grasp is planned on a fresh one-stop look by the gripper holding then,
+    # taken after a random turn by a scan stop (k · 90°); poses are never turned for reach.
+    assert all(e[2] == 1 for e in log if e[0] == "scan")
+    events = [e[0] for e in log if e[0] in ("scan", "grasp")]
+    assert all(a == "scan" for a, b in itertools.pairwise(events) if b == "grasp")
+    assert all(np.isclose(r["turn"] % (np.pi / 2), 0.0) for r in rows)
+    # the fake reaches only poses turned to world y > 0.15: the cloud at gripper x = 0.4 must
+    # have been turned by 90° (the random turns found it; no turn for reach was made)
+    np.testing.assert_allclose(robot.grasp_yaw, np.pi / 2)
+    turns = [e[2] for e in log if e[0] == "rotate"]
+    assert all(np.isclose(t % (np.pi / 2), 0.0) and t > 0 for t in turns)
     for r in rows:
         x = np.array([r[c] for c in FEATURE_NAMES])
         assert np.all(np.isfinite(x)) and r["space_points"] >= 10
         assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1 and r["n_lines"] == 0
+        assert r["version"] == 3
     assert [r["attempt"] for r in rows] == [0, 1, 2]
-    assert [r["robot_time"] for r in rows] == [3.0, 6.0, 3.0]  # since the previous row
+    # since the previous row: at least one look (1 s) and the grasp (2 s); the second row also
+    # holds the grasp that never closed
+    assert rows[0]["robot_time"] >= 3.0 and rows[1]["robot_time"] >= 6.0
+    assert rows[2]["robot_time"] >= 3.0
     # Same seed, same rows (wall times aside); another seed, other grasp points.
     _FakeRobot.outcomes = [True, None, False, True]
-    again = list(grasp_attempts(3, 3, n_views=1))
+    again = list(grasp_attempts(3, 3, n_views=4, max_tries=200))
     drop = ("wall_time", "decision")  # decision: NaN without a scorer
     assert [{k: v for k, v in r.items() if k not in drop} for r in again] == [
         {k: v for k, v in r.items() if k not in drop} for r in rows
     ]
     _FakeRobot.outcomes = [True, False, True]
-    other = list(grasp_attempts(4, 3, n_views=1))
+    other = list(grasp_attempts(4, 3, n_views=4, max_tries=200))
     assert [r["space_points"] for r in other] != [r["space_points"] for r in rows] or [
         r["opening"] for r in other
     ] != [r["opening"] for r in rows]

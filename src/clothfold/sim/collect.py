@@ -8,14 +8,15 @@ on the cloth surface and physically executed the first valid grasp found".)
 
 Each episode (one seed) drops the shirt, picks it up at its highest point, and then repeats:
 
-1. scan the hanging shirt (:func:`_scan`, below) and perceive it with the folding procedure's
-   perception (:func:`~clothfold.pipeline.default_perceiver`: registered head-camera cloud with
-   normals, fold lines from the shadowed views, Sec. IV and VI-A);
+1. turn the hanging shirt by a random one of the ``n_views`` stops of a scan
+   (``k · 360° / n_views``) and look at it (a one-stop :meth:`~clothfold.sim.SimRobot.scan`);
+   perceive that view with the folding procedure's perception
+   (:func:`~clothfold.pipeline.default_perceiver`: head-camera cloud with normals, fold lines
+   from the shadowed view, Sec. IV and VI-A);
 2. choose a point of the observed cloud uniformly at random (the cloud is a voxel grid, so this is
    uniform over the observed surface);
 3. cut the cloud at the fold lines around it (Sec. VI-A) and sample valid poses (Sec. VI-B);
-4. execute the first valid pose that the free arm reaches (turning the held shirt if needed,
-   Sec. III-B step 6);
+4. execute the first valid pose that the free arm reaches;
 5. record the pose's features (Sec. VI-C) and the *sensed* success label, and, in separate
    columns, the simulator's ground truth (layers and vertices held), never read by the learning;
 6. on success the holding gripper releases and the roles swap; on failure the same gripper keeps
@@ -28,15 +29,15 @@ Choices and deviations (clothfold's, not the paper's):
   favourites. The poses are tried here in a random order instead (a uniform draw from the valid
   set, which is what the first valid sample of a random search is), at most ``max_candidates`` of
   them (reachability is checked by IK for each).
-* The scan is the protocol's scan made cheaper where the collection does not need the rest: one
-  full :meth:`~clothfold.sim.SimRobot.scan` stop (which brings the holding gripper to the scan
-  position and aims the head), then ``n_views - 1`` further turns with one head-camera view each
-  (rendered with shadows when ``SimConfig.scan_shadows``: the same depth feeds the cloud and the
-  shadows the fold lines). Skipped: the free arm's forearm-camera views after the first stop
-  (markers only, unused here) and the turn that completes the 360° (the poses are mapped to the
-  world with the gripper's pose at the end of the scan; the cloud is in the gripper frame). This
-  saves about a third of the simulated scan time (measured: 5.1-6.3 s -> ~3.5-4 s per scan on the
-  coarse test shirt) without changing what the planner sees.
+* Protocol version 3 plans on what the camera sees *now*, as the folding procedure does
+  (``ProcedureConfig.reobserve``): the hanging shirt swings and twists between the stops of a
+  scan (~3 cm RMS in the gripper frame), and versions 1-2, which planned on the cloud registered
+  from a 4-stop scan, executed poses whose features described cloth that had moved (grasps
+  "succeeded" 30-60 cm from the chosen point; the features predicted the label with a
+  cross-validated AUC of only 0.60). So each attempt looks once, after a random turn, and plans
+  on that view only; poses are not turned for reach (a turn would make the view stale): when the
+  free arm reaches no pose of ``max_points`` points of one view, the shirt turns and is looked at
+  again.
 * Selection (an extension for the paper's observation in Sec. VII-A that executed grasps succeed
   more often than the classifier's precision predicts, because the best-scored pose is executed):
   with ``selection="best"`` and a fitted :class:`~clothfold.grasping.GraspScorer`, the valid poses
@@ -89,12 +90,12 @@ __all__ = [
     "selection_check",
 ]
 
-COLLECTION_VERSION = 2
+COLLECTION_VERSION = 3
 """Version of the collection protocol, stored in every row. 1: the sampler adjusted roll, centre
 and opening only; 2: it also backs off along the approach axis (the paper's "moving the simulated
 gripper pose along its roll axis", :func:`~clothfold.grasping.sample_grasp_poses`
-``max_backoff``). The features and the label mean the same in both, so the scorer learns from
-every row."""
+``max_backoff``); 1 and 2 planned on the cloud of a 4-stop scan. 3: each attempt plans on one
+current view (module docstring). The features and the label mean the same in all three."""
 
 TRUTH_COLUMNS = ("true_success", "true_layers", "true_vertices")
 """Simulator ground truth of each attempt (evaluation only; the scorer learns ``label``)."""
@@ -123,17 +124,17 @@ CSV_COLUMNS: tuple[str, ...] = (*FEATURE_NAMES, "label", *META_COLUMNS)
 The features (:data:`~clothfold.grasping.FEATURE_NAMES`), ``label`` (1 = sensed success), then:
 ``seed`` and ``attempt`` (episode and index in it), ``arm`` (the grasping arm), the truth columns
 (:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached), ``n_points``
-(size of the scanned cloud), ``n_lines`` (3D fold lines it found), ``n_valid`` (valid poses the
-sampler found), ``turn`` (rotation of the held shirt before the grasp [rad]), ``selection``
+(size of the viewed cloud), ``n_lines`` (3D fold lines it found), ``n_valid`` (valid poses the
+sampler found), ``turn`` (the random turn of the held shirt before the view [rad]), ``selection``
 (``random`` or ``best``) and ``decision`` (the scorer's decision value of the executed pose, NaN
 without a scorer), ``mesh_vertices`` and ``image_width`` (the scene variant), ``robot_time`` /
-``wall_time`` (simulated / wall seconds since the previous row of the episode, scan included; the
+``wall_time`` (simulated / wall seconds since the previous row of the episode, looks included; the
 first row of an episode includes the reset and the pick-up), ``reason`` (why a grasp failed) and
 ``version`` (:data:`COLLECTION_VERSION`).
 """
 
-_TURNS = (np.pi / 2, -np.pi / 2, np.pi)
-"""Turns of the held shirt tried when the free arm reaches no pose as is (Sec. III-B step 6)."""
+MAX_POINTS_PER_VIEW = 5
+"""Grasp points tried on one view before the shirt is turned and looked at again."""
 
 
 def _check_int(value: Any, name: str, low: int) -> int:
@@ -142,27 +143,23 @@ def _check_int(value: Any, name: str, low: int) -> int:
     return int(value)
 
 
-def _scan(robot: SimRobot, arm: str, n_views: int) -> list[View]:
-    """Head-camera views of the shirt held by ``arm`` at ``n_views`` stops of a turn (Sec. IV-B).
+def _look(
+    robot: SimRobot, arm: str, n_views: int, rng: np.random.Generator
+) -> tuple[list[View], float]:
+    """Turn the shirt held by ``arm`` to a random scan stop and look at it (Sec. IV-B).
 
-    The first stop is :meth:`SimRobot.scan` with one stop (the gripper goes to the scan position,
-    the head aims at the shirt); each further stop turns the shirt by ``2π / n_views`` at the
-    scan rate, waits ``SimConfig.view_settle_time`` and renders the head camera (with shadows if
-    ``SimConfig.scan_shadows``). Forearm views and the closing turn are skipped (module
-    docstring). ``[]`` on a fault or if ``arm`` holds nothing.
+    The turn is ``k · 2π / n_views`` with ``k`` uniform in ``0 .. n_views - 1`` (no turn for
+    ``k = 0``), at the scan rate; then a one-stop :meth:`SimRobot.scan` (which also brings the
+    gripper to the scan position and aims the head) gives the views. Returns ``(views, turn)``;
+    no views on a fault or if ``arm`` holds nothing.
     """
-    cfg = robot.config
-    views = [v for v in robot.scan(arm, 1) if v.camera == "head"]  # type: ignore[arg-type]
-    if not views:
-        return []
-    for _ in range(1, n_views):
-        robot.rotate_held(arm, 2 * np.pi / n_views)  # type: ignore[arg-type]
-        if cfg.view_settle_time > 0:
-            robot.step(cfg.view_settle_time)
-        if robot.fault:
-            return []
-        views.append(robot.render_view("head", shadows=cfg.scan_shadows))
-    return views
+    k = int(rng.integers(n_views))
+    angle = 2 * np.pi * k / n_views
+    if k:
+        robot.rotate_held(arm, angle)  # type: ignore[arg-type]
+        if robot.fault or not robot.holding(arm):  # type: ignore[arg-type]
+            return [], angle
+    return list(robot.scan(arm, 1)), angle  # type: ignore[arg-type]
 
 
 def grasp_attempts(
@@ -190,7 +187,7 @@ def grasp_attempts(
     sim_config : SimConfig, optional
         Scene variant; default ``SimConfig()`` (the packaged mesh, 640 × 480 images).
     n_views : int
-        Stops of each scan (>= 1).
+        Before each view the shirt turns by a random one of ``n_views`` scan stops (>= 1).
     radius : float
         Segmentation radius around the chosen point [m] (Sec. VI-A).
     max_candidates : int
@@ -280,7 +277,7 @@ def _attempts(
     tries = attempt = 0
     arm = robot.pick_up_highest_point()
     pickups = 1
-    obs = None
+    obs, turn, points_tried = None, 0.0, 0
     while attempt < n_attempts and tries < limit and not robot.fault:
         if arm is None or not robot.holding(arm):
             if pickups >= max_pickups:
@@ -288,13 +285,15 @@ def _attempts(
             arm, obs = robot.pick_up_highest_point(), None
             pickups += 1
             continue
-        if obs is None:
-            obs = perceive(_scan(robot, arm, n_views), arm)
+        if obs is None or points_tried >= MAX_POINTS_PER_VIEW:
+            views, turn = _look(robot, arm, n_views, rng)
+            obs, points_tried = perceive(views, arm), 0
             if len(obs.points) < 50:
                 obs = None
                 tries += 1
                 continue
         tries += 1
+        points_tried += 1
         p = obs.points[rng.integers(len(obs.points))]
         keep = segment_by_fold_lines(obs.points, p, obs.fold_lines, radius=radius)
         pts, nrm = obs.points[keep], obs.normals[keep]
@@ -309,15 +308,11 @@ def _attempts(
             order = rng.permutation(len(search.poses))[:max_candidates]
             candidates = [search.poses[i] for i in order]
         free = other_arm(arm)
-        pose, angle = first_reachable_pose(
-            robot, free, candidates, robot.gripper_pose(arm), turn_angles=_TURNS
-        )
+        pose, _ = first_reachable_pose(robot, free, candidates, robot.gripper_pose(arm))
         if pose is None:
-            continue  # nothing moved: the same observation serves the next point
+            continue  # nothing moved: the same view serves the next point
         x = grasp_features(pts, nrm, [pose.source])[0]
         decision = float(scorer.decision_function(x[None])[0]) if scorer else float("nan")
-        if angle:
-            robot.rotate_held(arm, angle)
         out = robot.grasp(free, pose)
         if robot.fault:
             return
@@ -344,7 +339,7 @@ def _attempts(
             "n_points": n_cloud,
             "n_lines": n_lines,
             "n_valid": len(search.poses),
-            "turn": float(angle),
+            "turn": float(turn),
             "selection": selection,
             "decision": decision,
             **scene,
@@ -467,7 +462,7 @@ def collect_grasps(
     sim_config : SimConfig, optional
         Scene variant (must be picklable for ``jobs > 1``).
     n_views : int
-        Stops of each scan.
+        Random turns before each view: one of ``n_views`` scan stops.
     scorer, selection
         As in :func:`grasp_attempts` (e.g. ``"best"`` on held-out seeds into another file).
     progress : bool
