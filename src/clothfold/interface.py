@@ -134,7 +134,12 @@ class Robot(Protocol):
         ...
 
     def scan(self, arm: Arm, n_views: int) -> list[View]:
-        """Sec. III-B step 2 / IV-B: turn the shirt held by ``arm`` 360° and capture views."""
+        """Sec. III-B step 2 / IV-B: turn the shirt held by ``arm`` 360° and capture views.
+
+        The stops are at ``k · 360° / n_views``; ``n_views = 1`` is one stop without a turn: the
+        procedure uses it to look at the shirt as it hangs now before grasping
+        (``ProcedureConfig.reobserve``).
+        """
         ...
 
     def rotate_held(self, arm: Arm, angle: float) -> None:
