@@ -167,6 +167,8 @@ def test_greedy_walk_to_both_shoulders_and_fold():
     assert rec.grasps == 4 and rec.failed_grasps == 0
     assert kinds(rec).count("release") == 3
     assert kinds(rec)[0] == "pickup" and kinds(rec)[-2:] == ["verify", "fold"]
+    verify = next(s for s in rec.steps if s.kind == "verify")  # the truth, for evaluation only
+    assert sorted(v for held in verify.info["true_held"].values() for v in held) == [0, 3]
     # every estimate is recorded with the truth
     assert all(e["true_vertices"] == [e["vertex"]] for e in rec.estimates)
     assert rec.robot_time == pytest.approx(robot.time)

@@ -768,5 +768,6 @@ class FoldingProcedure:
         sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
         ok = sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
         keep: Arm = "left" if sh["left"] is not None else "right"
-        self._record(rec, "verify", t0, w0, held=held, at_shoulder=sh, ok=ok)
+        truth = {a: self._truth_held(a) for a in ("left", "right")} if self.truth else None
+        self._record(rec, "verify", t0, w0, held=held, at_shoulder=sh, ok=ok, true_held=truth)
         return ok, keep
