@@ -497,3 +497,23 @@ def test_a_grasp_aimed_near_the_other_shoulder_goes_to_verification():
             assert rec.steps[i + 1].info["arm"] != rec.steps[0].info["arm"]
     with pytest.raises(InvalidInputError, match="target_tolerance"):
         ProcedureConfig(target_tolerance=0)
+
+
+def test_verification_without_views_keeps_the_arm_the_walk_believed_at_a_shoulder():
+    class Blind(FakeRobot):
+        def present_for_verification(self):
+            self._time += 30
+            return []  # e.g. the pair motion out of reach: nothing to estimate from
+
+    robot = Blind(start=0, reach=V)
+    cfg = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_verifications=2
+    )
+    rec = make_procedure(robot, config=cfg).run(rng=0)
+    first = rec.steps[0].info["arm"]  # holds shoulder 0 from the start
+    verify = [s for s in rec.steps if s.kind == "verify"]
+    assert verify[0].info["held"] == {"left": None, "right": None}
+    assert verify[0].info["n_views"] == 0 and verify[0].info["ok"] is False
+    i = kinds(rec).index("verify")
+    assert rec.steps[i + 1].kind == "release" and rec.steps[i + 1].info["arm"] == other_arm(first)
+    assert rec.reason == "verification failed" and robot.held.get(first) == 0

@@ -535,7 +535,7 @@ class FoldingProcedure:
                 continue
             # Both grippers believed to hold the shoulders: verify (step 7).
             verifications += 1
-            ok, keep = self._verify(rec)
+            ok, keep = self._verify(rec, prefer=arm)
             if ok:
                 t0, w0 = self.robot.time, _time.perf_counter()
                 folded = bool(self.robot.fold())
@@ -757,8 +757,13 @@ class FoldingProcedure:
         )
         return None
 
-    def _verify(self, rec: EpisodeRecord) -> tuple[bool, Arm]:
-        """Step 7: estimate both held vertices; True when they are the two shoulders."""
+    def _verify(self, rec: EpisodeRecord, prefer: Arm = "left") -> tuple[bool, Arm]:
+        """Step 7: estimate both held vertices; True when they are the two shoulders.
+
+        Also returns the arm to keep holding when verification fails: the one estimated at a
+        shoulder, else ``prefer`` (the arm the walk believed at a shoulder; e.g. when the
+        verification views show too few markers to estimate either).
+        """
         t0, w0 = self.robot.time, _time.perf_counter()
         views = self.robot.present_for_verification()
         held: dict[str, int | None] = {}
@@ -767,7 +772,18 @@ class FoldingProcedure:
             held[arm] = None if est is None else int(est.vertex)
         sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
         ok = sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
-        keep: Arm = "left" if sh["left"] is not None else "right"
+        at = [a for a in ("left", "right") if sh[a] is not None]
+        keep: Arm = at[0] if len(at) == 1 else prefer
         truth = {a: self._truth_held(a) for a in ("left", "right")} if self.truth else None
-        self._record(rec, "verify", t0, w0, held=held, at_shoulder=sh, ok=ok, true_held=truth)
+        self._record(
+            rec,
+            "verify",
+            t0,
+            w0,
+            held=held,
+            at_shoulder=sh,
+            ok=ok,
+            n_views=len(views),
+            true_held=truth,
+        )
         return ok, keep
