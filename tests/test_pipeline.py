@@ -21,6 +21,7 @@ from clothfold.pipeline import (
     ScanPerceiver,
     build_procedure,
     default_perceiver,
+    markers_nearer_to_holder,
     print_colours,
     print_grey_weights,
     views_for_arm,
@@ -110,6 +111,37 @@ def test_markers_do_not_depend_on_the_world_placement(turning_scan):
     a, b = p(views, "left"), p(moved, "left")
     np.testing.assert_array_equal(a.marker_ids, b.marker_ids)
     np.testing.assert_allclose(a.marker_positions, b.marker_positions, atol=1e-9)
+
+
+def test_markers_nearer_to_holder_keeps_this_grippers_side():
+    X = np.array([[0.05, 0, 0], [0.1, 0, -0.02], [0.2, 0, 0], [0.25, 0.01, 0]])
+    for G in (np.eye(4), _pose(_rotz(0.7), [0.3, -0.4, 1.2])):
+        obs = Observation(np.array([3, 1, 4, 2]), X, G)
+        other = G @ _pose(np.eye(3), [0.3, 0.0, 0.0])  # the other gripper 30 cm along x
+        out = markers_nearer_to_holder(obs, other)
+        assert out.marker_ids.tolist() == [3, 1]
+        np.testing.assert_array_equal(out.marker_positions, X[:2])
+        assert out.info["markers_other_side"] == 2
+        np.testing.assert_array_equal(out.gripper_pose, G)
+    with pytest.raises(InvalidInputError, match="other_gripper_pose"):
+        markers_nearer_to_holder(obs, np.eye(3))
+
+
+def test_verification_views_split_the_markers_between_the_grippers(turning_scan):
+    cur, views = turning_scan
+    G = views[-1].gripper_pose
+    # the other gripper hangs beside marker 7 (gripper frame of the last view)
+    true = np.array([cur.panel_point(j, 0.5, 0.5) for j in range(3)])
+    o = true[2] + np.array([0.02, 0.0, 0.0])
+    other = G @ _pose(np.eye(3), o)
+    both = [replace(v, gripper_poses={"left": v.gripper_pose, "right": other}) for v in views]
+    p = ScanPerceiver([5, 6, 7], detect_folds=False)
+    expected = [i for i, m in zip((5, 6, 7), true, strict=True) if m @ m <= (m - o) @ (m - o)]
+    assert 0 < len(expected) < 3 and 7 not in expected
+    assert p(both, "left").marker_ids.tolist() == expected
+    assert p(views, "left").marker_ids.tolist() == [5, 6, 7]  # one holder: nothing dropped
+    q = ScanPerceiver([5, 6, 7], detect_folds=False, split_markers=False)
+    assert q(both, "left").marker_ids.tolist() == [5, 6, 7]
 
 
 def test_marker_cameras_and_min_count_select_observations(turning_scan):

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from ._validation import (
     as_array,
@@ -79,6 +79,7 @@ __all__ = [
     "CLOTH_MARKER_PARAMETERS",
     "build_procedure",
     "default_perceiver",
+    "markers_nearer_to_holder",
     "print_colours",
     "print_grey_weights",
     "views_for_arm",
@@ -96,6 +97,42 @@ def views_for_arm(views: Sequence[View], arm: Arm) -> list[View]:
         pose = v.gripper_poses.get(arm) if v.gripper_poses else None
         out.append(v if pose is None or v.arm == arm else replace(v, gripper_pose=pose, arm=arm))
     return out
+
+
+def markers_nearer_to_holder(obs: Observation, other_gripper_pose: ArrayLike) -> Observation:
+    """The observation with only the markers nearer to its gripper than to the other gripper.
+
+    Verification (Sec. III-B step 7) sees the shirt hanging from both grippers. The Sec. V
+    likelihood models a marker's distance to *the* gripper by the geodesic distance along cloth
+    hanging from it, which holds for the markers that hang from this gripper and not for those
+    hanging from the other one (their distance to this gripper is much shorter than the
+    geodesic). So each gripper's estimate keeps the markers on its side. Measured on the
+    simulator (seed 11, both shoulders truly held, 28 markers seen): the right gripper's
+    estimate moved from 8.0 to 3.0 cm from its shoulder with its 7 markers; the left one's
+    stayed 11.2 cm from its shoulder with its 21 (3.6 cm from a held vertex: the held patch
+    spans both layers around the shoulder, and the two-point hang makes the cloth between the
+    grippers bunch, so distances look short). One case, not a benchmark. An extension; the
+    paper does not say how it estimated the two held points.
+
+    Parameters
+    ----------
+    obs : Observation
+        In the frame of this gripper (``obs.gripper_pose`` is its world pose).
+    other_gripper_pose : (4, 4) array_like
+        World pose of the other holding gripper.
+    """
+    T = as_array(other_gripper_pose, "other_gripper_pose", (4, 4))
+    G = as_array(obs.gripper_pose, "obs.gripper_pose", (4, 4))
+    other = _inv(G)[:3, :3] @ T[:3, 3] + _inv(G)[:3, 3]  # the other gripper in this frame
+    X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
+    near = np.linalg.norm(X, axis=1) <= np.linalg.norm(X - other, axis=1)
+    info = {**obs.info, "markers_other_side": int(np.count_nonzero(~near))}
+    return replace(
+        obs,
+        marker_ids=np.asarray(obs.marker_ids)[near],
+        marker_positions=X[near],
+        info=info,
+    )
 
 
 def _inv(T: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -251,6 +288,9 @@ class ScanPerceiver:
     fold_grey_weights : (3,) array_like of float, optional
         RGB weights of the grey image the fold detector sees (:func:`print_grey_weights`);
         ``None``: the detector's own grey conversion.
+    split_markers : bool
+        When the views show both grippers holding (verification), keep for each gripper only
+        the markers nearer to it (:func:`markers_nearer_to_holder`; an extension).
     """
 
     known_ids: Any
@@ -267,6 +307,7 @@ class ScanPerceiver:
     min_count: int = 1
     fold_options: Mapping[str, Any] | None = field(default_factory=lambda: dict(CLOTH_FOLD_OPTIONS))
     fold_grey_weights: Any = None
+    split_markers: bool = True
 
     def __post_init__(self) -> None:
         self.known_ids = as_indices(np.ravel(np.asarray(self.known_ids)), "known_ids")
@@ -373,7 +414,7 @@ class ScanPerceiver:
         info["fold_lines_per_view"] = per_view
         info["t_folds"] = time.perf_counter() - t2
         info.update(n_points=len(points), n_fold_lines=len(lines), n_views=len(views))
-        return Observation(
+        obs = Observation(
             marker_ids=fused.ids,
             marker_positions=fused.positions,
             gripper_pose=views[-1].gripper_pose,  # where the scan leaves the gripper
@@ -382,6 +423,12 @@ class ScanPerceiver:
             fold_lines=lines,
             info=info,
         )
+        others = [
+            p for a, p in (views[-1].gripper_poses or {}).items() if a != arm and p is not None
+        ]
+        if self.split_markers and others:  # both grippers hold: verification
+            obs = markers_nearer_to_holder(obs, others[0])
+        return obs
 
     def _fold_lines(
         self, views: Sequence[View], dets: dict[int, MarkerDetections]
