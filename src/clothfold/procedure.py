@@ -631,6 +631,44 @@ class FoldingProcedure:
         # cloud, such grasps caught cloth 30-60 cm from the aimed point in the simulator.)
         return fresh, fresh_views, point, "lost"
 
+    def _plan_point(
+        self,
+        rec: EpisodeRecord,
+        free: Arm,
+        obs: Observation | None,
+        point: NDArray[np.float64],
+        rng: np.random.Generator,
+        w0: float,
+        turn_angles: Sequence[float] = (),
+        **info: Any,
+    ) -> tuple[PoseLike | None, float]:
+        """Plan at ``point`` and keep the first pose ``free`` reaches; records the "plan" step.
+
+        ``obs`` ``None``: nothing to plan on (a lost point). Poses may be turned by one of
+        ``turn_angles`` to be reached (:func:`first_reachable_pose`).
+        """
+        poses = [] if obs is None else self.plan(obs, point, rng)
+        chosen, angle = first_reachable_pose(
+            self.robot,
+            free,
+            poses,
+            np.eye(4) if obs is None else obs.gripper_pose,
+            turn_angles=turn_angles,
+            max_poses=self.config.max_reach_checks,
+        )
+        self._record(
+            rec,
+            "plan",
+            self.robot.time,
+            w0,
+            arm=free,
+            n_poses=len(poses),
+            reachable=chosen is not None,
+            turn=angle,
+            **info,
+        )
+        return chosen, angle
+
     def _regrasp(
         self,
         rec: EpisodeRecord,
@@ -664,45 +702,21 @@ class FoldingProcedure:
             tried += 1
             k = int(np.flatnonzero(cand_vertices == vertex)[0])
             p_g, marker = positions[k], int(ids[k])
-            info: dict[str, Any] = {}
-            plan_obs = obs
+            info: dict[str, Any] = {"vertex": vertex}
+            plan_obs: Observation | None = obs
             if cfg.reobserve:
                 n_steps = len(rec.steps)
                 fresh, fresh_views, p_g, how = self._locate(
                     rec, arm, fresh, fresh_views, marker, p_g
                 )
-                plan_obs = fresh
+                plan_obs = None if how == "lost" else fresh
                 info["located"] = how
                 if self.robot.fault or not self.robot.holding(arm):
                     return None
-                if how == "lost":
-                    self._record(
-                        rec, "plan", self.robot.time, w0, arm=free, vertex=vertex, n_poses=0, **info
-                    )
-                    w0 = _time.perf_counter()
-                    continue
                 if len(rec.steps) > n_steps:  # the turn and the look are steps of their own
                     w0 = _time.perf_counter()
-            poses = self.plan(plan_obs, p_g, rng)
-            chosen, angle = first_reachable_pose(
-                self.robot,
-                free,
-                poses,
-                plan_obs.gripper_pose,
-                turn_angles=cfg.turn_angles,
-                max_poses=cfg.max_reach_checks,
-            )
-            self._record(
-                rec,
-                "plan",
-                self.robot.time,
-                w0,
-                arm=free,
-                vertex=vertex,
-                n_poses=len(poses),
-                reachable=chosen is not None,
-                turn=angle,
-                **info,
+            chosen, angle = self._plan_point(
+                rec, free, plan_obs, p_g, rng, w0, cfg.turn_angles, **info
             )
             w0 = _time.perf_counter()
             if chosen is None:
@@ -713,29 +727,21 @@ class FoldingProcedure:
                 self._record(rec, "turn", t0, w0, arm=arm, angle=angle, why="reach")
                 if cfg.reobserve and not self.robot.fault and self.robot.holding(arm):
                     fresh, fresh_views = self._look(rec, arm, "after the turn for reach")
-                    w0 = _time.perf_counter()
                     plan2, _, p2, how = self._locate(
                         rec, arm, fresh, fresh_views, marker, p_g, may_turn=False
                     )
-                    poses = self.plan(plan2, p2, rng) if how != "lost" else []
-                    again, _ = first_reachable_pose(
-                        self.robot, free, poses, plan2.gripper_pose, max_poses=cfg.max_reach_checks
-                    )
-                    self._record(
+                    again, _ = self._plan_point(
                         rec,
-                        "plan",
-                        self.robot.time,
-                        w0,
-                        arm=free,
+                        free,
+                        None if how == "lost" else plan2,
+                        p2,
+                        rng,
+                        _time.perf_counter(),
                         vertex=vertex,
-                        n_poses=len(poses),
-                        reachable=again is not None,
-                        turn=0.0,
                         located=how,
                     )
                     if again is not None:  # else: the turned pose of the first plan
                         chosen = again
-                w0 = _time.perf_counter()
             t0, w0 = self.robot.time, _time.perf_counter()
             out = self.robot.grasp(free, chosen)
             rec.grasps += 1
