@@ -61,6 +61,58 @@ def test_operating_point_maximises_out_of_fold_f(separable_report):
     assert r.operating_fpr == pytest.approx(np.sum(pred & (r.y == 0)) / np.sum(r.y == 0))
 
 
+def test_figures_at_another_success_share(separable_report):
+    r = separable_report
+    # at the data's own share the ROC-based figures are the report's operating point
+    own = r.at_positive_share(r.positive_share)
+    assert own["f_measure"] == pytest.approx(r.f_measure)
+    assert own["precision"] == pytest.approx(r.precision)
+    assert own["recall"] == pytest.approx(r.recall)
+    # precision at share pi, by reweighting the counts of the negatives
+    pi = 0.3
+    at = r.at_positive_share(pi)
+    pred = r.decision >= at["threshold"]
+    tp, fp = np.sum(pred & (r.y == 1)), np.sum(pred & (r.y == 0))
+    w = (1 - pi) / pi * r.n_positive / (r.n_samples - r.n_positive)
+    assert at["precision"] == pytest.approx(tp / (tp + w * fp))
+    assert at["recall"] == pytest.approx(tp / r.n_positive)
+    assert at["f_all_positive"] == pytest.approx(2 * pi / (1 + pi))
+    for bad in (0.0, 1.0, -0.5, float("nan"), [0.5, 0.5]):
+        with pytest.raises(InvalidInputError, match="share"):
+            r.at_positive_share(bad)
+
+
+def test_uninformative_scorer_is_at_the_all_positive_f_at_any_share():
+    X, y = synthetic_feature_table(400, informative=False, rng=3)
+    r = evaluate_scorer(X, y, rng=4)
+    for pi in (0.3, 0.56, 0.8):
+        at = r.at_positive_share(pi)
+        assert at["f_measure"] == pytest.approx(at["f_all_positive"], abs=0.06)
+
+
+def test_training_data_versions(tmp_path, separable):
+    X, y = separable
+    path = tmp_path / "train.csv"
+    version = np.where(np.arange(len(y)) < 100, 2, 3)
+    save_training_csv(path, X, y, {"version": version, "seed": np.arange(len(y))})
+    data = load_training_csv(path)
+    v3 = data.with_versions([3])
+    assert v3.y.size == 200 and np.all(v3.extra["version"] == 3)
+    np.testing.assert_array_equal(v3.X, X[100:])
+    np.testing.assert_array_equal(v3.extra["seed"], np.arange(100, 300))
+    assert data.with_versions([2, 3]).y.size == 300
+    a = GraspScorer.from_csv(path, rng=0, versions=[3])
+    b = GraspScorer().fit(X[100:], y[100:], rng=0)
+    np.testing.assert_array_equal(a.decision_function(X[:20]), b.decision_function(X[:20]))
+    with pytest.raises(InvalidInputError, match="versions: expected some of"):
+        data.with_versions([7])
+    with pytest.raises(InvalidInputError, match="mask: expected shape"):
+        data.subset(np.ones(5, bool))
+    save_training_csv(path, X, y)  # no version column
+    with pytest.raises(InvalidInputError, match="no numeric 'version' column"):
+        load_training_csv(path).with_versions([3])
+
+
 def test_same_rng_same_report(separable):
     a = evaluate_scorer(*separable, rng=7, n_splits=5)
     b = evaluate_scorer(*separable, rng=7, n_splits=5)

@@ -157,14 +157,24 @@ def _collect_grasps(args: argparse.Namespace) -> int:
 
 
 def _train_scorer(args: argparse.Namespace) -> int:
-    from .grasping import evaluate_scorer, load_training_csv, plot_roc
+    from .grasping import PAPER_OPERATING_POINT, evaluate_scorer, load_training_csv, plot_roc
 
     data = load_training_csv(args.csv)
+    if args.versions:
+        data = data.with_versions(args.versions)
     report = evaluate_scorer(data.X, data.y, n_splits=args.folds, rng=args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     plot_roc(report, path=out / "roc.png")
-    summary = {**report.summary(), "csv": str(args.csv)}
+    paper_share = PAPER_OPERATING_POINT["n_positive"] / PAPER_OPERATING_POINT["n_samples"]
+    summary = {
+        **report.summary(),
+        "positive_share": report.positive_share,
+        "f_all_positive": 2 * report.positive_share / (1 + report.positive_share),
+        "at_paper_share": report.at_positive_share(paper_share),
+        "versions": args.versions,
+        "csv": str(args.csv),
+    }
     (out / "scorer_report.json").write_text(json.dumps(summary, indent=1, default=float))
     print(json.dumps(summary, default=float))
     return 0
@@ -243,6 +253,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="runs/scorer")
     p.add_argument("--folds", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--versions",
+        type=int,
+        nargs="+",
+        default=None,
+        help="only rows of these collection protocol versions (column 'version')",
+    )
     p.set_defaults(func=_train_scorer)
 
     p = sub.add_parser("build-mesh", help="regenerate the T-shirt mesh, texture and metadata")

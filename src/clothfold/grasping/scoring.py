@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from clothfold._resources import data_dirs
-from clothfold._validation import as_array, as_points, as_rng, check_positive
+from clothfold._validation import as_array, as_mask, as_points, as_rng, check_positive
 from clothfold.errors import ClothfoldError, InvalidInputError
 from clothfold.interface import PoseLike
 
@@ -185,6 +185,55 @@ class ScorerReport:
         """Number of successful grasps."""
         return int(self.y.sum())
 
+    @property
+    def positive_share(self) -> float:
+        """Share of successful grasps in the evaluated data."""
+        return self.n_positive / self.n_samples
+
+    def at_positive_share(self, share: float) -> dict[str, float]:
+        """The max-F operating point were successes ``share`` of the grasps (same ROC curve).
+
+        Precision depends on how common successes are; the ROC curve does not. With the curve's
+        true- and false-positive rates, precision at a success share ``π`` is
+        ``π·TPR / (π·TPR + (1 − π)·FPR)``, so data collected where grasps succeed more (or less)
+        often than on the paper's robot (271 of 487, 56 %) can be compared with its figures at
+        its share. An extension to the paper's protocol.
+
+        Parameters
+        ----------
+        share : float
+            Success share in (0, 1), e.g. ``PAPER_OPERATING_POINT["n_positive"] /
+            PAPER_OPERATING_POINT["n_samples"]``.
+
+        Returns
+        -------
+        dict
+            ``positive_share``, ``threshold``, ``precision``, ``recall``, ``f_measure`` (the ROC
+            point of maximal F at that share) and ``f_all_positive`` (F of predicting every grasp
+            successful, ``2π / (1 + π)``: what a scorer without information reaches).
+
+        Raises
+        ------
+        InvalidInputError
+            If ``share`` is not a number in (0, 1).
+        """
+        pi = float(as_array(share, "share", shape=()))
+        if not 0.0 < pi < 1.0:
+            raise InvalidInputError(f"share: expected a success share in (0, 1), got {pi}")
+        tp, fp = pi * self.tpr, (1.0 - pi) * self.fpr
+        with np.errstate(invalid="ignore", divide="ignore"):
+            precision = np.where(tp > 0, tp / (tp + fp), 0.0)
+            f = np.where(tp > 0, 2 * precision * self.tpr / (precision + self.tpr), 0.0)
+        i = int(np.argmax(f))
+        return {
+            "positive_share": pi,
+            "threshold": float(self.roc_thresholds[i]),
+            "precision": float(precision[i]),
+            "recall": float(self.tpr[i]),
+            "f_measure": float(f[i]),
+            "f_all_positive": 2 * pi / (1 + pi),
+        }
+
     def summary(self) -> dict[str, float]:
         """The scalar figures as a JSON-friendly dict."""
         return {
@@ -242,7 +291,7 @@ def evaluate_scorer(
     cv = StratifiedKFold(n_splits=int(n_splits), shuffle=True, random_state=seed)
     d = cross_val_predict(_make_pipeline(Cv, gm), Xa, ya, cv=cv, method="decision_function")
     d = np.asarray(d, dtype=np.float64)
-    fpr, tpr, thr = roc_curve(ya, d)
+    fpr, tpr, thr = roc_curve(ya, d, drop_intermediate=False)  # every threshold: exact max-F
     auc = float(roc_auc_score(ya, d))
     t, p, r, f = _f_max_threshold(ya, d)
     pred = d >= t
@@ -396,10 +445,18 @@ class GraspScorer:
         path: str | os.PathLike[str],
         *,
         rng: np.random.Generator | int | None = None,
+        versions: Sequence[int] | None = None,
         **kw: Any,
     ) -> GraspScorer:
-        """Refit a scorer from a training CSV (see :func:`save_training_csv`)."""
+        """Refit a scorer from a training CSV (see :func:`save_training_csv`).
+
+        ``versions``: keep only the rows of these collection protocol versions (the CSV's
+        ``version`` column, ``clothfold.sim.collect.COLLECTION_VERSION``); ``None`` keeps all.
+        Other keywords go to the constructor.
+        """
         data = load_training_csv(path)
+        if versions is not None:
+            data = data.with_versions(versions)
         return cls(**kw).fit(data.X, data.y, rng=rng)
 
 
@@ -413,6 +470,32 @@ class TrainingData:
     """(n,) labels."""
     extra: dict[str, NDArray[Any]] = field(default_factory=dict)
     """Metadata columns: float64 where every value parses as a number, else str."""
+
+    def subset(self, mask: ArrayLike) -> TrainingData:
+        """The rows where the (n,) boolean ``mask`` is true, metadata included."""
+        m = as_mask(mask, "mask", (self.y.size,))
+        return TrainingData(self.X[m], self.y[m], {k: v[m] for k, v in self.extra.items()})
+
+    def with_versions(self, versions: Sequence[int]) -> TrainingData:
+        """The rows collected with one of the protocol ``versions`` (the ``version`` column).
+
+        Raises
+        ------
+        InvalidInputError
+            If there is no numeric ``version`` column, or no row has one of ``versions``.
+        """
+        v = self.extra.get("version")
+        if v is None or v.dtype.kind != "f":
+            raise InvalidInputError(
+                f"versions: the data has no numeric 'version' column (columns {sorted(self.extra)})"
+            )
+        want = as_array(versions, "versions", (None,), min_len=1)
+        m = np.isin(v, want)
+        if not np.any(m):
+            raise InvalidInputError(
+                f"versions: expected some of {sorted(set(v.tolist()))}, got {want.tolist()}"
+            )
+        return self.subset(m)
 
 
 def save_training_csv(
