@@ -200,6 +200,23 @@ def test_verification_views_show_both_grippers(episode):
         assert 0.07 < d < episode.robot.config.verify_width + 0.01
 
 
+def test_hold_width_spreads_the_grippers(episode):
+    import dataclasses
+
+    robot = episode.robot
+    cfg = robot.config
+    try:
+        for want, got in ((0.2, 0.2), (0.5, cfg.verify_width), (0.01, 0.08)):
+            robot.config = dataclasses.replace(cfg, hold_width=want)
+            assert robot._hold_width() == pytest.approx(got)
+        robot.config = cfg  # None: the grippers' current spacing, clipped
+        pl, pr = (robot.gripper_pose(a)[:3, 3] for a in ("left", "right"))
+        d = float(np.linalg.norm((pl - pr)[:2]))
+        assert robot._hold_width() == pytest.approx(float(np.clip(d, 0.08, cfg.verify_width)))
+    finally:
+        robot.config = cfg
+
+
 def test_fold_lays_the_shirt_on_the_table(episode):
     if "fold" not in episode.records:
         pytest.fail("edge grasp failed, no fold")

@@ -141,6 +141,8 @@ def test_sliver_triangles_are_rejected(coarse_mesh):
         ({"edge_length": 0.0}, "edge_length"),
         ({"depth_noise": 0.1}, "depth_noise"),
         ({"verify_angles": ()}, "verify_angles"),
+        ({"hold_width": 0.0}, "hold_width"),
+        ({"hold_width": float("inf")}, "hold_width"),
     ],
 )
 def test_config_validation(kwargs, match):

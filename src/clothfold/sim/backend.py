@@ -1112,10 +1112,10 @@ class SimRobot:
     def present_for_verification(self) -> list[View]:
         """Sec. III-B step 7: with both grippers holding, spread them, turn the pair, capture.
 
-        The grippers go to ``SimConfig.verify_position``, side by side (their current distance,
-        at most ``SimConfig.verify_width``), pointing up, and the pair turns about the vertical
-        through its middle by each angle of ``SimConfig.verify_angles``; the head camera captures
-        one view at each.
+        The grippers go to ``SimConfig.verify_position``, side by side (their current distance or
+        ``SimConfig.hold_width``, at most ``SimConfig.verify_width``), pointing up, and the pair
+        turns about the vertical through its middle by each angle of ``SimConfig.verify_angles``;
+        the head camera captures one view at each.
         Returns ``[]`` unless both grippers hold cloth.
         """
         if not all(self.holding(a) for a in ARMS):
@@ -1129,10 +1129,19 @@ class SimRobot:
             "right": self._plan("right", centre - off, _rot_z(yaw) @ R["right"]),
         }
 
+    def _hold_width(self) -> float:
+        """Gripper spacing for verification and the fold (``SimConfig.hold_width``)."""
+        cfg = self.config
+        if cfg.hold_width is None:
+            pl, pr = self.gripper_pose("left")[:3, 3], self.gripper_pose("right")[:3, 3]
+            want = float(np.linalg.norm((pl - pr)[:2]))
+        else:
+            want = float(cfg.hold_width)
+        return float(np.clip(want, 0.08, cfg.verify_width))
+
     def _verify(self) -> list[View]:
         cfg = self.config
-        pl, pr = self.gripper_pose("left")[:3, 3], self.gripper_pose("right")[:3, 3]
-        width = float(np.clip(np.linalg.norm((pl - pr)[:2]), 0.08, cfg.verify_width))
+        width = self._hold_width()
         centre = np.asarray(cfg.verify_position, float)
         R = {"left": _frame(_UP, [1.0, 0.0, 0.0]), "right": _frame(_UP, [1.0, 0.0, 0.0])}
         views = []
@@ -1169,8 +1178,7 @@ class SimRobot:
     def _fold(self) -> bool:
         cfg = self.config
         top = cfg.table_top
-        pl, pr = self.gripper_pose("left")[:3, 3], self.gripper_pose("right")[:3, 3]
-        width = float(np.clip(np.linalg.norm((pl - pr)[:2]), 0.08, cfg.verify_width))
+        width = self._hold_width()
         fwd = {
             "left": _frame([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
             "right": _frame([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),

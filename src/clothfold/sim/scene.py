@@ -172,6 +172,13 @@ class SimConfig:
         Largest gripper spacing during verification and folding [m].
     verify_angles : tuple of float
         Yaw angles of the gripper pair at which verification views are taken [rad].
+    hold_width : float or None
+        Gripper spacing for verification and the fold [m], clipped to ``[0.08, verify_width]``.
+        ``None`` (default) keeps the spacing the grippers have after the last grasp, which is
+        often 10-20 cm; a number spreads the shirt between them (e.g. 0.9 × the mesh's
+        shoulder distance, so that held shoulders hang taut), the paper's "the grippers are
+        rotated to ensure the T-shirt is hanging correctly between both grippers" (Sec. III-B
+        step 7). Not the default until measured on Table I.
     fold_x, fold_near_x, fold_height, fold_hem_height : float
         The fold's far and near x, the grippers' height while the sides turn inwards, and their
         height above the table when the hem touches down [m] (see :meth:`SimRobot.fold`).
@@ -224,6 +231,7 @@ class SimConfig:
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
+    hold_width: float | None = None
     fold_x: float = 0.72
     fold_near_x: float = 0.5
     fold_height: float = 1.2
@@ -297,6 +305,8 @@ class SimConfig:
             raise InvalidInputError(
                 f"depth_noise: expected a DepthNoise or None, got {type(self.depth_noise).__name__}"
             )
+        if self.hold_width is not None:
+            check_positive(self.hold_width, "hold_width")
         for name in ("forearm_heights", "verify_angles", "pickup_depths"):
             as_array(getattr(self, name), name, (None,), min_len=1)
         if not isinstance(self.gripper, GripperGeometry):
