@@ -32,6 +32,16 @@ def test_train_scorer_reports_the_paper_protocol(tmp_path, capsys):
     assert (tmp_path / "s" / "roc.png").stat().st_size > 1000
     assert json.loads((tmp_path / "s" / "scorer_report.json").read_text())["auc"] == out["auc"]
     assert len(FEATURE_NAMES) == np.asarray(X).shape[1]
+    share = out["positive_share"]
+    assert share == pytest.approx(np.mean(y)) and out["f_all_positive"] == pytest.approx(
+        2 * share / (1 + share)
+    )
+    paper = out["at_paper_share"]
+    assert paper["positive_share"] == pytest.approx(271 / 487)
+    assert 0.0 < paper["f_measure"] <= 1.0 and out["versions"] is None
+    # --versions needs the collection's version column
+    assert main(["train-scorer", "--csv", str(csv), "--versions", "3"]) == 2
+    assert "no numeric 'version' column" in capsys.readouterr().err
 
 
 def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
@@ -122,6 +132,7 @@ def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, caps
     assert calls[0][1] == out / "episode_4.mp4" and calls[1][1] is None and calls[2][1] is None
     summary = json.loads(capsys.readouterr().out)["summary"]
     assert summary["episodes"] == 3 and summary["successes"] == 2
+    assert summary["verification"]["n"] == 0 and summary["verification"]["scored"] == 0
     assert (out / "report.md").exists() and (out / "report.json").exists()
 
 

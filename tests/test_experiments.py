@@ -79,6 +79,45 @@ def test_summary_matches_hand_computed_values():
     assert again == s
 
 
+def test_verification_scored_against_the_truth():
+    # a path 0 - 1 - 2 - 3 (10 cm edges); the shoulders are vertices 0 and 3
+    geo = 0.1 * np.abs(np.subtract.outer(np.arange(4), np.arange(4))).astype(float)
+
+    def verify(ok, left, right):
+        return StepRecord(
+            "verify", 4.0, 20.0, {"ok": ok, "true_held": {"left": left, "right": right}}
+        )
+
+    rec = _record(True, 3, 0, 400.0)
+    rec.steps += [
+        verify(False, [1, 0], [3]),  # truly at the shoulders, failed
+        verify(True, [3], [0]),  # truly (arms swapped), passed
+        verify(True, [1], [3]),  # left 10 cm off: not truly, passed
+        verify(False, [0], [0]),  # both at the same shoulder: not truly
+        verify(False, None, [3]),  # left held nothing
+        StepRecord("verify", 4.0, 20.0, {"ok": False}),  # no truth recorded
+    ]
+    v = summarise_episodes([rec], geodesics=geo, shoulders=(0, 3), hit_tolerance=0.05)[
+        "verification"
+    ]
+    assert v == {
+        "n": 6,
+        "passed": 2,
+        "scored": 5,
+        "truly_at_shoulders": 2,
+        "passed_when_truly": 1,
+        "passed_when_not": 1,
+        "tolerance_m": 0.05,
+    }
+    md = format_report_markdown(summarise_episodes([rec], geodesics=geo, shoulders=(0, 3)))
+    assert "Verifications (Sec. III-B step 7): 6, passed 2; of the 5 scored" in md
+    assert summarise_episodes([rec])["verification"] == {"n": 6, "passed": 2}
+    with pytest.raises(InvalidInputError, match="shoulders"):
+        summarise_episodes([rec], geodesics=geo, shoulders=(0, 7))
+    with pytest.raises(InvalidInputError, match="shoulders: expected 2"):
+        summarise_episodes([rec], geodesics=geo, shoulders=(0, 1, 3))
+
+
 def test_report_files(tmp_path):
     recs = [_record(True, 3, 0, 400.0), _record(False, 5, 5, 800.0, reason="verification failed")]
     s = summarise_episodes(recs)

@@ -106,8 +106,10 @@ def _fold(args: argparse.Namespace) -> int:
     new = run_episodes(episode, todo, jobs=args.jobs, progress=not args.quiet, on_result=save)
     done.update(zip(todo, new, strict=True))
     records = [done[s] for s in seeds]
-    geodesics = mesh_geodesics(resolve_mesh(sim_config))
-    summary = summarise_episodes(records, geodesics=geodesics)
+    mesh = resolve_mesh(sim_config)
+    summary = summarise_episodes(
+        records, geodesics=mesh_geodesics(mesh), shoulders=mesh.shoulder_vertices
+    )
     paths = write_report(summary, records, args.out)
     if not args.quiet:
         print(format_report_markdown(summary), file=sys.stderr)

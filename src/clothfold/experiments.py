@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import check_nonnegative
+from ._validation import as_indices, check_nonnegative
 from .errors import InvalidInputError
 from .procedure import EpisodeRecord
 
@@ -186,6 +186,7 @@ def summarise_episodes(
     *,
     geodesics: NDArray[np.floating] | None = None,
     hit_tolerance: float = 0.05,
+    shoulders: Sequence[int] | None = None,
 ) -> dict[str, Any]:
     """Table I of the paper (and more) from episode records.
 
@@ -198,6 +199,10 @@ def summarise_episodes(
         simulator's true held vertices (error = geodesic distance to the nearest held vertex).
     hit_tolerance : float
         Geodesic error [m] under which an estimate counts as a hit.
+    shoulders : sequence of two int, optional
+        The mesh's shoulder vertices; with ``geodesics``, each verification (Sec. III-B step 7)
+        that recorded the truly held vertices (``true_held``) is scored: truly at the shoulders
+        when each gripper holds a vertex within ``hit_tolerance`` of a different shoulder.
 
     Returns
     -------
@@ -205,7 +210,7 @@ def summarise_episodes(
         JSON-friendly summary: ``episodes``, ``successes``, ``success_rate``, ``success_wilson95``,
         ``grasps_per_run``, ``failed_grasp_share`` (per run, and ``pooled``),
         ``robot_time_per_run_s``, ``wall_time_per_run_s``, ``scan_time_per_scan_s``,
-        ``failure_reasons``, ``estimation``, ``fold_quality``.
+        ``failure_reasons``, ``estimation``, ``verification``, ``fold_quality``.
     """
     recs = [_as_record(r) for r in records]
     check_nonnegative(hit_tolerance, "hit_tolerance")
@@ -245,9 +250,50 @@ def summarise_episodes(
         "hit_rate": (float(np.mean(np.asarray(errors) <= hit_tolerance)) if errors else None),
         "hit_tolerance_m": hit_tolerance,
     }
+    out["verification"] = _verification_figures(recs, geodesics, shoulders, hit_tolerance)
     quality = [r["fold_quality"] for r in recs if r.get("fold_quality")]
     keys = sorted({k for q in quality for k in q})
     out["fold_quality"] = {k: _stats([q[k] for q in quality if k in q]) for k in keys}
+    return out
+
+
+def _verification_figures(
+    recs: Sequence[Mapping[str, Any]],
+    geodesics: NDArray[np.floating] | None,
+    shoulders: Sequence[int] | None,
+    tol: float,
+) -> dict[str, Any]:
+    steps = [s for r in recs for s in r["steps"] if s["kind"] == "verify"]
+    out: dict[str, Any] = {"n": len(steps), "passed": sum(bool(s["info"].get("ok")) for s in steps)}
+    if geodesics is None or shoulders is None:
+        return out
+    G = np.asarray(geodesics)
+    sh = as_indices(shoulders, "shoulders", G.shape[0])
+    if sh.size != 2:
+        raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
+    truly, passed_truly, passed_not, scored = 0, 0, 0, 0
+    for s in steps:
+        held = s["info"].get("true_held")
+        if not held:
+            continue
+        scored += 1
+        near = []
+        for arm in ("left", "right"):
+            v = held.get(arm)
+            d = G[sh][:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
+            near.append(d <= tol)
+        ok_truth = bool((near[0][0] and near[1][1]) or (near[0][1] and near[1][0]))
+        ok = bool(s["info"].get("ok"))
+        truly += ok_truth
+        passed_truly += ok and ok_truth
+        passed_not += ok and not ok_truth
+    out.update(
+        scored=scored,
+        truly_at_shoulders=truly,
+        passed_when_truly=passed_truly,
+        passed_when_not=passed_not,
+        tolerance_m=tol,
+    )
     return out
 
 
@@ -310,6 +356,18 @@ def format_report_markdown(summary: Mapping[str, Any], *, title: str = "clothfol
             f"{100 * est['hit_tolerance_m']:.0f} cm: {100 * est['hit_rate']:.0f} %.",
             "",
         ]
+    ver = summary.get("verification") or {}
+    if ver.get("n"):
+        line = f"Verifications (Sec. III-B step 7): {ver['n']}, passed {ver['passed']}"
+        if ver.get("scored"):
+            t = ver["truly_at_shoulders"]
+            line += (
+                f"; of the {ver['scored']} scored against the truth (each gripper within "
+                f"{100 * ver['tolerance_m']:.0f} cm of a different shoulder), {t} truly at the "
+                f"shoulders, of which {ver['passed_when_truly']} passed; "
+                f"{ver['passed_when_not']} of the other {ver['scored'] - t} passed"
+            )
+        lines += [line + ".", ""]
     fq = summary.get("fold_quality") or {}
     if fq:
         lines += [
