@@ -73,7 +73,11 @@ def _fold(args: argparse.Namespace) -> int:
     if args.no_scorer:
         scorer = None
     else:
-        scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else "default"
+        scorer = (
+            GraspScorer.from_csv(args.scorer_csv, rng=0, versions=args.scorer_versions)
+            if args.scorer_csv
+            else "default"
+        )
     episode = functools.partial(
         _fold_episode,
         sim_config=sim_config,
@@ -136,7 +140,11 @@ def _collect_grasps(args: argparse.Namespace) -> int:
         options["scan_rate"] = args.scan_rate
     from .grasping import GraspScorer
 
-    scorer = GraspScorer.from_csv(args.scorer_csv, rng=0) if args.scorer_csv else None
+    scorer = (
+        GraspScorer.from_csv(args.scorer_csv, rng=0, versions=args.scorer_versions)
+        if args.scorer_csv
+        else None
+    )
     shown = dict(options)
     if "edge_length" in options:  # build the mesh once, not in every episode
         from .garment import build_tshirt_mesh
@@ -211,6 +219,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
+    p.add_argument(
+        "--scorer-versions",
+        type=int,
+        nargs="+",
+        default=None,
+        help="fit on the rows of these collection protocol versions only (with --scorer-csv)",
+    )
     p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
     p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
     p.add_argument(
@@ -241,6 +256,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
     p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")
     p.add_argument("--scorer-csv", default=None, help="fit a scorer on this CSV (decision column)")
+    p.add_argument(
+        "--scorer-versions",
+        type=int,
+        nargs="+",
+        default=None,
+        help="fit on the rows of these collection protocol versions only (with --scorer-csv)",
+    )
     p.add_argument(
         "--selection",
         choices=("random", "best"),

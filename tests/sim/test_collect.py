@@ -408,6 +408,10 @@ def test_selection_check_compares_executed_success_with_cv_precision(tmp_path):
         assert out[s]["success_predicted"] == yh[m & pred].mean()
     # Synthetic features separate the classes: predicted successes succeed more often than all.
     assert out["random"]["success_predicted"] > out["random"]["success"]
+    # the scorer can be fitted on some protocol versions only (all rows here are version 1)
+    assert collect.selection_check(train, held, rng=0, versions=[1]) == out
+    with pytest.raises(InvalidInputError, match="versions: expected some of"):
+        collect.selection_check(train, held, versions=[3])
     # Held-out rows need decision values, known selections and the collection columns.
     _write_collection(held, Xh, yh, seeds=seeds, selection=sel)
     with pytest.raises(InvalidInputError, match="heldout_csv: expected finite decision values"):

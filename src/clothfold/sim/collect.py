@@ -64,7 +64,7 @@ import fcntl
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -604,6 +604,7 @@ def selection_check(
     heldout_csv: str | os.PathLike[str],
     *,
     rng: np.random.Generator | int | None = 0,
+    versions: Sequence[int] | None = None,
 ) -> dict[str, Any]:
     """Executed best-scored grasps vs the classifier's precision (paper Sec. VII-A, footnote 1).
 
@@ -619,6 +620,9 @@ def selection_check(
         Collection CSVs (:data:`CSV_COLUMNS`); the held-out one must have ``decision`` values.
     rng : numpy.random.Generator or int or None
         Folds of the cross-validation that chooses the operating point.
+    versions : sequence of int, optional
+        Fit on the training rows of these collection protocol versions only (as the scorer the
+        held-out attempts were collected with, e.g. ``--scorer-versions 3``).
 
     Returns
     -------
@@ -652,6 +656,8 @@ def selection_check(
     bad = sorted(set(sel.tolist()) - {"best", "random"})
     if bad:
         raise InvalidInputError(f"heldout_csv: selection: expected 'best' or 'random', got {bad}")
+    if versions is not None:
+        train = train.with_versions(versions)
     scorer = GraspScorer().fit(train.X, train.y, rng=rng)
     rep = scorer.report_
     out: dict[str, Any] = {
