@@ -178,7 +178,12 @@ class SimConfig:
         often 10-20 cm; a number spreads the shirt between them (e.g. 0.9 × the mesh's
         shoulder distance, so that held shoulders hang taut), the paper's "the grippers are
         rotated to ensure the T-shirt is hanging correctly between both grippers" (Sec. III-B
-        step 7). Not the default until measured on Table I.
+        step 7). Measured with ``benchmarks/bench_verification.py`` (first verification of
+        seeds 0, 2, 4, 6, 11, 13, 16 against the truth): 0.24 m (0.9 × the default shirt's
+        shoulder distance) passed 1 of the 5 made with both shoulders truly held (seed 6),
+        where the spacing after the last grasp passed seed 11 (same code) and seeds 2 and 6
+        (Table I); spread, the estimates moved further from the held vertices. So the default
+        stays ``None``.
     fold_x, fold_near_x, fold_height, fold_hem_height : float
         The fold's far and near x, the grippers' height while the sides turn inwards, and their
         height above the table when the hem touches down [m] (see :meth:`SimRobot.fold`).
