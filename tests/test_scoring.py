@@ -236,3 +236,15 @@ def test_shipped_grasp_data_and_default_scorer():
     ref = GraspScorer.from_csv(path, rng=0)
     np.testing.assert_array_equal(scorer.decision_function(data.X), ref.decision_function(data.X))
     assert scorer.threshold_ == ref.threshold_
+
+
+def test_shipped_data_reaches_the_papers_f_measure():
+    from clothfold.grasping import grasp_data_path
+
+    data = load_training_csv(grasp_data_path())
+    assert data.y.size >= 500  # issue 6: at least 500 attempts
+    r = evaluate_scorer(data.X, data.y, rng=0)  # the paper's protocol: stratified 10-fold CV
+    assert r.f_measure >= PAPER_OPERATING_POINT["f_measure"]
+    # Measured 0.64. The F-measure is helped by how often simulated grasps succeed (69 % here,
+    # 56 % on the paper's robot); at the paper's share the ROC gives F 0.72 (docs/grasp-scorer.md).
+    assert r.auc >= 0.6
