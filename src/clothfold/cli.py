@@ -180,7 +180,7 @@ def _train_scorer(args: argparse.Namespace) -> int:
     summary = {
         **report.summary(),
         "positive_share": report.positive_share,
-        "f_all_positive": 2 * report.positive_share / (1 + report.positive_share),
+        "f_all_positive": report.at_positive_share(report.positive_share)["f_all_positive"],
         "at_paper_share": report.at_positive_share(paper_share),
         "versions": args.versions,
         "csv": str(args.csv),
@@ -197,6 +197,17 @@ def _build_mesh(args: argparse.Namespace) -> int:
     if args.edge_length:
         argv += ["--edge-length", str(args.edge_length)]
     return _main(argv)
+
+
+def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
+    """A flag selecting CSV rows by collection protocol version (the column ``version``)."""
+    p.add_argument(
+        flag,
+        type=int,
+        nargs="+",
+        default=None,
+        help=f"{what} (collection protocol, column 'version')",
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -219,13 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
-    p.add_argument(
-        "--scorer-versions",
-        type=int,
-        nargs="+",
-        default=None,
-        help="fit on the rows of these collection protocol versions only (with --scorer-csv)",
-    )
+    _add_versions(p, "--scorer-versions", "fit on the rows of these versions only (--scorer-csv)")
     p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
     p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
     p.add_argument(
@@ -256,13 +261,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
     p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")
     p.add_argument("--scorer-csv", default=None, help="fit a scorer on this CSV (decision column)")
-    p.add_argument(
-        "--scorer-versions",
-        type=int,
-        nargs="+",
-        default=None,
-        help="fit on the rows of these collection protocol versions only (with --scorer-csv)",
-    )
+    _add_versions(p, "--scorer-versions", "fit on the rows of these versions only (--scorer-csv)")
     p.add_argument(
         "--selection",
         choices=("random", "best"),
@@ -277,13 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="runs/scorer")
     p.add_argument("--folds", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--versions",
-        type=int,
-        nargs="+",
-        default=None,
-        help="only rows of these collection protocol versions (column 'version')",
-    )
+    _add_versions(p, "--versions", "only the rows of these versions")
     p.set_defaults(func=_train_scorer)
 
     p = sub.add_parser("build-mesh", help="regenerate the T-shirt mesh, texture and metadata")

@@ -271,6 +271,7 @@ def _verification_figures(
     sh = as_indices(shoulders, "shoulders", G.shape[0])
     if sh.size != 2:
         raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
+    to_shoulders = G[sh]  # (2, V)
     truly, passed_truly, passed_not, scored = 0, 0, 0, 0
     for s in steps:
         held = s["info"].get("true_held")
@@ -280,7 +281,7 @@ def _verification_figures(
         near = []
         for arm in ("left", "right"):
             v = held.get(arm)
-            d = G[sh][:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
+            d = to_shoulders[:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
             near.append(d <= tol)
         ok_truth = bool((near[0][0] and near[1][1]) or (near[0][1] and near[1][0]))
         ok = bool(s["info"].get("ok"))

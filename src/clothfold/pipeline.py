@@ -123,7 +123,8 @@ def markers_nearer_to_holder(obs: Observation, other_gripper_pose: ArrayLike) ->
     """
     T = as_array(other_gripper_pose, "other_gripper_pose", (4, 4))
     G = as_array(obs.gripper_pose, "obs.gripper_pose", (4, 4))
-    other = _inv(G)[:3, :3] @ T[:3, 3] + _inv(G)[:3, 3]  # the other gripper in this frame
+    Gi = _inv(G)
+    other = Gi[:3, :3] @ T[:3, 3] + Gi[:3, 3]  # the other gripper in this frame
     X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
     near = np.linalg.norm(X, axis=1) <= np.linalg.norm(X - other, axis=1)
     info = {**obs.info, "markers_other_side": int(np.count_nonzero(~near))}
