@@ -6,8 +6,9 @@ from clothfold import transforms as tf
 
 
 def _random_pose(rng):
-    return tf.make_pose(Rotation.random(random_state=rng.integers(1 << 30)).as_matrix(),
-                        rng.normal(size=3))
+    return tf.make_pose(
+        Rotation.random(random_state=rng.integers(1 << 30)).as_matrix(), rng.normal(size=3)
+    )
 
 
 def test_invert_is_the_inverse_and_batched():
@@ -26,8 +27,9 @@ def test_compose_chains_frames_and_points_follow():
     np.testing.assert_allclose(
         tf.transform_points(T_ac, p_c), tf.transform_points(T_ab, tf.transform_points(T_bc, p_c))
     )
-    np.testing.assert_allclose(tf.inverse_transform_points(T_ac, tf.transform_points(T_ac, p_c)),
-                               p_c, atol=1e-12)
+    np.testing.assert_allclose(
+        tf.inverse_transform_points(T_ac, tf.transform_points(T_ac, p_c)), p_c, atol=1e-12
+    )
     np.testing.assert_array_equal(tf.compose(), np.eye(4))
 
 
@@ -59,8 +61,9 @@ def test_project_and_back_project_round_trip_with_the_opengl_camera():
     rng = np.random.default_rng(2)
     K = np.array([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]])
     T = _random_pose(rng)
-    p_cam = np.column_stack([rng.uniform(-0.3, 0.3, 20), rng.uniform(-0.3, 0.3, 20),
-                             -rng.uniform(0.5, 2.0, 20)])
+    p_cam = np.column_stack(
+        [rng.uniform(-0.3, 0.3, 20), rng.uniform(-0.3, 0.3, 20), -rng.uniform(0.5, 2.0, 20)]
+    )
     p_world = tf.transform_points(T, p_cam)
     uv, z = tf.project(p_world, K, T)
     np.testing.assert_allclose(z, -p_cam[:, 2])
