@@ -25,6 +25,7 @@ __all__ = [
     "as_vector",
     "as_indices",
     "as_index",
+    "as_int",
     "as_rotation",
     "as_transform",
     "as_image",
@@ -146,6 +147,28 @@ def as_index(x: Any, name: str, upper: int | None = None) -> int:
         raise InvalidInputError(f"{name}: expected an integer index, got bool")
     arr = as_array(x, name, (), dtype=np.int64)
     return int(as_indices(arr.reshape(1), name, upper)[0])
+
+
+def as_int(value: Any, name: str, *, min: int | None = None, max: int | None = None) -> int:
+    """A Python ``int`` from an ``int`` or numpy integer in ``[min, max]`` (bounds optional).
+
+    Booleans, floats (even integral ones) and strings are rejected; the message names the range,
+    e.g. ``chunk_size: expected an integer >= 1, got 0`` or ``refine: expected an integer in
+    [0, 3], got 4``.
+    """
+    if min is not None and max is not None:
+        want = f"an integer in [{min}, {max}]"
+    elif min is not None:
+        want = f"an integer >= {min}"
+    elif max is not None:
+        want = f"an integer <= {max}"
+    else:
+        want = "an integer"
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise InvalidInputError(f"{name}: expected {want}, got {value!r}")
+    if (min is not None and value < min) or (max is not None and value > max):
+        raise InvalidInputError(f"{name}: expected {want}, got {int(value)}")
+    return int(value)
 
 
 def as_rotation(x: ArrayLike, name: str, *, atol: float = 1e-6) -> NDArray[np.float64]:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._validation import as_indices, check_nonnegative
+from ._validation import as_indices, as_int, check_nonnegative
 from .errors import InvalidInputError
 from .procedure import EpisodeRecord
 
@@ -414,8 +414,7 @@ def run_episodes(
     from tqdm.auto import tqdm
 
     seeds = [int(s) for s in seeds]
-    if int(jobs) < 1:
-        raise InvalidInputError(f"jobs: expected an integer >= 1, got {jobs}")
+    jobs = as_int(jobs, "jobs", min=1)
     if on_result is not None and not callable(on_result):
         raise InvalidInputError(
             f"on_result: expected a callable or None, got {type(on_result).__name__}"
@@ -436,7 +435,7 @@ def run_episodes(
         else:
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
-            with ProcessPoolExecutor(max_workers=int(jobs)) as pool:
+            with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futures = {pool.submit(episode, s): s for s in seeds}
                 for fut in as_completed(futures):
                     done(futures[fut], fut.result())

@@ -5,20 +5,19 @@ marching method of Kimmel & Sethian [11]; they drive the grasp-point estimate (S
 greedy choice of the next grasp point (Sec. III-B step 4). Two backends of potpourri3d are offered:
 
 * ``method="fmm"`` — fast marching (:class:`potpourri3d.MeshFastMarchingDistanceSolver`), the
-  paper's algorithm. Exact on tiny meshes; 0.5–1.3 % mean error on regular meshes, but 4–5 % on
-  jittered / obtuse flat triangulations, and it rejects non-manifold meshes.
+  paper's algorithm. Sensitive to jittered / obtuse flat triangulations; it rejects non-manifold
+  meshes.
 * ``method="heat"`` (default) — the heat method (:class:`potpourri3d.MeshHeatMethodDistanceSolver`,
   intrinsic-Delaunay "robust" Laplacian). A deviation from the paper: it is faster per source, more
   forgiving of poor triangulations, and as accurate on meshes of a few hundred vertices or more
-  (measured in ``benchmarks/bench_core.py`` against the exact MMP algorithm). Its diffusion time is
+  (``benchmarks/bench_core.py`` compares both with the exact MMP algorithm). Its diffusion time is
   ``t_coef`` × (mean edge length)²; ``t_coef`` defaults to :data:`DEFAULT_T_COEF`.
 
 Both are run, by default, on a copy of the mesh refined once by midpoint subdivision (every
 triangle split into four; ``refine`` levels, :data:`DEFAULT_REFINE`) and read back at the original
-vertices. This is an extension: the default T-shirt mesh is coarse (4.3 cm edges, the panels joined
-at sharp seams), where the backends are 1.9 % (heat) / 2.4 % (fast marching) off the exact
-distances on average; one refinement brings them to 1.2 % / 1.5 % for about 4× the time
-(102 sources on the default mesh: heat 0.06–0.09 s, fast marching 0.16–0.2 s, one core).
+vertices. This is an extension: the default T-shirt mesh is coarse, its panels joined at sharp
+seams, and one refinement reduces the error of both backends for a few times the cost.
+``docs/geodesics.md`` has the measured errors and times.
 
 Both backends crash, return garbage or silently return fewer values than vertices on some
 malformed meshes (disconnected parts give a finite constant, an unreferenced trailing vertex a
@@ -38,7 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ._validation import as_array, as_indices, check_choice, check_positive
+from ._validation import as_array, as_indices, as_int, check_choice, check_positive
 from .errors import InvalidInputError
 
 __all__ = [
@@ -63,10 +62,7 @@ METHODS: tuple[str, ...] = ("heat", "fmm")
 DEFAULT_T_COEF = 0.5
 """Default heat-method time coefficient (potpourri3d's own default is 1).
 
-Measured on the default T-shirt mesh refined once, against the exact MMP distances (vertices more
-than three edges from the source): mean relative error 1.48 % / 1.35 % / 1.46 % / 1.62 % / 2.22 %
-for ``t_coef`` = 0.25 / 0.5 / 0.75 / 1 / 2. (``t_coef = 2`` helps only on much finer meshes,
-notes/algorithms.md §1.2.)
+The value with the smallest error on the default T-shirt mesh refined once (``docs/geodesics.md``).
 """
 
 DEFAULT_REFINE = 1
@@ -80,10 +76,10 @@ def check_mesh(
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Validate a triangle mesh for geodesic computation.
 
-    The checks are the preconditions of the geodesic backends (notes/algorithms.md §1.3): finite
-    coordinates, face indices in range, no face repeating a vertex, no zero-area face, no duplicate
-    face, every vertex referenced by a face, every edge shared by at most two faces (manifold
-    edges; boundaries are allowed), and a single connected component.
+    The checks are the preconditions of the geodesic backends: finite coordinates, face indices in
+    range, no face repeating a vertex, no zero-area face, no duplicate face, every vertex
+    referenced by a face, every edge shared by at most two faces (manifold edges; boundaries are
+    allowed), and a single connected component.
 
     Parameters
     ----------
@@ -93,8 +89,8 @@ def check_mesh(
         Triangles as vertex indices into ``vertices``.
     consistent_winding : bool, optional
         Also require consistently oriented faces (no directed edge used twice). Fast marching
-        needs it (its error doubles on a mesh with every other face flipped); the heat method
-        does not. Default False.
+        needs it (its error grows on a mesh with flipped faces); the heat method does not.
+        Default False.
 
     Returns
     -------
@@ -228,13 +224,7 @@ class GeodesicSolver:
     ) -> None:
         check_choice(method, "method", METHODS)
         self.t_coef = check_positive(t_coef, "t_coef")
-        if (
-            isinstance(refine, bool)
-            or not isinstance(refine, int | np.integer)
-            or not (0 <= refine <= 3)
-        ):
-            raise InvalidInputError(f"refine: expected an integer in [0, 3], got {refine!r}")
-        self.refine = int(refine)
+        self.refine = as_int(refine, "refine", min=0, max=3)
         self.vertices, self.faces = check_mesh(
             vertices, faces, consistent_winding=(method == "fmm")
         )
@@ -359,11 +349,11 @@ def mesh_geodesics(
     """The full (V, V) geodesic distance table of a mesh, computed once and cached.
 
     The folding procedure needs distances from arbitrary vertices (the held vertex, the shoulders,
-    every marker vertex); for the default T-shirt (~500 vertices) the whole table takes a fraction
-    of a second and 2 MB. The result is cached by the identity of ``mesh`` (the last 8 meshes are
-    kept, and kept alive); it is read-only. The cache assumes the mesh is not modified in place
-    (:class:`~clothfold.garment.TshirtMesh` is frozen; call :func:`clear_geodesic_cache` after
-    editing a mutable mesh such as a ``trimesh.Trimesh``).
+    every marker vertex), so the whole table is computed (``8 V²`` bytes). The result is cached by
+    the identity of ``mesh`` (the last 8 meshes are kept, and kept alive); it is read-only. The
+    cache assumes the mesh is not modified in place (:class:`~clothfold.garment.TshirtMesh` is
+    frozen; call :func:`clear_geodesic_cache` after editing a mutable mesh such as a
+    ``trimesh.Trimesh``).
 
     Parameters
     ----------

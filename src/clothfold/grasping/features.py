@@ -32,11 +32,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from clothfold._validation import as_points, check_nonnegative, check_same_length
+from clothfold._validation import as_int, as_points, check_nonnegative, check_same_length
 from clothfold.errors import InvalidInputError
 from clothfold.interface import PoseLike
 
-from .gripper import GripperModel, _check_int, _chunk_local_coordinates
+from .gripper import GripperModel, _chunk_local_coordinates
 
 __all__ = ["FEATURE_NAMES", "grasp_features"]
 
@@ -135,7 +135,7 @@ def grasp_features(
     if not isinstance(g, GripperModel):
         raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
     m = check_nonnegative(margin, "margin")
-    chunk = _check_int(chunk_size, "chunk_size", 1)
+    chunk = as_int(chunk_size, "chunk_size", min=1)
     pos, rot, opening = _pose_arrays(poses, g)
     P = pos.shape[0]
     out = np.zeros((P, len(FEATURE_NAMES)))

@@ -16,10 +16,10 @@ finger pads (``|y| <= opening / 2``) over the fingers' length and height.
 Boxes are closed sets: a point on a face counts as inside (so a point on a finger pad counts for
 both that finger and the space box).
 
-Counting the points in every box for many poses at once follows the recipe of
-``notes/algorithms.md`` §2: crop the cloud with a :class:`scipy.spatial.cKDTree` ball query around
-each chunk of poses, transform the crop into every pose frame of the chunk with one matrix product
-(``(p - t) @ R``) and count with axis-aligned interval tests.
+Counting the points in every box for many poses at once (as GPG / GPD count points in their hand
+model): crop the cloud with a :class:`scipy.spatial.cKDTree` ball query around each chunk of poses,
+transform the crop into every pose frame of the chunk with one matrix product (``p_gripper =
+R.T @ (p - t)`` for ``T_cloud_gripper = (R, t)``) and count with axis-aligned interval tests.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from scipy.spatial import cKDTree
 
 from clothfold._validation import (
     as_array,
+    as_int,
     as_points,
     as_rotation,
     as_transform,
@@ -43,6 +44,7 @@ from clothfold._validation import (
     check_positive,
 )
 from clothfold.errors import InvalidInputError
+from clothfold.transforms import make_pose
 
 __all__ = [
     "BOX_NAMES",
@@ -65,12 +67,11 @@ class GripperModel:
     the MuJoCo gripper (:mod:`clothfold.sim`) is built from, so change them only together:
 
     * ``max_opening`` 0.09 m — the project's PR2-like opening (the PR2 gripper opens to roughly
-      this; not checked against a data sheet here). For comparison agile_grasp's
-      ``HAND_OUTER_DIAMETER`` is 0.09 m (outer width) and GPD's ``max_aperture`` 0.085 m
-      (``notes/algorithms.md`` §2.1).
+      this; not checked against a data sheet). For comparison agile_grasp's
+      ``HAND_OUTER_DIAMETER`` is 0.09 m (outer width) and GPD's ``max_aperture`` 0.085 m.
     * ``finger_length`` 0.045 m, ``finger_thickness`` 0.01 m, ``finger_height`` 0.02 m — project
       defaults of the order of GPG/GPD's ``hand_depth`` 0.06, ``finger_width`` 0.01 and
-      ``hand_height`` 0.02 (same note); the length is shorter, as a PR2 fingertip pad.
+      ``hand_height`` 0.02; the length is shorter, as a PR2 fingertip pad.
     * ``palm_depth`` 0.04 m, ``palm_height`` 0.04 m — a coarse box for the palm (project choice,
       no published number).
     * ``palm_width`` — ``max_opening + 2 * finger_thickness`` when not given, so the palm covers
@@ -250,11 +251,8 @@ class GraspPose:
         return all(self.counts.get(k, 0) == 0 for k in COLLISION_BOXES)
 
     def as_matrix(self) -> NDArray[np.float64]:
-        """(4, 4) homogeneous TCP pose (gripper frame → cloud frame)."""
-        T = np.eye(4)
-        T[:3, :3] = self.rotation
-        T[:3, 3] = self.position
-        return T
+        """(4, 4) homogeneous TCP pose ``T_cloud_gripper`` (gripper frame → cloud frame)."""
+        return make_pose(self.rotation, self.position)
 
     def transform(self, T: ArrayLike) -> GraspPose:
         """The same pose expressed in another frame: ``T`` maps this frame to the new one.
@@ -262,13 +260,17 @@ class GraspPose:
         Parameters
         ----------
         T : (4, 4) array_like of float
-            Rigid transform, e.g. the holding gripper's pose to move a pose computed in that
-            gripper's frame into the world frame.
+            ``T_new_cloud``, e.g. the holding gripper's pose ``T_world_holder`` to move a pose
+            computed in that gripper's frame into the world frame.
+
+        Returns
+        -------
+        GraspPose
+            The pose ``T_new_cloud @ T_cloud_gripper``, other fields unchanged.
         """
-        M = as_transform(T, "T")
-        return dataclasses.replace(
-            self, position=M[:3, :3] @ self.position + M[:3, 3], rotation=M[:3, :3] @ self.rotation
-        )
+        T_new_cloud = as_transform(T, "T")
+        R, t = T_new_cloud[:3, :3], T_new_cloud[:3, 3]
+        return dataclasses.replace(self, position=R @ self.position + t, rotation=R @ self.rotation)
 
     def with_score(self, score: float) -> GraspPose:
         """A copy with ``score`` set."""
@@ -342,11 +344,8 @@ def _count_local(
 
 
 def _check_int(value: Any, name: str, minimum: int) -> int:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    if value < minimum:
-        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
-    return int(value)
+    """``as_int(value, name, min=minimum)``; kept for ``sampling.py`` until it imports as_int."""
+    return as_int(value, name, min=minimum)
 
 
 def _check_boxes(x: ArrayLike, name: str, P: int) -> NDArray[np.float64]:
@@ -408,7 +407,7 @@ def count_points_in_boxes(
         )
     if np.any(H < 0):
         raise InvalidInputError("half_extents: expected values >= 0")
-    chunk = _check_int(chunk_size, "chunk_size", 1)
+    chunk = as_int(chunk_size, "chunk_size", min=1)
     B = C.shape[1]
     if P == 0:
         return np.zeros((0, B), dtype=np.int64)

@@ -9,7 +9,7 @@ Here:
 
 * the model is ``Pipeline([StandardScaler(), SVC(kernel="rbf", class_weight="balanced")])`` (the
   scaler inside the pipeline, so cross-validation does not leak; class weights balance the
-  success / failure counts — an extension to the paper, ``notes/algorithms.md`` §5);
+  success / failure counts — an extension to the paper);
 * :func:`evaluate_scorer` reproduces the protocol: stratified 10-fold cross-validation
   (``StratifiedKFold(shuffle=True)``), out-of-fold decision values
   (``cross_val_predict(method="decision_function")``), ROC / AUC, and the operating point;
@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from clothfold._resources import data_dirs
-from clothfold._validation import as_array, as_mask, as_points, as_rng, check_positive
+from clothfold._validation import as_array, as_int, as_mask, as_points, as_rng, check_positive
 from clothfold.errors import ClothfoldError, InvalidInputError
 from clothfold.interface import PoseLike
 
@@ -282,13 +282,12 @@ def evaluate_scorer(
     from sklearn.model_selection import StratifiedKFold, cross_val_predict
 
     Xa, ya = _check_xy(X, y)
-    if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
-        raise InvalidInputError(f"n_splits: expected an integer >= 2, got {n_splits!r}")
-    _check_classes(ya, int(n_splits))
+    n_splits = as_int(n_splits, "n_splits", min=2)
+    _check_classes(ya, n_splits)
     Cv = check_positive(C, "C")
     gm = _check_gamma(gamma)
     seed = int(as_rng(rng).integers(2**31 - 1))
-    cv = StratifiedKFold(n_splits=int(n_splits), shuffle=True, random_state=seed)
+    cv = StratifiedKFold(n_splits=n_splits, shuffle=True, random_state=seed)
     d = cross_val_predict(_make_pipeline(Cv, gm), Xa, ya, cv=cv, method="decision_function")
     d = np.asarray(d, dtype=np.float64)
     fpr, tpr, thr = roc_curve(ya, d, drop_intermediate=False)  # every threshold: exact max-F
@@ -309,7 +308,7 @@ def evaluate_scorer(
         recall=r,
         f_measure=f,
         operating_fpr=op_fpr,
-        n_splits=int(n_splits),
+        n_splits=n_splits,
         seed=seed,
     )
 
@@ -349,9 +348,7 @@ class GraspScorer:
         if threshold is not None:
             threshold = float(as_array(threshold, "threshold", ()))
         self.threshold = threshold
-        if isinstance(n_splits, bool) or not isinstance(n_splits, int | np.integer) or n_splits < 2:
-            raise InvalidInputError(f"n_splits: expected an integer >= 2, got {n_splits!r}")
-        self.n_splits = int(n_splits)
+        self.n_splits = as_int(n_splits, "n_splits", min=2)
         self.pipeline_: Any = None
         self.threshold_: float = float("nan")
         self.report_: ScorerReport | None = None
@@ -679,8 +676,8 @@ def default_scorer() -> GraspScorer:
     """The grasp scorer clothfold uses by default, fitted once per process on first use.
 
     :meth:`GraspScorer.from_csv` on :func:`grasp_data_path` with ``rng=0`` (the threshold's
-    cross-validation folds), so every process gets the same model. Fitting takes well under a
-    second for the shipped ~500 rows. The returned object is shared: do not refit it.
+    cross-validation folds), so every process gets the same model. The returned object is shared:
+    do not refit it.
 
     Raises
     ------

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from clothfold._validation import as_rng, as_transform, check_nonnegative, check_positive
+from clothfold._validation import as_int, as_rng, as_transform, check_nonnegative, check_positive
 from clothfold.errors import InvalidInputError
+from clothfold.transforms import transform_points
 
 from .features import FEATURE_NAMES
 
@@ -41,10 +42,6 @@ class SyntheticCloud:
     """(4, 4) the rigid transform applied to the canonical shape."""
     truth: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     """Shape-specific ground truth in the output frame (axes, edge point...)."""
-
-
-def _apply(T: NDArray[np.float64], p: NDArray[np.float64]) -> NDArray[np.float64]:
-    return p @ T[:3, :3].T + T[:3, 3]
 
 
 def hairpin_fold_cloud(
@@ -117,13 +114,13 @@ def hairpin_fold_cloud(
         pts = pts + rng.normal(0.0, sigma, pts.shape)
     R = T[:3, :3]
     truth = {
-        "apex": _apply(T, np.zeros((1, 3)))[0],
+        "apex": transform_points(T, np.zeros((1, 3)))[0],
         "ridge_axis": R @ np.array([0.0, 0.0, 1.0]),
         "approach": R @ np.array([-1.0, 0.0, 0.0]),
         "closing": R @ np.array([0.0, 1.0, 0.0]),
     }
     return SyntheticCloud(
-        points=_apply(T, pts),
+        points=transform_points(T, pts),
         normals=nrm @ R.T,
         grasp_point=truth["apex"].copy(),
         transform=T,
@@ -172,13 +169,13 @@ def flat_sheet_cloud(
     nrm = np.repeat((R @ np.array([0.0, 0.0, 1.0]))[None], pts.shape[0], 0)
     truth = {
         "normal": R @ np.array([0.0, 0.0, 1.0]),
-        "edge_point": _apply(T, np.array([[size / 2, 0.0, 0.0]]))[0],
+        "edge_point": transform_points(T, np.array([[size / 2, 0.0, 0.0]]))[0],
         "edge_inward": R @ np.array([-1.0, 0.0, 0.0]),
     }
     return SyntheticCloud(
-        points=_apply(T, pts),
+        points=transform_points(T, pts),
         normals=nrm,
-        grasp_point=_apply(T, np.zeros((1, 3)))[0],
+        grasp_point=transform_points(T, np.zeros((1, 3)))[0],
         transform=T,
         truth=truth,
     )
@@ -219,16 +216,15 @@ def synthetic_feature_table(
     y : (n_samples,) ndarray of int64
         Labels 0 / 1.
     """
-    if isinstance(n_samples, bool) or not isinstance(n_samples, int | np.integer) or n_samples < 2:
-        raise InvalidInputError(f"n_samples: expected an integer >= 2, got {n_samples!r}")
+    n_samples = as_int(n_samples, "n_samples", min=2)
     frac = float(positive_fraction)
     if not 0.0 < frac < 1.0:
         raise InvalidInputError(f"positive_fraction: expected a value in (0, 1), got {frac!r}")
     sep = check_nonnegative(separation, "separation")
     rng = as_rng(rng)
     F = len(FEATURE_NAMES)
-    y = (rng.random(int(n_samples)) < frac).astype(np.int64)
-    Z = rng.standard_normal((int(n_samples), F))
+    y = (rng.random(n_samples) < frac).astype(np.int64)
+    Z = rng.standard_normal((n_samples, F))
     if informative:
         direction = np.ones(F) / np.sqrt(F)
         Z += np.where(y[:, None] == 1, sep / 2, -sep / 2) * direction

@@ -13,8 +13,10 @@ are ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` in pixels, with pixel coordina
 
     x_c = (u - cx) * z / fx,    y_c = -(v - cy) * z / fy,    z_c = -z
 
-``camera_pose`` (4, 4) maps camera coordinates to world coordinates. Depth values that are 0,
-negative, NaN, infinite or beyond ``max_range`` are invalid and produce no point.
+``camera_pose`` (4, 4) is ``T_world_camera``: it maps camera coordinates to world coordinates.
+Depth values that are 0, negative, NaN, infinite or beyond ``max_range`` are invalid and produce no
+point. The projection arithmetic is :func:`clothfold.transforms.project` /
+:func:`clothfold.transforms.back_project`; the functions here validate their inputs first.
 """
 
 from __future__ import annotations
@@ -30,12 +32,14 @@ from scipy.spatial import cKDTree
 from clothfold._validation import (
     as_array,
     as_indices,
+    as_int,
     as_mask,
     as_points,
     as_transform,
     check_positive,
 )
 from clothfold.errors import InvalidInputError
+from clothfold.transforms import back_project, compose, project
 
 __all__ = [
     "PointCloud",
@@ -138,7 +142,7 @@ def depth_to_points(
     mask : (H, W) array_like of bool, optional
         Only these pixels (e.g. the cloth mask) produce points.
     camera_pose : (4, 4) array_like of float, optional
-        Camera-to-world transform; without it the points are in the camera frame.
+        ``T_world_camera``; without it the points are in the camera frame.
     max_range : float, optional
         Depths beyond this [m] are invalid (the far plane of a rendered background).
 
@@ -152,15 +156,8 @@ def depth_to_points(
     K = _as_intrinsics(intrinsics)
     ok = valid_depth(d, mask=mask, max_range=max_range)
     v, u = np.nonzero(ok)
-    z = d[v, u]
-    fx, s, cx, fy, cy = K[0, 0], K[0, 1], K[0, 2], K[1, 1], K[1, 2]
-    yn = (v - cy) / fy
-    xn = (u - cx - s * yn) / fx
-    pts = np.stack([xn * z, -yn * z, -z], axis=1)
-    if camera_pose is not None:
-        T = as_transform(camera_pose, "camera_pose")
-        pts = pts @ T[:3, :3].T + T[:3, 3]
-    return pts
+    T_world_camera = None if camera_pose is None else as_transform(camera_pose, "camera_pose")
+    return back_project(np.stack([u, v], axis=1), d[v, u], K, T_world_camera)
 
 
 def project_points(
@@ -175,27 +172,22 @@ def project_points(
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float, optional
-        Camera-to-world transform.
+        ``T_world_camera``.
 
     Returns
     -------
     (N, 2) ndarray of float64
         Pixel coordinates ``(u, v)``; NaN for points that are not in front of the camera.
+
+    See Also
+    --------
+    clothfold.transforms.project : the same projection, unchecked, that also returns the depth.
     """
     P = as_points(points, "points", min_len=0)
     K = _as_intrinsics(intrinsics)
-    if camera_pose is not None:
-        T = as_transform(camera_pose, "camera_pose")
-        P = (P - T[:3, 3]) @ T[:3, :3]
-    z = -P[:, 2]
-    out = np.full((len(P), 2), np.nan)
-    front = z > 1e-12
-    zf = z[front]
-    xn = P[front, 0] / zf
-    yn = -P[front, 1] / zf
-    out[front, 0] = K[0, 0] * xn + K[0, 1] * yn + K[0, 2]
-    out[front, 1] = K[1, 1] * yn + K[1, 2]
-    return out
+    T_world_camera = None if camera_pose is None else as_transform(camera_pose, "camera_pose")
+    pixels, _ = project(P, K, T_world_camera)
+    return pixels
 
 
 def pixel_rays(
@@ -210,7 +202,7 @@ def pixel_rays(
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float, optional
-        Camera-to-world transform (camera frame when ``None``).
+        ``T_world_camera`` (camera frame when ``None``).
 
     Returns
     -------
@@ -222,14 +214,12 @@ def pixel_rays(
     """
     uv = as_points(pixels, "pixels", dim=2, min_len=0)
     K = _as_intrinsics(intrinsics)
-    yn = (uv[:, 1] - K[1, 2]) / K[1, 1]
-    xn = (uv[:, 0] - K[0, 2] - K[0, 1] * yn) / K[0, 0]
-    d = np.stack([xn, -yn, -np.ones_like(xn)], axis=1)
+    d = back_project(uv, np.ones(len(uv)), K)  # camera-frame points at depth 1
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     if camera_pose is None:
         return np.zeros(3), d
-    T = as_transform(camera_pose, "camera_pose")
-    return T[:3, 3].copy(), d @ T[:3, :3].T
+    T_world_camera = as_transform(camera_pose, "camera_pose")
+    return T_world_camera[:3, 3].copy(), d @ T_world_camera[:3, :3].T
 
 
 # ----------------------------------------------------------------------------------------------
@@ -307,8 +297,9 @@ def register_views(
     """Fuse the depth images of a scan into one cloud in the holding gripper's frame (Sec. IV-B).
 
     The shirt turns with the holding gripper during the scan, so each view's points are mapped
-    into that view's gripper frame (``inv(view.gripper_pose) @ view.camera_pose``): points of the
-    shirt then land on top of each other whatever the gripper's yaw was.
+    into that view's gripper frame (``T_gripper_camera = T_gripper_world @ T_world_camera``, with
+    ``T_world_gripper = view.gripper_pose`` and ``T_world_camera = view.camera_pose``): points of
+    the shirt then land on top of each other whatever the gripper's yaw was.
 
     Parameters
     ----------
@@ -338,21 +329,28 @@ def register_views(
     for i, view in enumerate(views):
         depth = _as_depth(_view_field(view, "depth", i), f"views[{i}].depth")
         mask = _view_field(view, "mask", i) if use_mask else None
-        T_c = as_transform(_view_field(view, "camera_pose", i), f"views[{i}].camera_pose")
+        T_world_camera = as_transform(
+            _view_field(view, "camera_pose", i), f"views[{i}].camera_pose"
+        )
         if frame == "gripper":
-            T_g = as_transform(_view_field(view, "gripper_pose", i), f"views[{i}].gripper_pose")
-            T = np.linalg.inv(T_g) @ T_c
+            T_world_gripper = as_transform(
+                _view_field(view, "gripper_pose", i), f"views[{i}].gripper_pose"
+            )
+            # The general (LU) inverse, not transforms.invert: the closed form differs in the
+            # last bits, and every scan's cloud (hence its downstream decisions) would change.
+            T_gripper_world = np.linalg.inv(T_world_gripper)
+            T_frame_camera = compose(T_gripper_world, T_world_camera)
         else:
-            T = T_c
+            T_frame_camera = T_world_camera
         p = depth_to_points(
             depth,
             _view_field(view, "intrinsics", i),
             mask=mask,
-            camera_pose=T,
+            camera_pose=T_frame_camera,
             max_range=max_range,
         )
         pts.append(p)
-        vps.append(np.broadcast_to(T[:3, 3], p.shape))
+        vps.append(np.broadcast_to(T_frame_camera[:3, 3], p.shape))
         idx.append(np.full(len(p), i, dtype=np.int64))
     cloud = PointCloud(np.concatenate(pts), np.concatenate(vps), np.concatenate(idx))
     if voxel_size is not None and len(cloud):
@@ -466,12 +464,11 @@ def remove_outliers(
         ``True`` for the points to keep.
     """
     P = as_points(points, "points", min_len=0)
-    if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
-        raise InvalidInputError(f"k: expected an integer >= 1, got {k!r}")
+    k = as_int(k, "k", min=1)
     ratio = check_positive(std_ratio, "std_ratio")
     if len(P) <= 1:
         return np.ones(len(P), dtype=bool)
-    kk = min(int(k), len(P) - 1)
+    kk = min(k, len(P) - 1)
     dist, _ = cKDTree(P).query(P, k=kk + 1, workers=workers)
     mean_d = dist[:, 1:].mean(axis=1)
     thr = mean_d.mean() + ratio * mean_d.std()
@@ -487,8 +484,9 @@ def _smallest_eigenvectors(C: NDArray[np.float64]) -> NDArray[np.float64]:
     """Unit eigenvectors of the smallest eigenvalue of symmetric (N, 3, 3) matrices.
 
     Closed form (trigonometric eigenvalues, then the largest cross product of two rows of
-    ``C - λ_min I``), about 5x faster than ``np.linalg.eigh``; rows where that is ill-conditioned
-    (repeated smallest eigenvalue, cross products near round-off) fall back to ``eigh``.
+    ``C - λ_min I``), faster than ``np.linalg.eigh`` (``docs/perception.md``); rows where that is
+    ill-conditioned (repeated smallest eigenvalue, cross products near round-off) fall back to
+    ``eigh``.
     """
     a00, a11, a22 = C[:, 0, 0], C[:, 1, 1], C[:, 2, 2]
     a01, a02, a12 = C[:, 0, 1], C[:, 0, 2], C[:, 1, 2]
@@ -566,9 +564,8 @@ def estimate_normals(
     """
     P = as_points(points, "points", min_len=0)
     r = check_positive(radius, "radius")
-    for name, val, lo in (("max_neighbors", max_neighbors, 3), ("min_neighbors", min_neighbors, 3)):
-        if isinstance(val, bool) or not isinstance(val, int | np.integer) or val < lo:
-            raise InvalidInputError(f"{name}: expected an integer >= {lo}, got {val!r}")
+    max_neighbors = as_int(max_neighbors, "max_neighbors", min=3)
+    min_neighbors = as_int(min_neighbors, "min_neighbors", min=3)
     if min_neighbors > max_neighbors:
         raise InvalidInputError(
             f"min_neighbors: expected <= max_neighbors ({max_neighbors}), got {min_neighbors}"
@@ -584,7 +581,7 @@ def estimate_normals(
     n = len(P)
     if n == 0:
         return np.zeros((0, 3))
-    k = min(int(max_neighbors), n)
+    k = min(max_neighbors, n)
     dist, idx = cKDTree(P).query(P, k=k, distance_upper_bound=r, workers=workers)
     if k == 1:
         dist, idx = dist[:, None], idx[:, None]

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from clothfold._validation import (
     as_array,
     as_image,
+    as_int,
     as_mask,
     as_points,
     as_rng,
@@ -47,7 +48,8 @@ from clothfold._validation import (
     check_positive,
 )
 from clothfold.errors import InvalidInputError
-from clothfold.perception.cloud import _as_intrinsics, pixel_rays, project_points
+from clothfold.perception.cloud import _as_intrinsics, pixel_rays
+from clothfold.transforms import project
 
 __all__ = [
     "FoldLine2D",
@@ -122,8 +124,8 @@ def fold_ridge_response(
     sigma : float
         Gaussian scale [px], about the half-width of the shadow lines.
     edge_weight : float
-        Weight ``α`` of the gradient term; with ``α = 2`` the flank of a step edge of height
-        ``H`` responds with < 0.01 ``H`` (``α = 1`` would leave ≈ 0.07 ``H``).
+        Weight ``α`` of the gradient term, which cancels the response on the flanks of step edges
+        (``docs/perception.md`` for the choice of the default).
 
     Returns
     -------
@@ -147,7 +149,7 @@ def fold_ridge_response(
     response = cv2.addWeighted(lam1, s * s, grad, -alpha * s, 0.0)
     normal_angle = 0.5 * cv2.phase(dxx - dyy, 2.0 * dxy)  # in [0, π)
     normal_angle[normal_angle > np.pi / 2] -= np.float32(np.pi)
-    return response, normal_angle
+    return cast("NDArray[np.float32]", response), cast("NDArray[np.float32]", normal_angle)
 
 
 _NMS_STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1)], dtype=np.intp)  # (du, dv) per bin
@@ -279,8 +281,8 @@ def detect_fold_lines(
     sigma : float
         Scale of the shadow filter [px].
     min_response : float
-        Threshold on the ridge response [grey levels] (a shadow line of depth ``A`` grey levels
-        and width ≈ ``sigma`` responds with ≈ ``0.35 A``).
+        Threshold on the ridge response [grey levels] (``docs/perception.md`` relates it to the
+        depth of a shadow line).
     mask_erosion : int, optional
         Erosion of ``mask`` [px]; default ``ceil(3 * sigma) + 2``.
     marker_margin : float
@@ -318,16 +320,9 @@ def detect_fold_lines(
     ang_tol = np.deg2rad(check_positive(angle_tolerance, "angle_tolerance"))
     dist_tol = check_positive(distance_tolerance, "distance_tolerance")
     period_tol = check_positive(gap_period_tolerance, "gap_period_tolerance")
-    if isinstance(hough_threshold, bool) or not isinstance(hough_threshold, int | np.integer):
-        raise InvalidInputError(
-            f"hough_threshold: expected an integer >= 1, got {hough_threshold!r}"
-        )
-    if hough_threshold < 1:
-        raise InvalidInputError(f"hough_threshold: expected an integer >= 1, got {hough_threshold}")
-    if max_lines is not None and (
-        isinstance(max_lines, bool) or not isinstance(max_lines, int | np.integer) or max_lines < 1
-    ):
-        raise InvalidInputError(f"max_lines: expected an integer >= 1 or None, got {max_lines!r}")
+    hough_threshold = as_int(hough_threshold, "hough_threshold", min=1)
+    if max_lines is not None:
+        max_lines = as_int(max_lines, "max_lines", min=1)
     check_nonnegative(min_piece_length, "min_piece_length")
     check_nonnegative(max_piece_gap, "max_piece_gap")
     if (ray_origin is None) != (max_ray_offset is None):
@@ -345,10 +340,12 @@ def detect_fold_lines(
     valid = np.ones((h, w), bool)
     if mask is not None:
         m = as_mask(mask, "mask", (h, w))
-        ero = int(np.ceil(3 * s)) + 2 if mask_erosion is None else int(mask_erosion)
-        if ero < 0:
-            raise InvalidInputError(f"mask_erosion: expected an integer >= 0, got {mask_erosion}")
-        m8 = m.astype(np.uint8)
+        ero = (
+            int(np.ceil(3 * s)) + 2
+            if mask_erosion is None
+            else as_int(mask_erosion, "mask_erosion", min=0)
+        )
+        m8: NDArray[Any] = m.astype(np.uint8)
         if ero > 0:
             m8 = cv2.erode(m8, np.ones((2 * ero + 1, 2 * ero + 1), np.uint8))
         valid &= m8.astype(bool)
@@ -385,7 +382,7 @@ def detect_fold_lines(
         ridge.astype(np.uint8) * 255,
         rho=1.0,
         theta=np.pi / 180.0,
-        threshold=int(hough_threshold),
+        threshold=hough_threshold,
         minLineLength=float(min_piece_length),
         maxLineGap=float(max_piece_gap),
     )
@@ -432,7 +429,7 @@ def detect_fold_lines(
                 continue
         out.append(FoldLine2D(ln.p0, ln.p1, float(ln.strength), float(ln.support)))
     out.sort(key=lambda f: -f.strength)
-    return out if max_lines is None else out[: int(max_lines)]
+    return out if max_lines is None else out[:max_lines]
 
 
 class _Line(NamedTuple):
@@ -667,15 +664,12 @@ def fit_plane_ransac(
     """
     P = as_points(points, "points", min_len=3)
     thr = check_positive(threshold, "threshold")
-    if isinstance(n_hypotheses, bool) or not isinstance(n_hypotheses, int | np.integer):
-        raise InvalidInputError(f"n_hypotheses: expected an integer >= 1, got {n_hypotheses!r}")
-    if n_hypotheses < 1:
-        raise InvalidInputError(f"n_hypotheses: expected an integer >= 1, got {n_hypotheses}")
+    n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1)
     rng = as_rng(rng)
     n = len(P)
     centre = P.mean(axis=0)
     Q = P - centre  # better conditioning
-    idx = rng.integers(0, n, size=(int(n_hypotheses), 3))
+    idx = rng.integers(0, n, size=(n_hypotheses, 3))
     a, b, c = Q[idx[:, 0]], Q[idx[:, 1]], Q[idx[:, 2]]
     nrm = np.cross(b - a, c - a)
     norm = np.linalg.norm(nrm, axis=1)
@@ -784,10 +778,11 @@ def lift_fold_lines(
     points : (N, 3) array_like of float
         Cloud points, world frame [m] (e.g. this view's depth points or a registered cloud). Any
         frame works when ``camera`` is given in the same frame, e.g. a gripper-frame cloud with
-        ``inv(gripper_pose) @ camera_pose``; the 3D lines are then in that frame.
+        ``T_gripper_camera = invert(T_world_gripper) @ T_world_camera``; the 3D lines are then in
+        that frame.
     camera : View or (intrinsics, camera_pose)
         The camera that took the image: an object with ``.intrinsics`` (3, 3) and
-        ``.camera_pose`` (4, 4), or a 2-tuple of them.
+        ``.camera_pose`` (4, 4, ``T_world_camera``), or a 2-tuple of them.
     band : float
         Half-width of the image band around each line [px].
     threshold, n_hypotheses
@@ -811,20 +806,16 @@ def lift_fold_lines(
                 f"lines2d[{j}]: expected a FoldLine2D with p0 and p1, got {type(ln).__name__}"
             )
     P = as_points(points, "points", min_len=0)
-    K, T = _camera_args(camera)
+    K, T_world_camera = _camera_args(camera)
     bw = check_positive(band, "band")
     check_positive(depth_tolerance, "depth_tolerance")
-    if isinstance(min_inliers, bool) or not isinstance(min_inliers, int | np.integer):
-        raise InvalidInputError(f"min_inliers: expected an integer >= 3, got {min_inliers!r}")
-    if min_inliers < 3:
-        raise InvalidInputError(f"min_inliers: expected an integer >= 3, got {min_inliers}")
+    min_inliers = as_int(min_inliers, "min_inliers", min=3)
     rng = as_rng(rng)
     if not lines2d or len(P) < 3:
         return []
-    uv = project_points(P, K, T)
-    depth = -((P - T[:3, 3]) @ T[:3, :3])[:, 2]
+    uv, depth = project(P, K, T_world_camera)
     front = np.isfinite(uv).all(axis=1)
-    origin = T[:3, 3]
+    origin = T_world_camera[:3, 3]
     out = []
     for ln in lines2d:
         p0 = as_array(ln.p0, "lines2d.p0", (2,))
@@ -839,7 +830,7 @@ def lift_fold_lines(
             zmin = np.full(inv.max() + 1, np.inf)
             np.minimum.at(zmin, inv, depth[sel])
             sel = sel[depth[sel] <= zmin[inv] + depth_tolerance]
-        if len(sel) < max(3, int(min_inliers)):
+        if len(sel) < max(3, min_inliers):
             continue
         try:
             fit = fit_plane_ransac(P[sel], threshold=threshold, n_hypotheses=n_hypotheses, rng=rng)
@@ -848,7 +839,7 @@ def lift_fold_lines(
         if int(fit.inliers.sum()) < min_inliers:
             continue
         normal = fit.normal if fit.normal @ (origin - fit.point) >= 0 else -fit.normal
-        _, dirs = pixel_rays(np.stack([p0, p1]), K, T)
+        _, dirs = pixel_rays(np.stack([p0, p1]), K, T_world_camera)
         den = dirs @ normal
         if np.any(np.abs(den) < 1e-6):
             continue  # the plane is seen edge-on

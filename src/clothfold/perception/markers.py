@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 import cv2
 import numpy as np
@@ -25,11 +25,13 @@ from clothfold._validation import (
     as_array,
     as_image,
     as_indices,
+    as_int,
     as_mask,
     as_transform,
 )
 from clothfold.errors import InvalidInputError
 from clothfold.perception.cloud import _as_depth, _as_intrinsics, _as_max_range, pixel_rays
+from clothfold.transforms import transform_points
 
 __all__ = [
     "DEFAULT_DICTIONARY",
@@ -122,11 +124,11 @@ def _params_key(parameters: Mapping[str, Any] | None, refine: bool) -> tuple[tup
                 )
             items[key] = value
     try:
-        key = tuple(sorted(items.items()))
-        hash(key)
+        cache_key = tuple(sorted(items.items()))
+        hash(cache_key)
     except TypeError as exc:
         raise InvalidInputError(f"parameters: values must be hashable scalars ({exc})") from None
-    return key
+    return cache_key
 
 
 def _quad_centres(corners: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -148,7 +150,7 @@ def _as_known_ids(known_ids: Iterable[int] | ArrayLike | None) -> NDArray[np.int
         return None
     if isinstance(known_ids, set | frozenset | Mapping):
         known_ids = sorted(known_ids)
-    return as_indices(np.asarray(list(np.ravel(known_ids))), "known_ids")
+    return as_indices(np.asarray(list(np.ravel(cast("ArrayLike", known_ids)))), "known_ids")
 
 
 def detect_markers(
@@ -274,7 +276,7 @@ def marker_positions_3d(
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float
-        Camera-to-world transform.
+        ``T_world_camera``.
     max_range : float, optional
         Largest valid depth [m].
     min_valid_fraction : float
@@ -297,15 +299,12 @@ def marker_positions_3d(
         centres = _quad_centres(corners)
     d = _as_depth(depth)
     K = _as_intrinsics(intrinsics)
-    T = as_transform(camera_pose, "camera_pose")
+    T_world_camera = as_transform(camera_pose, "camera_pose")
     r = _as_max_range(max_range)
     frac = float(min_valid_fraction)
     if not (np.isfinite(frac) and 0 < frac <= 1):
         raise InvalidInputError(f"min_valid_fraction: expected a value in (0, 1], got {frac!r}")
-    if isinstance(min_pixels, bool) or not isinstance(min_pixels, int | np.integer):
-        raise InvalidInputError(f"min_pixels: expected an integer >= 1, got {min_pixels!r}")
-    if min_pixels < 1:
-        raise InvalidInputError(f"min_pixels: expected an integer >= 1, got {min_pixels!r}")
+    min_pixels = as_int(min_pixels, "min_pixels", min=1)
     with np.errstate(invalid="ignore"):
         ok = np.isfinite(d) & (d > 0) & (d <= r)
     if mask is not None:
@@ -326,7 +325,7 @@ def marker_positions_3d(
         _, dirs_c = pixel_rays(centres[valid], K)
         t = z[valid] / -dirs_c[:, 2]
         p_cam = dirs_c * t[:, None]
-        positions[valid] = p_cam @ T[:3, :3].T + T[:3, 3]
+        positions[valid] = transform_points(T_world_camera, p_cam)
     return MarkerPositions(positions, valid)
 
 
@@ -364,8 +363,9 @@ def fuse_marker_observations(
     """Fuse marker observations of many views into one position per id (Sec. IV-B, V).
 
     The shirt turns with the holding gripper during the scan, so each observation (world frame)
-    is first mapped into the gripper frame of its own view, ``inv(gripper_pose) @ x``; the
-    observations of each id are then fused by the per-axis median (robust to a bad view).
+    is first mapped into the gripper frame of its own view, ``p_gripper = T_gripper_world @
+    p_world`` with ``T_world_gripper = gripper_poses[view]``; the observations of each id are then
+    fused by the per-axis median (robust to a bad view).
 
     Parameters
     ----------
@@ -374,7 +374,8 @@ def fuse_marker_observations(
     positions : (M, 3) array_like of float
         Observed marker centres, world frame [m]. Rows with NaN must be marked invalid.
     gripper_poses : (M, 4, 4) or (V, 4, 4) array_like of float
-        Holding-gripper pose of each observation, or of each view together with ``view_index``.
+        Holding-gripper pose ``T_world_gripper`` of each observation, or of each view together with
+        ``view_index``.
     view_index : (M,) array_like of int, optional
         View of each observation (indexes ``gripper_poses``).
     valid : (M,) array_like of bool, optional
@@ -390,21 +391,23 @@ def fuse_marker_observations(
     ids_a = as_indices(ids, "ids")
     m = len(ids_a)
     P = as_array(positions, "positions", (m, 3), finite=False)
-    G = as_array(gripper_poses, "gripper_poses")
-    if G.ndim != 3 or G.shape[1:] != (4, 4):
+    T_world_gripper = as_array(gripper_poses, "gripper_poses")
+    if T_world_gripper.ndim != 3 or T_world_gripper.shape[1:] != (4, 4):
         raise InvalidInputError(
-            f"gripper_poses: expected shape (M, 4, 4) or (V, 4, 4), got {tuple(G.shape)}"
+            "gripper_poses: expected shape (M, 4, 4) or (V, 4, 4), "
+            f"got {tuple(T_world_gripper.shape)}"
         )
-    for j in range(len(G)):
-        as_transform(G[j], f"gripper_poses[{j}]")
+    for j in range(len(T_world_gripper)):
+        as_transform(T_world_gripper[j], f"gripper_poses[{j}]")
     if view_index is None:
-        if len(G) != m:
+        if len(T_world_gripper) != m:
             raise InvalidInputError(
-                f"gripper_poses: expected shape ({m}, 4, 4) without view_index, got {G.shape}"
+                f"gripper_poses: expected shape ({m}, 4, 4) without view_index, "
+                f"got {T_world_gripper.shape}"
             )
         vi = np.arange(m)
     else:
-        vi = as_indices(view_index, "view_index", len(G))
+        vi = as_indices(view_index, "view_index", len(T_world_gripper))
         if len(vi) != m:
             raise InvalidInputError(f"view_index: expected shape ({m},), got {tuple(vi.shape)}")
     ok = np.ones(m, bool) if valid is None else as_mask(valid, "valid", (m,)).copy()
@@ -413,12 +416,11 @@ def fuse_marker_observations(
         raise InvalidInputError(
             f"positions: {int(bad.sum())} observation(s) marked valid contain NaN or infinity"
         )
-    if isinstance(min_count, bool) or not isinstance(min_count, int | np.integer) or min_count < 1:
-        raise InvalidInputError(f"min_count: expected an integer >= 1, got {min_count!r}")
+    min_count = as_int(min_count, "min_count", min=1)
     ids_a, P, vi = ids_a[ok], P[ok], vi[ok]
-    R = G[vi, :3, :3]
-    t = G[vi, :3, 3]
-    local = np.einsum("nji,nj->ni", R, P - t)  # R^T (p - t)
+    R = T_world_gripper[vi, :3, :3]
+    t = T_world_gripper[vi, :3, 3]
+    local = np.einsum("nji,nj->ni", R, P - t)  # R^T (p - t), one pose per row
     order = np.argsort(ids_a, kind="stable")
     ids_s, local = ids_a[order], local[order]
     uniq, start, counts = np.unique(ids_s, return_index=True, return_counts=True)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -23,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from clothfold._validation import as_array, as_rng, as_transform, check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.interface import View
+from clothfold.transforms import make_pose
 
 __all__ = [
     "SyntheticImage",
@@ -47,7 +49,11 @@ def marker_patch(marker_id: int, side: int, *, dictionary: str = "DICT_4X4_100")
     side = int(side)
     if side < 6:
         raise InvalidInputError(f"side: expected >= 6 px, got {side}")
-    return cv2.aruco.generateImageMarker(aruco_dictionary(dictionary), int(marker_id), side, 1)
+    return np.asarray(
+        cv2.aruco.generateImageMarker(
+            aruco_dictionary(dictionary), int(marker_id), side, borderBits=1
+        )
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,11 +94,11 @@ def fold_line_endpoints(
     q = np.array([(w - 1) / 2, (h - 1) / 2]) + offset * n
     lo = np.array([margin, margin])
     hi = np.array([w - 1 - margin, h - 1 - margin])
-    ts = []
+    crossings = []
     for k in range(2):
         if abs(d[k]) > 1e-12:
-            ts += [(lo[k] - q[k]) / d[k], (hi[k] - q[k]) / d[k]]
-    ts = np.array(ts)
+            crossings += [(lo[k] - q[k]) / d[k], (hi[k] - q[k]) / d[k]]
+    ts = np.array(crossings)
     pts = q + ts[:, None] * d
     inside = np.all((pts >= lo - 1e-9) & (pts <= hi + 1e-9), axis=1)
     t_in = np.sort(ts[inside])
@@ -158,7 +164,9 @@ def synthetic_cloth_image(
     mask = np.zeros((h, w), bool)
     mask[cloth_margin : h - cloth_margin, cloth_margin : w - cloth_margin] = True
     # fabric: light colour, fine blurred noise, a gentle illumination gradient
-    noise = cv2.GaussianBlur(rng.normal(0.0, 1.0, (h, w)).astype(np.float32), (0, 0), 0.8)
+    noise: NDArray[Any] = np.asarray(
+        cv2.GaussianBlur(rng.normal(0.0, 1.0, (h, w)).astype(np.float32), (0, 0), 0.8)
+    )
     noise = noise / max(float(noise.std()), 1e-9) * texture
     shade = 1.0 - 0.06 * (uu / w) - 0.04 * (vv / h)
     fabric = shade[..., None] * _CLOTH_RGB + noise[..., None]
@@ -334,7 +342,7 @@ def accordion_curtain(
 
 
 def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) -> NDArray:
-    """(4, 4) camera-to-world pose of a camera at ``eye`` looking at ``target`` (looks along -z)."""
+    """``T_world_camera`` (4, 4) of a camera at ``eye`` looking at ``target`` (along its -z)."""
     e = as_array(eye, "eye", (3,))
     t = as_array(target, "target", (3,))
     u = as_array(up, "up", (3,))
@@ -347,10 +355,7 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 0.0, 1.0)) 
         raise InvalidInputError("up: must not be parallel to the viewing direction")
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y, z])
-    T[:3, 3] = e
-    return T
+    return make_pose(np.column_stack([x, y, z]), e)
 
 
 def default_intrinsics(shape: tuple[int, int] = (480, 640), fovy: float = 45.0) -> NDArray:
@@ -381,7 +386,7 @@ def render_accordion(
     background) and ``fold_lines`` (F, 2, 3).
     """
     rng = as_rng(rng)
-    T = as_transform(camera_pose, "camera_pose")
+    T_world_camera = as_transform(camera_pose, "camera_pose")
     h, w = shape
     K = (
         default_intrinsics(shape)
@@ -392,8 +397,8 @@ def render_accordion(
     yn = (vv - K[1, 2]) / K[1, 1]
     xn = (uu - K[0, 2]) / K[0, 0]
     d_cam = np.stack([xn, -yn, -np.ones_like(xn)], -1)
-    d = d_cam @ T[:3, :3].T
-    o = T[:3, 3]
+    d = d_cam @ T_world_camera[:3, :3].T  # ray directions, world frame
+    o = T_world_camera[:3, 3]
     best_t = np.full((h, w), np.inf)
     panel = np.full((h, w), -1, np.int64)
     s_along = np.zeros((h, w))
@@ -450,14 +455,16 @@ def render_accordion(
     rgb = grey[..., None] * _CLOTH_RGB + noise[..., None]
     rgb = np.where(mask[..., None], rgb, _BACKGROUND)
     rgb = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
-    G = np.eye(4) if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
+    T_world_gripper = (
+        np.eye(4) if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
+    )
     return View(
         rgb=rgb,
         depth=depth,
         mask=mask,
         intrinsics=K,
-        camera_pose=T,
-        gripper_pose=G,
+        camera_pose=T_world_camera,
+        gripper_pose=T_world_gripper,
         camera="synthetic",
         shadows=True,
         truth={"panel": panel, "fold_lines": curtain.fold_lines},
