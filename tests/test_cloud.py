@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from clothfold import transforms as tf
 from clothfold.errors import InvalidInputError
 from clothfold.interface import View
 from clothfold.perception import (
@@ -25,14 +26,7 @@ K = np.array([[300.0, 0.0, 79.5], [0.0, 280.0, 61.0], [0.0, 0.0, 1.0]])
 
 def _rot(axis, angle):
     axis = np.asarray(axis, float) / np.linalg.norm(axis)
-    x = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-    return np.eye(3) + np.sin(angle) * x + (1 - np.cos(angle)) * x @ x
-
-
-def _pose(R, t):
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, t
-    return T
+    return tf.axis_angle_matrices(axis, [angle])[0]
 
 
 def test_convention_known_answer():
@@ -48,13 +42,13 @@ def test_convention_known_answer():
 def test_depth_points_projection_round_trip():
     rng = np.random.default_rng(0)
     depth = rng.uniform(0.5, 3.0, (120, 160))
-    T = _pose(_rot([0.3, -1.0, 0.5], 0.8), [0.2, -1.0, 1.5])
+    T = tf.make_pose(_rot([0.3, -1.0, 0.5], 0.8), [0.2, -1.0, 1.5])
     P = depth_to_points(depth, K, camera_pose=T)
     uv = project_points(P, K, T)
     vv, uu = np.mgrid[0:120, 0:160]
     np.testing.assert_allclose(uv, np.column_stack([uu.ravel(), vv.ravel()]), atol=1e-8)
     # depth along the optical axis is recovered
-    cam = (P - T[:3, 3]) @ T[:3, :3]
+    cam = tf.inverse_transform_points(T, P)
     np.testing.assert_allclose(-cam[:, 2], depth.ravel(), rtol=1e-12)
     # the rays through the pixels pass through the points
     o, d = pixel_rays(uv, K, T)
@@ -185,15 +179,25 @@ def _scan_views(yaws, shape=(96, 128)):
     """A curtain held by a gripper turned to several yaws, seen by one fixed camera."""
     cur = accordion_curtain(3, panel_width=0.1, height=0.3, z_top=0.0)
     grip = np.array([0.0, 0.3, 1.2])
-    T_cam = look_at([0.0, -0.6, 1.1], grip + np.array([0, 0, -0.15]))
+    T_world_camera = look_at([0.0, -0.6, 1.1], grip + np.array([0, 0, -0.15]))
     views = []
     for yaw in yaws:
-        G = _pose(_rot([0, 0, 1], yaw), grip)
+        T_world_gripper = tf.make_pose(tf.rot_z(yaw), grip)
         # the curtain is fixed in the gripper frame: render it from the camera's pose relative
         # to the gripper, then store the world poses in the view
-        rel = np.linalg.inv(G) @ T_cam
-        v = render_accordion(cur, rel, shape=shape, rng=0)
-        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G, truth={"curtain": cur}))
+        T_gripper_camera = tf.compose(tf.invert(T_world_gripper), T_world_camera)
+        v = render_accordion(cur, T_gripper_camera, shape=shape, rng=0)
+        views.append(
+            View(
+                v.rgb,
+                v.depth,
+                v.mask,
+                v.intrinsics,
+                T_world_camera,
+                T_world_gripper,
+                truth={"curtain": cur},
+            )
+        )
     return cur, views
 
 
@@ -221,8 +225,8 @@ def test_register_views_rotated_about_the_gripper_axis():
     far = _distance_to_curtain(cur, world.points - [0.0, 0.3, 1.2])[world.view_index == 1]
     assert np.median(far) > 0.01
     # the viewpoint of each point is its camera centre in the gripper frame
-    G1 = views[1].gripper_pose
-    c1 = (np.linalg.inv(G1) @ views[1].camera_pose)[:3, 3]
+    T_world_gripper = views[1].gripper_pose
+    c1 = tf.compose(tf.invert(T_world_gripper), views[1].camera_pose)[:3, 3]
     vp1 = cloud.viewpoints[cloud.view_index == 1]
     np.testing.assert_allclose(vp1, np.broadcast_to(c1, vp1.shape))
     # normals oriented to the viewpoints face the cameras
@@ -285,7 +289,7 @@ def test_closed_form_smallest_eigenvectors_match_eigh():
 )
 def test_round_trip_property(fx, fy, cx, cy, axis, angle, t, seed):
     Kh = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
-    T = _pose(_rot(axis, angle), t)
+    T = tf.make_pose(_rot(axis, angle), t)
     depth = np.random.default_rng(seed).uniform(0.2, 20.0, (12, 16))
     P = depth_to_points(depth, Kh, camera_pose=T)
     vv, uu = np.mgrid[0:12, 0:16]

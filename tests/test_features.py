@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from clothfold import transforms as tf
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import (
     BOX_NAMES,
@@ -83,11 +84,11 @@ def test_margin_changes_regions():
 def test_rigid_motion_invariance_and_many_poses():
     rng = np.random.default_rng(2)
     T = random_transform(rng)
-    R, t = T[:3, :3], T[:3, 3]
-    poses = [_pose(T), _pose(T @ random_transform(rng, 0.0))]
-    X = grasp_features(PTS @ R.T + t, NRM @ R.T, poses[:1])
+    R = T[:3, :3]
+    poses = [_pose(T), _pose(tf.compose(T, random_transform(rng, 0.0)))]
+    X = grasp_features(tf.transform_points(T, PTS), NRM @ R.T, poses[:1])
     np.testing.assert_allclose(X[0], list(EXPECTED.values()), atol=1e-9)
-    X2 = grasp_features(PTS @ R.T + t, NRM @ R.T, poses)
+    X2 = grasp_features(tf.transform_points(T, PTS), NRM @ R.T, poses)
     np.testing.assert_allclose(X2[0], X[0])
 
 

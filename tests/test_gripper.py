@@ -3,6 +3,7 @@ import pickle
 import numpy as np
 import pytest
 
+from clothfold import transforms as tf
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import BOX_NAMES, GraspPose, GripperModel, count_points_in_boxes
 from clothfold.interface import PoseLike
@@ -96,8 +97,9 @@ def test_counts_invariant_under_rigid_motion():
     C, H = GripperModel().box_arrays(openings)
     before = count_points_in_boxes(pts, pos, rot, C, H)
     T = random_transform(rng)
-    R, t = T[:3, :3], T[:3, 3]
-    after = count_points_in_boxes(pts @ R.T + t, pos @ R.T + t, R @ rot, C, H)
+    R = T[:3, :3]
+    moved_pts, moved_pos = tf.transform_points(T, pts), tf.transform_points(T, pos)
+    after = count_points_in_boxes(moved_pts, moved_pos, R @ rot, C, H)
     np.testing.assert_array_equal(before, after)
 
 
@@ -152,7 +154,7 @@ def test_grasp_pose_frames_and_protocol():
     moved = pose.transform(T)
     np.testing.assert_allclose(moved.as_matrix(), T @ pose.as_matrix(), atol=1e-12)
     assert moved.opening == 0.03 and moved.counts["space"] == 12
-    back = moved.transform(np.linalg.inv(T))
+    back = moved.transform(tf.invert(T))
     np.testing.assert_allclose(back.position, pose.position, atol=1e-12)
     assert np.isnan(pose.score) and pose.with_score(1.5).score == 1.5
     with pytest.raises(ValueError):

@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
+from clothfold import transforms as tf
 from clothfold.errors import InvalidInputError
 from clothfold.interface import View
 from clothfold.perception import (
@@ -22,16 +23,6 @@ from clothfold.perception.synthetic import (
 )
 
 K = np.array([[500.0, 0.0, 319.5], [0.0, 500.0, 239.5], [0.0, 0.0, 1.0]])
-
-
-def _rotz(a):
-    return np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
-
-
-def _pose(R, t):
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, t
-    return T
 
 
 @pytest.mark.parametrize("rotation", [0.0, 20.0, -35.0])
@@ -99,23 +90,25 @@ def _plane_scene():
     s = synthetic_cloth_image(rng=2)
     det = detect_markers(s.image)
     depth = np.full(s.image.shape[:2], 1.5)
-    T = _pose(_rotz(0.4), [0.1, 0.2, 2.0])  # camera -z = world -z: looking down
-    return s, det, depth, T
+    T_world_camera = tf.make_pose(tf.rot_z(0.4), [0.1, 0.2, 2.0])  # camera -z = world -z: down
+    return s, det, depth, T_world_camera
 
 
 def test_marker_positions_on_a_plane_and_robust_to_holes():
-    _, det, depth, T = _plane_scene()
-    mp = marker_positions_3d(det, depth, K, T)
+    _, det, depth, T_world_camera = _plane_scene()
+    mp = marker_positions_3d(det, depth, K, T_world_camera)
     assert mp.valid.all()
     # the projection of the 3D centre is the detected centre, and it lies on the plane z = 0.5
-    np.testing.assert_allclose(project_points(mp.positions, K, T), det.centres, atol=1e-6)
+    np.testing.assert_allclose(
+        project_points(mp.positions, K, T_world_camera), det.centres, atol=1e-6
+    )
     np.testing.assert_allclose(mp.positions[:, 2], 0.5, atol=1e-9)
     # holes (0, NaN, inf) and far returns inside a marker do not move it
     noisy = depth.copy()
     rng = np.random.default_rng(0)
     bad = rng.random(depth.shape) < 0.3
     noisy[bad] = rng.choice([0.0, np.nan, np.inf, 80.0], size=int(bad.sum()))
-    mp2 = marker_positions_3d(det, noisy, K, T)
+    mp2 = marker_positions_3d(det, noisy, K, T_world_camera)
     assert mp2.valid.all()
     np.testing.assert_allclose(mp2.positions, mp.positions, atol=1e-9)
     # a marker without depth is invalid, not an error
@@ -124,23 +117,23 @@ def test_marker_positions_on_a_plane_and_robust_to_holes():
     u1, v1 = np.ceil(c.max(0)).astype(int) + 2
     holes = depth.copy()
     holes[v0:v1, u0:u1] = np.nan
-    mp3 = marker_positions_3d(det, holes, K, T)
+    mp3 = marker_positions_3d(det, holes, K, T_world_camera)
     assert not mp3.valid[0] and np.isnan(mp3.positions[0]).all() and mp3.valid[1:].all()
     # beyond max_range is invalid too
-    assert not marker_positions_3d(det, depth, K, T, max_range=1.0).valid.any()
+    assert not marker_positions_3d(det, depth, K, T_world_camera, max_range=1.0).valid.any()
 
 
 def test_marker_positions_errors():
-    _, det, depth, T = _plane_scene()
+    _, det, depth, T_world_camera = _plane_scene()
     with pytest.raises(InvalidInputError, match=r"detections: expected shape \(K, 4, 2\)"):
-        marker_positions_3d(np.zeros((3, 4)), depth, K, T)
+        marker_positions_3d(np.zeros((3, 4)), depth, K, T_world_camera)
     with pytest.raises(InvalidInputError, match=r"depth: expected shape \(H, W\)"):
-        marker_positions_3d(det, depth[0], K, T)
+        marker_positions_3d(det, depth[0], K, T_world_camera)
     with pytest.raises(InvalidInputError, match="camera_pose"):
         marker_positions_3d(det, depth, K, np.eye(3))
     with pytest.raises(InvalidInputError, match="min_valid_fraction"):
-        marker_positions_3d(det, depth, K, T, min_valid_fraction=0.0)
-    empty = marker_positions_3d(np.zeros((0, 4, 2)), depth, K, T)
+        marker_positions_3d(det, depth, K, T_world_camera, min_valid_fraction=0.0)
+    empty = marker_positions_3d(np.zeros((0, 4, 2)), depth, K, T_world_camera)
     assert empty.positions.shape == (0, 3) and empty.valid.shape == (0,)
 
 
@@ -150,12 +143,13 @@ def test_fusion_over_rotated_views_recovers_gripper_frame_positions():
     marker_ids = np.array([4, 11, 17, 23, 30, 41])
     ids, pos, view, poses = [], [], [], []
     for v, yaw in enumerate(np.linspace(0, 2 * np.pi, 8, endpoint=False)):
-        G = _pose(_rotz(yaw), [0.5, -0.1, 1.3])
-        poses.append(G)
+        T_world_gripper = tf.make_pose(tf.rot_z(yaw), [0.5, -0.1, 1.3])
+        poses.append(T_world_gripper)
         seen = rng.random(6) < 0.7
         for i in np.flatnonzero(seen):
             ids.append(marker_ids[i])
-            pos.append(G[:3, :3] @ local[i] + G[:3, 3] + rng.normal(0, 0.001, 3))
+            p_world = tf.transform_points(T_world_gripper, local[i][None])[0]
+            pos.append(p_world + rng.normal(0, 0.001, 3))
             view.append(v)
     # one gross outlier observation of marker 17
     ids.append(17)
@@ -179,19 +173,19 @@ def test_fusion_over_rotated_views_recovers_gripper_frame_positions():
 
 
 def test_fusion_validity_and_errors():
-    G = np.tile(np.eye(4), (2, 1, 1))
+    T_world_gripper = np.tile(np.eye(4), (2, 1, 1))
     f = fuse_marker_observations(
-        [1, 1], [[0, 0, 0], [np.nan, 0, 0]], G, valid=np.array([True, False])
+        [1, 1], [[0, 0, 0], [np.nan, 0, 0]], T_world_gripper, valid=np.array([True, False])
     )
     assert f.ids.tolist() == [1] and f.counts.tolist() == [1]
     with pytest.raises(InvalidInputError, match="marked valid contain NaN"):
-        fuse_marker_observations([1, 1], [[0, 0, 0], [np.nan, 0, 0]], G)
+        fuse_marker_observations([1, 1], [[0, 0, 0], [np.nan, 0, 0]], T_world_gripper)
     with pytest.raises(InvalidInputError, match="gripper_poses: expected shape"):
         fuse_marker_observations([1], [[0, 0, 0]], np.eye(4))
     with pytest.raises(InvalidInputError, match="view_index"):
-        fuse_marker_observations([1], [[0, 0, 0]], G, view_index=[5])
+        fuse_marker_observations([1], [[0, 0, 0]], T_world_gripper, view_index=[5])
     with pytest.raises(InvalidInputError, match=r"positions: expected shape \(1, 3\)"):
-        fuse_marker_observations([1], [[0, 0]], G[:1])
+        fuse_marker_observations([1], [[0, 0]], T_world_gripper[:1])
     empty = fuse_marker_observations(np.zeros(0, int), np.zeros((0, 3)), np.zeros((0, 4, 4)))
     assert len(empty) == 0 and empty.positions.shape == (0, 3)
 
@@ -201,12 +195,14 @@ def test_markers_from_views_on_a_turning_curtain():
         3, panel_width=0.14, height=0.3, z_top=0.0, marker_ids=[5, 6, 7], marker_side=0.06
     )
     grip = np.array([0.0, 0.3, 1.2])
-    T_cam = look_at([0.0, -0.45, 1.1], grip + np.array([0, 0, -0.15]))
+    T_world_camera = look_at([0.0, -0.45, 1.1], grip + np.array([0, 0, -0.15]))
     views = []
     for yaw in (0.0, 0.25, -0.25):
-        G = _pose(_rotz(yaw), grip)
-        v = render_accordion(cur, np.linalg.inv(G) @ T_cam, shape=(240, 320), rng=0)
-        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G))
+        # the curtain hangs from the gripper: render it in the gripper frame
+        T_world_gripper = tf.make_pose(tf.rot_z(yaw), grip)
+        T_gripper_camera = tf.compose(tf.invert(T_world_gripper), T_world_camera)
+        v = render_accordion(cur, T_gripper_camera, shape=(240, 320), rng=0)
+        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_world_camera, T_world_gripper))
     fused = markers_from_views(views, known_ids=[5, 6, 7])
     assert fused.ids.tolist() == [5, 6, 7]
     assert (fused.counts >= 2).all()

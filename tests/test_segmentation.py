@@ -5,6 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
+from clothfold import transforms as tf
 from clothfold.errors import InvalidInputError
 from clothfold.perception import perpendiculars, segment_by_fold_lines, select_cut_lines
 from clothfold.perception.synthetic import accordion_curtain
@@ -69,11 +70,12 @@ def test_invariant_to_direction_scale_sign_and_rigid_motion():
     flipped[:, 1] *= -3.7
     flipped[:, 0] += 0.2 * lines[:, 1]  # another point on the same line
     np.testing.assert_array_equal(segment_by_fold_lines(pts, pg, flipped, radius=0.25), base)
-    a = 0.7
-    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-    t = np.array([0.3, -1.0, 2.0])
-    moved = np.stack([lines[:, 0] @ R.T + t, lines[:, 1] @ R.T], axis=1)
-    got = segment_by_fold_lines(pts @ R.T + t, R @ pg + t, moved, radius=0.25)
+    T = tf.make_pose(tf.rot_z(0.7), [0.3, -1.0, 2.0])
+    R = T[:3, :3]
+    moved = np.stack([tf.transform_points(T, lines[:, 0]), lines[:, 1] @ R.T], axis=1)
+    got = segment_by_fold_lines(
+        tf.transform_points(T, pts), tf.transform_points(T, pg[None])[0], moved, radius=0.25
+    )
     np.testing.assert_array_equal(got, base)
 
 
