@@ -384,9 +384,36 @@ def render_accordion(
     (Gaussian darkening of ``crease_shadow`` and width ``crease_width`` [m] along the sheet) at
     every fold, fabric noise, and the panels' markers. ``truth`` holds ``panel`` (H, W) int (-1 =
     background) and ``fold_lines`` (F, 2, 3).
+
+    Parameters
+    ----------
+    curtain : AccordionCurtain
+        The scene, in its own frame.
+    camera_pose : (4, 4) array_like of float
+        ``T_curtain_camera``, the camera in the curtain's frame (e.g. from :func:`look_at`).
+    intrinsics : (3, 3) array_like of float, optional
+        Pinhole matrix [px] (no skew); default :func:`default_intrinsics` of ``shape``.
+    shape : (int, int)
+        Image size ``(H, W)`` [px].
+    light_direction : (3,) array_like of float
+        Direction towards the light (normalised here).
+    crease_shadow, crease_width : float
+        Relative darkening at a fold and its Gaussian width along the sheet [m].
+    gripper_pose : (4, 4) array_like of float, optional
+        Stored as ``View.gripper_pose`` (default identity).
+    dictionary : str
+        ArUco dictionary of the markers.
+    rng : numpy.random.Generator or int, optional
+        Fabric noise.
+
+    Returns
+    -------
+    View
+        ``rgb`` (H, W, 3), ``depth`` (H, W) [m] (0 off the curtain), ``mask`` (H, W), the
+        intrinsics and the two poses.
     """
     rng = as_rng(rng)
-    T_world_camera = as_transform(camera_pose, "camera_pose")
+    T_curtain_camera = as_transform(camera_pose, "camera_pose")
     h, w = shape
     K = (
         default_intrinsics(shape)
@@ -397,8 +424,8 @@ def render_accordion(
     yn = (vv - K[1, 2]) / K[1, 1]
     xn = (uu - K[0, 2]) / K[0, 0]
     d_cam = np.stack([xn, -yn, -np.ones_like(xn)], -1)
-    d = d_cam @ T_world_camera[:3, :3].T  # ray directions, world frame
-    o = T_world_camera[:3, 3]
+    d = d_cam @ T_curtain_camera[:3, :3].T  # ray directions, curtain frame
+    o = T_curtain_camera[:3, 3]
     best_t = np.full((h, w), np.inf)
     panel = np.full((h, w), -1, np.int64)
     s_along = np.zeros((h, w))
@@ -463,7 +490,7 @@ def render_accordion(
         depth=depth,
         mask=mask,
         intrinsics=K,
-        camera_pose=T_world_camera,
+        camera_pose=T_curtain_camera,
         gripper_pose=T_world_gripper,
         camera="synthetic",
         shadows=True,
