@@ -39,7 +39,7 @@ from clothfold.interface import ARMS, Arm, GraspOutcome, PoseLike, View, other_a
 
 from .cameras import CameraRig, DepthNoise, Frame, project_points
 from .grasp import ClosingRegionContents, GraspSlots, cloth_in_closing_region, sensed_opening
-from .robot import MotionPlan, PR2Kinematics
+from .kinematics import MotionPlan, PR2Kinematics
 from .scene import Scene, SimConfig, build_scene
 
 __all__ = ["SimRobot"]

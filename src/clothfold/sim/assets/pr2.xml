@@ -1,13 +1,12 @@
 <!--
-  PR2-like bimanual robot, kinematic model (no cloth, no contacts), for clothfold.sim.robot.
+  PR2-like bimanual robot, kinematic model (no cloth, no contacts), for clothfold.sim.kinematics.
 
   Used for reachability (IK), motion timing and as the source of the arm visuals; in the cloth scene
   the grippers themselves are mocap bodies whose pose is the `*/tcp` site pose of this model.
 
   Sources of the numbers (all lengths in m, angles in rad):
     * Kinematics, joint axes, joint ranges and joint speed limits: the PR2 URDF as converted in
-      rai-robotModels `pr2/pr2_clean.g` (MarcToussaint/rai-robotModels), see
-      notes/mujoco-flex.md section 4:
+      rai-robotModels `pr2/pr2_clean.g` (github.com/MarcToussaint/rai-robotModels):
         base_footprint -> torso_lift_joint origin  (-0.05, 0, 0.790675), prismatic z, 0 .. 0.31, 0.013 m/s
         torso_lift_link -> head_pan_joint origin    (-0.01707, 0, 0.38145), hinge z, +-3.007, 6 rad/s
         head_pan_link -> head_tilt_joint origin     (0.068, 0, 0), hinge y, -0.471238 .. 1.39626, 5 rad/s
@@ -46,7 +45,10 @@
       the left arm, -y on the right), but looking along the forearm x axis (the approach
       direction when the wrist is straight) instead of the real camera's 0.56 rad upward pitch.
     * Joint speed limits are stored as custom numerics `*/velocity_limits` (MJCF has no such
-      joint attribute); clothfold.sim.robot reads them from here.
+      joint attribute); clothfold.sim.kinematics reads them from here.
+    * The defaults (torso lift 0.2 m, head pan 0 and tilt 0.75 rad, the arm home poses) are the
+      keyframe `home`; the cloth scene does not include this model, so the keyframe's qpos is
+      this model's own (torso lift, head pan, head tilt, left arm, right arm).
 -->
 <mujoco model="clothfold_pr2">
   <compiler angle="radian" autolimits="true"/>
@@ -59,11 +61,6 @@
     <!-- torso lift [m/s], head pan, head tilt [rad/s] -->
     <numeric name="torso/velocity_limit" data="0.013"/>
     <numeric name="head/velocity_limits" data="6.0 5.0"/>
-    <!-- documented defaults: torso lift [m]; head pan, tilt [rad]; home arm poses [rad] -->
-    <numeric name="torso/default_lift" data="0.2"/>
-    <numeric name="head/default" data="0.0 0.75"/>
-    <numeric name="left/home" data="1.15 0.3 1.57 -1.95 -2.95 -0.8 1.7"/>
-    <numeric name="right/home" data="-1.15 0.3 -1.57 -1.95 2.95 -0.8 -1.7"/>
   </custom>
 
   <default>
@@ -193,4 +190,14 @@
     <exclude body1="right/upper_arm_link" body2="right/forearm_link"/>
     <exclude body1="right/forearm_link" body2="right/wrist_roll_link"/>
   </contact>
+
+  <keyframe>
+    <!-- the defaults: qpos = torso lift [m]; head pan, tilt [rad]; left arm, right arm [rad]
+         (joints in ARM_JOINTS order) -->
+    <key name="home"
+         qpos="0.2
+               0.0 0.75
+               1.15 0.3 1.57 -1.95 -2.95 -0.8 1.7
+               -1.15 0.3 -1.57 -1.95 2.95 -0.8 -1.7"/>
+  </keyframe>
 </mujoco>
