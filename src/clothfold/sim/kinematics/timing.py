@@ -4,8 +4,9 @@
 interpolates between the key configurations with the quintic time scaling
 ``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` whose duration is the shortest that honours every
 joint's speed limit, so that simulated time is a fair robot time (the paper reports robot times,
-Sec. VII-B). Keyframe IK plus joint-space interpolation is used instead of IK along a Cartesian
-line because warm-started IK along a line gets stuck at joint limits.
+Sec. VII-B: 19 min per fold, 2 min 20 s per scan). Keyframe IK plus joint-space interpolation
+is used instead of IK along a Cartesian line because warm-started IK along a line gets stuck at
+joint limits.
 """
 
 from __future__ import annotations
