@@ -191,12 +191,11 @@ def _train_scorer(args: argparse.Namespace) -> int:
 
 
 def _build_mesh(args: argparse.Namespace) -> int:
-    from .garment import _main
+    from .garment import build_mesh_files
 
-    argv = ["--out", args.out, "--size", args.size]
-    if args.edge_length:
-        argv += ["--edge-length", str(args.edge_length)]
-    return _main(argv)
+    summary = build_mesh_files(args.out, size=args.size, edge_length=args.edge_length)
+    print(json.dumps(summary))
+    return 0
 
 
 def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
@@ -279,10 +278,37 @@ def main(argv: list[str] | None = None) -> int:
     _add_versions(p, "--versions", "only the rows of these versions")
     p.set_defaults(func=_train_scorer)
 
-    p = sub.add_parser("build-mesh", help="regenerate the T-shirt mesh, texture and metadata")
-    p.add_argument("--out", required=True)
-    p.add_argument("--size", default="M")
-    p.add_argument("--edge-length", type=float, default=None)
+    from .garment import (
+        DEFAULT_EDGE_LENGTH,
+        DEFAULT_SIZE,
+        MAX_EDGE_LENGTH,
+        MIN_EDGE_LENGTH,
+        TSHIRT_SIZES,
+    )
+
+    p = sub.add_parser(
+        "build-mesh",
+        help="build the T-shirt mesh, texture and metadata (deterministic), print a summary",
+    )
+    p.add_argument(
+        "--out",
+        required=True,
+        help="output directory (created if needed) for tshirt.obj, tshirt_texture.png and "
+        "tshirt.json, e.g. data/tshirt_mesh",
+    )
+    p.add_argument(
+        "--size",
+        default=DEFAULT_SIZE,
+        choices=TSHIRT_SIZES,
+        help="T-shirt size from the size chart (default: %(default)s)",
+    )
+    p.add_argument(
+        "--edge-length",
+        type=float,
+        default=DEFAULT_EDGE_LENGTH,
+        help=f"target triangle edge length [m], in [{MIN_EDGE_LENGTH}, {MAX_EDGE_LENGTH}] "
+        "(default: %(default)s)",
+    )
     p.set_defaults(func=_build_mesh)
 
     args = parser.parse_args(argv)

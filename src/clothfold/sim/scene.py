@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import dataclasses
 import importlib.resources
-import io
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,6 +36,7 @@ from numpy.typing import NDArray
 
 from clothfold._validation import as_array, as_vector, check_nonnegative, check_positive
 from clothfold.errors import InvalidInputError
+from clothfold.garment import check_triangle_quality, export_obj
 from clothfold.grasping.gripper import GripperModel
 from clothfold.interface import ARMS
 
@@ -48,7 +48,6 @@ __all__ = [
     "Scene",
     "SceneIds",
     "build_scene",
-    "mesh_obj_bytes",
     "resolve_mesh",
 ]
 
@@ -393,55 +392,6 @@ def resolve_mesh(config: SimConfig) -> Any:
     return mesh
 
 
-def mesh_obj_bytes(vertices: Any, faces: Any, uv: Any, face_uv: Any) -> bytes:
-    """Write a mesh with per-corner texture coordinates as Wavefront OBJ (``f v/vt``).
-
-    Parameters
-    ----------
-    vertices : (V, 3) array_like of float
-        Vertex positions [m].
-    faces : (F, 3) array_like of int
-        Triangles, indices into ``vertices``.
-    uv : (T, 2) array_like of float
-        Texture coordinates (``v`` up: image row 0 is ``v = 1``).
-    face_uv : (F, 3) array_like of int
-        Per-corner indices into ``uv``.
-
-    Returns
-    -------
-    bytes
-        The OBJ text; MuJoCo's flexcomp keeps the vertex order (flex vertex i = OBJ vertex i).
-    """
-    V = as_array(vertices, "vertices", (None, 3), min_len=3)
-    F = as_array(faces, "faces", (None, 3), dtype=np.int64, min_len=1)
-    T = as_array(uv, "uv", (None, 2), min_len=1)
-    FT = as_array(face_uv, "face_uv", (len(F), 3), dtype=np.int64)
-    if F.min() < 0 or F.max() >= len(V):
-        raise InvalidInputError(f"faces: expected indices in [0, {len(V)}), got {F.max()}")
-    if FT.min() < 0 or FT.max() >= len(T):
-        raise InvalidInputError(f"face_uv: expected indices in [0, {len(T)}), got {FT.max()}")
-    buf = io.StringIO()
-    np.savetxt(buf, V, fmt="v %.9f %.9f %.9f")
-    np.savetxt(buf, T, fmt="vt %.9f %.9f")
-    corners = np.stack([F + 1, FT + 1], axis=-1).reshape(len(F), 6)
-    np.savetxt(buf, corners, fmt="f %d/%d %d/%d %d/%d")
-    return buf.getvalue().encode()
-
-
-def _check_triangle_quality(vertices: NDArray[np.float64], faces: NDArray[np.int64]) -> None:
-    # notes/mujoco-flex.md: sliver triangles compile but give NaN at t=0.
-    p = vertices[faces]
-    e = np.stack([p[:, 1] - p[:, 0], p[:, 2] - p[:, 1], p[:, 0] - p[:, 2]], axis=1)
-    area = 0.5 * np.linalg.norm(np.cross(e[:, 0], -e[:, 2]), axis=1)
-    quality = 4.0 * np.sqrt(3.0) * area / np.maximum((e**2).sum(axis=(1, 2)), 1e-30)
-    bad = np.flatnonzero(quality < 0.1)
-    if bad.size:
-        raise InvalidInputError(
-            f"mesh: expected triangles of quality >= 0.1, got {bad.size} sliver(s) "
-            f"(worst {quality.min():.3g} at face {int(bad[np.argmin(quality[bad])])})"
-        )
-
-
 def _fmt(values: Any) -> str:
     return " ".join(f"{float(v):.9g}" for v in np.ravel(values))
 
@@ -592,7 +542,7 @@ def build_scene(config: SimConfig | None = None) -> Scene:
     mesh = resolve_mesh(cfg)
     V = as_array(mesh.vertices, "mesh.vertices", (None, 3), min_len=3)
     F = as_array(mesh.faces, "mesh.faces", (None, 3), dtype=np.int64, min_len=1)
-    _check_triangle_quality(V, F)
+    check_triangle_quality(V, F)
     tex = np.asarray(mesh.texture)
     if tex.dtype != np.uint8 or tex.ndim != 3 or tex.shape[2] != 3:
         raise InvalidInputError(
@@ -602,7 +552,7 @@ def build_scene(config: SimConfig | None = None) -> Scene:
     if not ok:  # pragma: no cover - OpenCV always encodes uint8 RGB
         raise InvalidInputError("mesh.texture: could not be encoded as PNG")
     assets = {
-        "shirt.obj": mesh_obj_bytes(V, F, mesh.uv, mesh.face_uv),
+        "shirt.obj": export_obj(V, F, mesh.uv, mesh.face_uv, digits=9).encode(),
         "shirt_texture.png": png.tobytes(),
     }
     model = mujoco.MjModel.from_xml_string(_scene_xml(cfg), assets=assets)
