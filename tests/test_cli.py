@@ -19,6 +19,26 @@ def test_build_mesh_writes_a_readable_mesh(tmp_path, capsys):
     info = json.loads(capsys.readouterr().out)
     mesh = read_tshirt_mesh(tmp_path / "m")
     assert mesh.n_vertices == info["n_vertices"] and mesh.edge_length == 0.07
+    assert info["out"] == str(tmp_path / "m") and info["size"] == "M"
+    assert info["markers_front"] + info["markers_back"] == len(mesh.marker_ids)
+
+
+def test_build_mesh_help_describes_every_option(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["build-mesh", "--help"])
+    assert exc.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--out OUT output directory" in text
+    assert "--size {S,M,L,XL} T-shirt size from the size chart (default: M)" in text
+    assert "target triangle edge length [m], in [0.01, 0.08] (default: 0.043)" in text
+
+
+def test_build_mesh_rejects_bad_size_and_edge_length(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["build-mesh", "--out", str(tmp_path), "--size", "XXL"])
+    assert exc.value.code == 2 and "invalid choice: 'XXL'" in capsys.readouterr().err
+    assert main(["build-mesh", "--out", str(tmp_path), "--edge-length", "0.2"]) == 2
+    assert "edge_length: expected a value in [0.01, 0.08] m" in capsys.readouterr().err
 
 
 def test_train_scorer_reports_the_paper_protocol(tmp_path, capsys):

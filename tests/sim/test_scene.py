@@ -8,7 +8,7 @@ import pytest
 
 from clothfold.errors import InvalidInputError
 from clothfold.grasping.gripper import GripperModel
-from clothfold.sim.scene import SimConfig, build_scene, mesh_obj_bytes
+from clothfold.sim.scene import SimConfig, build_scene
 
 pytestmark = pytest.mark.sim
 
@@ -99,20 +99,6 @@ def test_variants_through_config(coarse_mesh, scene):
     assert nz.any() and np.allclose(k_new[nz], 0.2 * k_old[nz], rtol=1e-6)
     assert len(sc.ids.slots["left"]) == 5
     assert sc.model.vis.global_.offwidth == 32
-
-
-def test_obj_writer_round_trip(coarse_mesh):
-    text = mesh_obj_bytes(
-        coarse_mesh.vertices, coarse_mesh.faces, coarse_mesh.uv, coarse_mesh.face_uv
-    ).decode()
-    v = np.array(
-        [list(map(float, ln.split()[1:])) for ln in text.splitlines() if ln.startswith("v ")]
-    )
-    f = [ln.split()[1:] for ln in text.splitlines() if ln.startswith("f ")]
-    assert np.allclose(v, coarse_mesh.vertices, atol=1e-8)
-    faces = np.array([[int(c.split("/")[0]) - 1 for c in row] for row in f])
-    uvs = np.array([[int(c.split("/")[1]) - 1 for c in row] for row in f])
-    assert np.array_equal(faces, coarse_mesh.faces) and np.array_equal(uvs, coarse_mesh.face_uv)
 
 
 def test_sliver_triangles_are_rejected(coarse_mesh):
