@@ -1,9 +1,9 @@
 """The printed markers and the texture atlas of the T-shirt (paper Sec. IV-A, Fig. 2).
 
-The paper prints ARToolKitPlus markers [9, 10] on its shirt; clothfold prints ArUco markers from
-OpenCV's ``DICT_4X4_100`` (the OpenCV equivalent) with a white quiet zone on a light cloth colour:
-a regular grid per panel (front ids from 0, back ids from :data:`BACK_MARKER_ID_OFFSET`) and one
-marker next to each shoulder grasp point, front and back (:data:`SHOULDER_MARKER_IDS`).
+The paper prints ARToolKitPlus markers [9, 10] on its shirt; clothfold prints their OpenCV
+equivalent, ArUco markers of :data:`MARKER_DICTIONARY`, with a white quiet zone on a light cloth
+colour: a regular grid per panel (front ids from 0, back ids from :data:`BACK_MARKER_ID_OFFSET`)
+and one marker next to each shoulder grasp point, front and back (:data:`SHOULDER_MARKER_IDS`).
 
 The texture atlas holds the front panel in ``u ∈ [0, 0.5]`` and the back panel, mirrored in x so
 that its markers read correctly from behind, in ``u ∈ [0.5, 1]``; image row 0 is ``v = 1`` (pixel
@@ -73,6 +73,7 @@ near a shoulder could be identified (distances in ``docs/garment.md``)."""
 CLOTH_COLOR: tuple[int, int, int] = (188, 206, 230)
 """RGB colour of the cloth between the markers: a light blue, distinguishable from the white quiet
 zones and the table, light enough that the markers keep their contrast."""
+
 _MARKER_EDGE_CLEARANCE = 0.01  # printed quiet zone at least this far inside the outline [m]
 _MARKER_GAP = 0.01  # cloth-coloured gap between neighbouring quiet zones [m]
 _SHOULDER_MARKER_CLEARANCE = 0.002  # shoulder markers: quiet zone this far inside the outline [m]
