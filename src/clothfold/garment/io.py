@@ -61,9 +61,8 @@ TEXTURE_FILENAME = "tshirt_texture.png"
 METADATA_FILENAME = "tshirt.json"
 """Metadata file: markers, landmarks, openings, size, edge length, format version."""
 
-_GENERATOR = "python -m clothfold.garment"
-# The ``generator`` field of the metadata, as format 1 has always written it: kept so that a
-# rebuild of the packaged mesh stays byte-identical (the command is now ``clothfold build-mesh``).
+_GENERATOR = "clothfold build-mesh"
+# The ``generator`` field of the metadata: the command that writes these files.
 
 
 def export_obj(
