@@ -2,8 +2,8 @@
 
 Prints one JSON object. For every seed: reset the crumpled shirt, pick it up at its highest point,
 scan it (``--stops`` stops of the 360° turn; head views without and with shadows and a forearm
-view per stop), then run the default :class:`clothfold.pipeline.ScanPerceiver` and
-:class:`clothfold.pipeline.MarkerEstimator` (those of :func:`clothfold.build_procedure`) and
+view per stop), then run the default :class:`clothfold.perception.ScanPerceiver` and
+:class:`clothfold.estimation.MarkerEstimator` (those of :func:`clothfold.sim.run_episode`) and
 compare with the simulator's ground truth (``View.truth``, ``SimRobot.truth()``):
 
 * markers visible (ground truth: centre in the image and passing the depth test) and decoded,
@@ -47,9 +47,15 @@ from typing import Any
 import cv2
 import numpy as np
 
-from clothfold.estimation import DEFAULT_SHRINK, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
+from clothfold.estimation import (
+    DEFAULT_SHRINK,
+    DEFAULT_SIGMA0,
+    DEFAULT_SIGMA_SLOPE,
+    MarkerEstimator,
+)
 from clothfold.geodesic import mesh_geodesics
-from clothfold.pipeline import MarkerEstimator, ScanPerceiver, default_perceiver
+from clothfold.perception import ScanPerceiver, default_perceiver
+from clothfold.sim.calibration import marker_estimator
 
 
 def _inv(T: np.ndarray) -> np.ndarray:
@@ -163,7 +169,7 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
         )
     else:
         perceiver = default_perceiver(mesh)
-        estimator = MarkerEstimator(mesh, D)
+        estimator = marker_estimator(mesh, D)
     t0 = time.perf_counter()
     obs = perceiver(views, arm)
     t1 = time.perf_counter()

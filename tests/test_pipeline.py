@@ -9,24 +9,21 @@ import pytest
 
 import clothfold
 from clothfold.errors import InvalidInputError
-from clothfold.estimation import estimate_grasped_vertex, simulate_hanging_markers
+from clothfold.estimation import MarkerEstimator, estimate_grasped_vertex, simulate_hanging_markers
 from clothfold.geodesic import mesh_geodesics
-from clothfold.grasping import hairpin_fold_cloud
+from clothfold.grasping import CloudGraspPlanner, hairpin_fold_cloud
 from clothfold.interface import View
-from clothfold.perception import detect_fold_lines
-from clothfold.perception.synthetic import accordion_curtain, look_at, render_accordion
-from clothfold.pipeline import (
-    CloudGraspPlanner,
-    MarkerEstimator,
+from clothfold.perception import (
     ScanPerceiver,
-    build_procedure,
     default_perceiver,
+    detect_fold_lines,
     markers_nearer_to_holder,
     print_colours,
     print_grey_weights,
     views_for_arm,
 )
-from clothfold.procedure import Observation
+from clothfold.perception.synthetic import accordion_curtain, look_at, render_accordion
+from clothfold.procedure import Observation, build_procedure
 
 
 def _rotz(a):
@@ -264,6 +261,10 @@ def test_default_perceiver_uses_the_mesh_print(mesh):
 
 # ------------------------------------------------------------------------- estimator
 
+# A noise model wider than the hanging model's defaults (the simulator's calibration,
+# clothfold.sim.calibration), against which the consistency checks and the prior are tested.
+NOISE = {"sigma0": 0.01, "sigma_slope": 0.1, "shrink": 0.15}
+
 
 def _hanging_obs(mesh, D, held, ids, **kw):
     h = simulate_hanging_markers(D, held, mesh.marker_vertex_array(ids), **kw)
@@ -274,7 +275,7 @@ def _hanging_obs(mesh, D, held, ids, **kw):
 
 def test_estimator_finds_the_true_vertex_on_a_noise_free_hanging_shirt(mesh, geodesics):
     ids = mesh.marker_ids[::9][:8]
-    est = MarkerEstimator(mesh, geodesics)
+    est = MarkerEstimator(mesh, geodesics, **NOISE)
     for held in (mesh.shoulder_vertices[0], mesh.shoulder_vertices[1], 17, 150):
         # the observation model of the estimator, without noise: markers straight below
         c = est.shrink
@@ -287,36 +288,38 @@ def test_estimator_finds_the_true_vertex_on_a_noise_free_hanging_shirt(mesh, geo
 def test_estimator_none_below_min_markers_and_ignores_unknown_ids(mesh, geodesics):
     ids = mesh.marker_ids[:5]
     obs = _hanging_obs(mesh, geodesics, 40, ids, rng=0)
-    assert MarkerEstimator(mesh, geodesics, min_markers=6)(obs) is None
-    assert MarkerEstimator(mesh, geodesics, min_markers=5)(obs) is not None
+    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=6)(obs) is None
+    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=5)(obs) is not None
     # an id that is not on the shirt does not count
     foreign = Observation(
         np.append(obs.marker_ids[:4], 10_000),
         np.vstack([obs.marker_positions[:4], [[0.0, 0.0, -0.3]]]),
         np.eye(4),
     )
-    assert MarkerEstimator(mesh, geodesics, min_markers=5)(foreign) is None
-    e = MarkerEstimator(mesh, geodesics, min_markers=4)(foreign)
+    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=5)(foreign) is None
+    e = MarkerEstimator(mesh, geodesics, **NOISE, min_markers=4)(foreign)
     assert e is not None and e.n_markers == 4
     empty = Observation(np.zeros(0, np.int64), np.zeros((0, 3)), np.eye(4))
-    assert MarkerEstimator(mesh, geodesics, min_markers=1)(empty) is None
+    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=1)(empty) is None
 
 
 def test_rejection_of_a_wrong_marker(mesh, geodesics):
     ids = mesh.marker_ids[::7][:10]
     held = mesh.shoulder_vertices[0]
-    c = MarkerEstimator(mesh, geodesics).shrink
+    c = MarkerEstimator(mesh, geodesics, **NOISE).shrink
     obs = _hanging_obs(mesh, geodesics, held, ids, slack=(c, c), noise=0.0, cone=0.0)
     X = obs.marker_positions.copy()
     X[0] = [0.0, 0.0, -0.9]  # a wrong decode: far below, not where that marker can hang
     bad = replace(obs, marker_positions=X)
-    plain = MarkerEstimator(mesh, geodesics, max_residual=None, stretch_tolerance=None)(bad)
+    plain = MarkerEstimator(mesh, geodesics, **NOISE, max_residual=None, stretch_tolerance=None)(
+        bad
+    )
     assert geodesics[plain.vertex, held] > 0.05  # the plain estimate is pulled off
     # either check alone finds the wrong marker: the residual test and the inextensibility test
     for kw in ({"stretch_tolerance": None}, {"max_residual": None}, {}):
-        e = MarkerEstimator(mesh, geodesics, **kw)(bad)
+        e = MarkerEstimator(mesh, geodesics, **NOISE, **kw)(bad)
         assert e.vertex == held and e.n_markers == len(ids) - 1
-    est = MarkerEstimator(mesh, geodesics)
+    est = MarkerEstimator(mesh, geodesics, **NOISE)
     keep = est.consistent_markers(X, mesh.marker_vertex_array(ids))
     assert keep.tolist() == [False] + [True] * (len(ids) - 1)
     # with nothing wrong, nothing is rejected
@@ -353,7 +356,7 @@ def test_estimator_bad_arguments(mesh, geodesics):
             MarkerEstimator(**args)
     with pytest.raises(InvalidInputError, match="mesh: expected a TshirtMesh"):
         MarkerEstimator(object(), geodesics)
-    est = MarkerEstimator(mesh, geodesics)
+    est = MarkerEstimator(mesh, geodesics, **NOISE)
     with pytest.raises(InvalidInputError, match=r"obs\.marker_positions"):
         est(Observation(np.array([1, 2]), np.zeros((3, 3)), np.eye(4)))
 
@@ -416,8 +419,8 @@ def test_build_procedure_wires_the_defaults(mesh, geodesics):
 
 def test_target_prior_sharpens_the_estimate_and_yields_to_clear_evidence(mesh, geodesics):
     rng = np.random.default_rng(5)
-    est = MarkerEstimator(mesh, geodesics)
-    plain = MarkerEstimator(mesh, geodesics, target_sigma=None)
+    est = MarkerEstimator(mesh, geodesics, **NOISE)
+    plain = MarkerEstimator(mesh, geodesics, **NOISE, target_sigma=None)
     D, V, edge = geodesics, len(mesh.vertices), mesh.edge_length
     hits = {"ml": 0, "map": 0, "far": 0}
     n = 60
@@ -445,4 +448,35 @@ def test_target_prior_sharpens_the_estimate_and_yields_to_clear_evidence(mesh, g
     with pytest.raises(InvalidInputError, match="target_vertex"):
         est(obs, target_vertex=V)
     with pytest.raises(InvalidInputError, match="target_sigma"):
-        MarkerEstimator(mesh, geodesics, target_sigma=0.0)
+        MarkerEstimator(mesh, geodesics, **NOISE, target_sigma=0.0)
+
+
+def test_estimator_defaults_are_the_hanging_model_and_the_simulator_passes_its_own(mesh, geodesics):
+    from clothfold.estimation import DEFAULT_SHRINK, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
+    from clothfold.sim import calibration
+
+    est = MarkerEstimator(mesh, geodesics)
+    assert (est.sigma0, est.sigma_slope, est.shrink) == (
+        DEFAULT_SIGMA0,
+        DEFAULT_SIGMA_SLOPE,
+        DEFAULT_SHRINK,
+    )
+    sim = calibration.marker_estimator(mesh, geodesics)
+    assert (sim.sigma0, sim.sigma_slope, sim.shrink) == (0.01, 0.1, 0.15)
+    assert (sim.max_residual, sim.max_rejected, sim.min_markers) == (3.0, 0.25, 4)
+    assert calibration.marker_estimator(mesh).geodesics is mesh_geodesics(mesh)
+    with pytest.raises(InvalidInputError, match="mesh: expected a TshirtMesh"):
+        calibration.marker_estimator(object())
+
+
+def test_build_procedure_takes_an_estimator(mesh, geodesics):
+    class _Robot:
+        fault, time = "", 0.0
+
+    def estimate(obs, target_vertex=None):
+        return None
+
+    proc = build_procedure(_Robot(), mesh, geodesics=geodesics, scorer=None, estimator=estimate)
+    assert proc.estimate is estimate
+    with pytest.raises(InvalidInputError, match="estimator: expected a callable"):
+        build_procedure(_Robot(), mesh, geodesics=geodesics, scorer=None, estimator=3)

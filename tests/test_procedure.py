@@ -36,6 +36,7 @@ class FakeRobot:
     reachable_turn: float | None = None  # only poses turned by this angle are reachable
     fault_at_scan: int | None = None
     held: dict = field(default_factory=dict)
+    grasped: dict = field(default_factory=dict)  # ground truth of each arm's latest grasp
     n_grasps: int = 0
     n_scans: int = 0
     turned: list = field(default_factory=list)
@@ -82,10 +83,12 @@ class FakeRobot:
         if k in self.fail_grasps:
             if self.drop_on_fail:
                 self.held = {}
+            self.grasped[arm] = {"held_vertices": [], "n_layers": 0}
             return GraspOutcome(success=False, reason="nothing between the pads")
         vertex = round(abs(pose.position[0])) - 1
         self.held[arm] = vertex
-        return GraspOutcome(success=True, truth={"held_vertices": [vertex]})
+        self.grasped[arm] = {"held_vertices": [vertex], "n_layers": 1}
+        return GraspOutcome(success=True)
 
     def release(self, arm):
         self._time += 5
@@ -100,7 +103,12 @@ class FakeRobot:
         return True
 
     def truth(self):
-        return {"held_vertices": {a: [v] for a, v in self.held.items()}}
+        """The evaluation channel: what is held now and what each arm's latest grasp got."""
+        return {
+            "held_vertices": {a: [v] for a, v in self.held.items()},
+            "n_layers": {a: 1 for a in self.held},
+            "grasp": {a: dict(g) for a, g in self.grasped.items()},
+        }
 
 
 def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
@@ -117,7 +125,7 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
             ids, np.c_[ids + 1, np.zeros((len(ids), 2))].astype(float), np.eye(4), info=info
         )
 
-    def estimate(obs):
+    def estimate(obs, target_vertex=None):  # ignores the aimed vertex
         if len(obs.marker_ids) == 0:
             return None
         vertex = robot.held[obs.info["arm"]]
@@ -192,7 +200,7 @@ def test_estimator_with_target_vertex_gets_the_aimed_vertex():
         return inner(obs)
 
     proc = make_procedure(robot)
-    proc.estimate, proc._estimate_takes_target = estimate, True
+    proc.estimate = estimate
     rec = proc.run(rng=0)
     assert rec.success
     grasped = [(s.info["arm"], s.info["vertex"]) for s in rec.steps if s.kind == "grasp"]
@@ -200,8 +208,17 @@ def test_estimator_with_target_vertex_gets_the_aimed_vertex():
     # holding arm's aimed vertex is
     assert calls[0] == (robot_first_arm(rec), None)
     assert [c for c in calls[1 : len(grasped)]] == grasped[:-1]
-    # a plain estimate(obs) callable is called with the observation only
-    assert make_procedure(FakeRobot(start=10, reach=3)).run(rng=0).success
+    # a plain estimate(obs) callable fits the protocol once wrapped
+    plain_calls = []
+
+    def plain(obs):
+        plain_calls.append(obs)
+        return inner(obs)
+
+    proc = make_procedure(FakeRobot(start=10, reach=3))
+    inner = proc.estimate
+    proc.estimate = lambda obs, target_vertex=None: plain(obs)
+    assert proc.run(rng=0).success and plain_calls
 
 
 def robot_first_arm(rec):
@@ -517,3 +534,36 @@ def test_verification_without_views_keeps_the_arm_the_walk_believed_at_a_shoulde
     i = kinds(rec).index("verify")
     assert rec.steps[i + 1].kind == "release" and rec.steps[i + 1].info["arm"] == other_arm(first)
     assert rec.reason == "verification failed" and robot.held.get(first) == 0
+
+
+def test_grasp_steps_record_the_truth_channels_latest_grasp():
+    robot = FakeRobot(start=5, reach=3, fail_grasps={0})
+    rec = make_procedure(robot).run(rng=0)
+    grasps = [s for s in rec.steps if s.kind == "grasp"]
+    assert grasps[0].info["success"] is False
+    assert grasps[0].info["truth"] == {"held_vertices": [], "n_layers": 0}
+    for s in grasps[1:]:
+        assert s.info["truth"] == {"held_vertices": [s.info["vertex"]], "n_layers": 1}
+    assert list(grasps[1].info) == ["arm", "vertex", "success", "reason", "truth"]
+    # without a truth callable nothing is recorded, and the decisions are the same
+    proc = make_procedure(FakeRobot(start=5, reach=3, fail_grasps={0}))
+    proc.truth = None
+    blind = proc.run(rng=0)
+    assert kinds(blind) == kinds(rec)
+    assert all("truth" not in s.info for s in blind.steps)
+    assert all(e["true_vertices"] is None for e in blind.estimates)
+
+
+def test_step_records_book_robot_time_per_step():
+    robot = FakeRobot(start=10, reach=3)
+    rec = make_procedure(robot).run(rng=0)
+    by_kind = {}
+    for s in rec.steps:
+        by_kind.setdefault(s.kind, set()).add(s.robot_time)
+    # the fake robot's clock: pick-up 10 s, scan 30 s, grasp 20 s, release 5 s, verify 30 s
+    assert by_kind["pickup"] == {10.0} and by_kind["scan"] == {30.0}
+    assert by_kind["grasp"] == {20.0} and by_kind["release"] == {5.0}
+    assert by_kind["verify"] == {30.0}
+    assert by_kind["estimate"] == {0.0} and by_kind["plan"] == {0.0}  # computation only
+    assert sum(s.robot_time for s in rec.steps) == pytest.approx(rec.robot_time)
+    assert all(s.wall_time >= 0 for s in rec.steps)

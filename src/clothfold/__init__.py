@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from .errors import ClothfoldError, InvalidInputError, SimulationError
 from .estimation import (
+    MarkerEstimator,
     ShoulderGraspCheck,
     VertexEstimate,
     estimate_grasped_vertex,
@@ -21,6 +22,7 @@ from .garment import TshirtMesh, build_tshirt_mesh, load_tshirt_mesh
 from .geodesic import GeodesicSolver, check_mesh, geodesic_distances, mesh_geodesics
 from .grasping import (
     FEATURE_NAMES,
+    CloudGraspPlanner,
     GraspPose,
     GraspScorer,
     GripperModel,
@@ -33,6 +35,8 @@ from .perception import (
     FoldLine2D,
     FoldLine3D,
     MarkerDetections,
+    ScanPerceiver,
+    default_perceiver,
     detect_fold_lines,
     detect_markers,
     lift_fold_lines,
@@ -40,15 +44,14 @@ from .perception import (
     register_views,
     segment_by_fold_lines,
 )
-from .pipeline import (
-    CloudGraspPlanner,
-    MarkerEstimator,
-    ScanPerceiver,
-    build_procedure,
-    default_perceiver,
-)
 from .policy import GraspPointRanking, GreedyPolicy, rank_grasp_points
-from .procedure import EpisodeRecord, FoldingProcedure, Observation, ProcedureConfig
+from .procedure import (
+    EpisodeRecord,
+    FoldingProcedure,
+    Observation,
+    ProcedureConfig,
+    build_procedure,
+)
 
 __version__ = "0.1.0"
 

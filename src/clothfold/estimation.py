@@ -14,27 +14,29 @@ Deviations / extensions, each a keyword of :func:`estimate_grasped_vertex`:
 
 * ``shrink`` (default :data:`DEFAULT_SHRINK`; the paper's model is 0): the Gaussian's mean is
   ``(1 − shrink) · d_geod``. The paper notes that the Euclidean distance is *at most* the geodesic
-  one, so a zero-mean residual pulls the estimate towards the markers. On the hanging model on the
-  default T-shirt mesh (4–12 markers seen) the hit rate within one edge of the truth rises from
-  ~0.81 to ~0.94 with the shift (6–12 markers: 0.85 → 0.96; ``benchmarks/bench_core.py``).
+  one, so a zero-mean residual pulls the estimate towards the markers.
 * ``log_sigma_term`` (default False, as the paper's equation): add ``Σ_i log σ_i``, which makes
-  the cost the exact Gaussian negative log-likelihood. Off by default; it did not help in our
-  measurements (it favours vertices near the markers, where σ is small).
+  the cost the exact Gaussian negative log-likelihood (it favours vertices near the markers,
+  where σ is small).
+* ``prior_cost``: a prior over the vertices, e.g. around the vertex a grasp aimed at
+  (:func:`grasp_target_prior`; maximum a posteriori instead of maximum likelihood).
 * The whole (V,) cost is returned, not only the arg-min.
 
 The same estimate, made for both grippers while the shirt hangs between them, verifies that both
-shoulders are held (Sec. III-B step 7, :func:`verify_shoulder_grasp`).
+shoulders are held (Sec. III-B step 7, :func:`verify_shoulder_grasp`). :class:`MarkerEstimator`
+applies it to a scan's :class:`~clothfold.perception.Observation`, with consistency checks
+against wrong markers; it is the estimator of the folding procedure.
 
 This module also holds :func:`simulate_hanging_markers`, the paper's own observation model turned
 into a simulator (markers straight below the gripper, within a narrow vertical cone, at a distance
 equal to or a little less than the geodesic one, plus noise); the tests, the example and the
-benchmark use it.
+benchmark use it. ``docs/procedure.md`` lists how the defaults were chosen.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -51,7 +53,11 @@ from ._validation import (
     check_same_length,
 )
 from .errors import InvalidInputError
+from .garment import TshirtMesh
 from .geodesic import geodesic_table
+
+if TYPE_CHECKING:
+    from .perception.scan import Observation
 
 __all__ = [
     "DEFAULT_SIGMA0",
@@ -67,20 +73,17 @@ __all__ = [
     "verify_shoulder_grasp",
     "HangingObservation",
     "simulate_hanging_markers",
+    "MarkerEstimator",
 ]
 
 DEFAULT_SIGMA0 = 0.005
 """Default ``sigma0`` [m]: the standard deviation of a marker at geodesic distance 0.
 
-Matched to the hanging model's defaults (:func:`simulate_hanging_markers`: 5 mm marker noise,
-slack ``U(0, 0.15)`` whose standard deviation is 0.043 · d). Measured on the default T-shirt mesh
-(1500 trials, 4–12 markers seen, ``shrink = 0.075``): the hit rate within one edge is flat over
-``sigma0`` ∈ [0.005, 0.01] m and ``sigma_slope`` ∈ [0.045, 0.12] (0.950–0.952), so the
-model-matched values are kept; ``benchmarks/bench_core.py`` repeats the measurement.
-"""
+Matched to the hanging model's defaults (:func:`simulate_hanging_markers`: 5 mm marker noise)."""
 
 DEFAULT_SIGMA_SLOPE = 0.05
-"""Default ``sigma_slope`` [m/m]: growth of σ per metre of geodesic distance (see above)."""
+"""Default ``sigma_slope`` [m/m]: growth of σ per metre of geodesic distance, matched to the
+hanging model (the slack ``U(0, 0.15)`` has a standard deviation of 0.043 · d)."""
 
 DEFAULT_SHRINK = 0.075
 """Default ``shrink``: expected relative shortening of the Euclidean marker distance.
@@ -88,25 +91,23 @@ DEFAULT_SHRINK = 0.075
 An extension of the paper (whose model is ``shrink = 0``): hanging cloth bends but does not
 stretch, so ``‖x_i − x_g‖`` is at most, and on average a little less than, the geodesic distance;
 a zero-mean residual biases the estimate towards the markers. 0.075 is the mean of the default
-slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`; see ``benchmarks/bench_core.py``.
+slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`.
 """
 
 DEFAULT_TARGET_SIGMA = 0.05
 """Default spread [m] of :func:`grasp_target_prior`: about one edge of the default mesh plus the
-marker's position error (median 1.4 cm in the simulator's scans)."""
+error of a marker's position."""
 
 DEFAULT_TARGET_MISS_RATE = 0.2
 """Default share of successful grasps that hold the shirt far from the aimed vertex (another
-layer caught): 2 of 10 in a simulator episode (seed 7)."""
+layer caught)."""
 
 DEFAULT_SHOULDER_TOLERANCE = 0.10
-"""Default geodesic tolerance [m] for "the gripper holds the shoulder": 10 cm. The paper gives no
+"""Default geodesic tolerance [m] for "the gripper holds the shoulder". The paper gives no
 figure. The estimate cannot be finer than a vertex (4.3 cm edges on the default mesh), the
-shoulder markers, the nearest identifiable points, snap to vertices 3.1–6.0 cm from the shoulder
-vertices (``garment.SHOULDER_MARKER_IDS``), and a gripper holds a patch of cloth, not a point: on
-the simulator a grasp aimed at a shoulder marker held vertices 0–4.5 cm from the shoulder while
-the estimate (a held vertex too, error 0) was the patch's far end, 8.8 cm away (seed 2). With
-7 cm such held shoulders were taken for other points and let go."""
+shoulder markers, the nearest identifiable points, snap to vertices a few centimetres from the
+shoulder vertices (``garment.SHOULDER_MARKER_IDS``), and a gripper holds a patch of cloth, not a
+point."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,9 +199,9 @@ def estimate_grasped_vertex(
     shrink : float, optional
         Expected relative shortening of the Euclidean distance, in ``[0, 1)``: the Gaussian's
         mean is ``(1 − shrink) · d_geod``. The paper uses ``0`` (mean ``d_geod``); the default
-        :data:`DEFAULT_SHRINK` is an extension measured on the hanging model (hanging cloth
-        bends but does not stretch, so its markers are on average a little closer than
-        ``d_geod``; without it the estimate is biased towards the markers).
+        :data:`DEFAULT_SHRINK` is an extension (hanging cloth bends but does not stretch, so
+        its markers are on average a little closer than ``d_geod``; without it the estimate is
+        biased towards the markers).
     log_sigma_term : bool, optional
         Add the Gaussian normalisation ``Σ_i log σ(D[i, v])`` to the cost. The paper's equation
         drops it (default False, faithful); True is the exact negative log-likelihood.
@@ -485,3 +486,176 @@ def simulate_hanging_markers(
     return HangingObservation(
         marker_positions=X, marker_vertices=mv.copy(), gripper_position=xg.copy(), held_vertex=v
     )
+
+
+@dataclass
+class MarkerEstimator:
+    """Observation → maximum-likelihood held vertex (paper Sec. V), or None with too few markers.
+
+    The estimator the folding procedure plugs in (:class:`clothfold.procedure.HeldVertexEstimator`):
+    :func:`estimate_grasped_vertex` on the markers of an observation in the holding gripper's
+    frame (the TCP at the origin), with two consistency checks (extensions of the paper):
+
+    * inextensibility (:meth:`consistent_markers`): cloth bends but does not stretch, so two
+      markers farther apart than their geodesic distance cannot both be right; the marker with
+      the most such violations is dropped until none is left;
+    * trimmed maximum likelihood: after each estimate the marker with the largest normalised
+      residual ``|‖x_i‖ − (1 − shrink) D[i, v*]| / σ_i`` is dropped and the estimate repeated
+      while that residual exceeds ``max_residual``.
+
+    Both together drop at most ``max_rejected`` of the markers and never go below
+    ``min_markers``. A wrong marker decode or a marker located on the wrong layer otherwise
+    pulls the least-squares estimate far off. The paper's plain estimate is
+    ``max_residual=None, stretch_tolerance=None, target_sigma=None``.
+
+    Parameters
+    ----------
+    mesh : TshirtMesh
+    geodesics : (V, V) array
+        Geodesic table of ``mesh`` [m].
+    min_markers : int
+        Fewer markers than this give no estimate (the paper's tests use at least 4).
+    sigma0, sigma_slope, shrink : float
+        Noise model of :func:`estimate_grasped_vertex` ([m], [m/m], -); default
+        :data:`DEFAULT_SIGMA0`, :data:`DEFAULT_SIGMA_SLOPE`, :data:`DEFAULT_SHRINK` (the
+        hanging model). The simulator passes its own calibration
+        (:func:`clothfold.sim.calibration.marker_estimator`).
+    max_residual : float or None
+        Rejection threshold on the normalised residual (``None``: no rejection).
+    max_rejected : float
+        Largest fraction of the markers that may be rejected, in [0, 1) (both checks
+        together).
+    stretch_tolerance : float or None
+        Slack [m] of the inextensibility check (``None``: no check).
+    target_sigma : float or None
+        Spread [m] of the prior around the vertex the holding gripper aimed at, when the caller
+        passes ``target_vertex`` (:func:`grasp_target_prior`; an extension: maximum a
+        posteriori). ``None`` ignores ``target_vertex`` (the paper's estimate).
+    """
+
+    mesh: TshirtMesh
+    geodesics: NDArray[np.floating]
+    min_markers: int = 4
+    sigma0: float = DEFAULT_SIGMA0
+    sigma_slope: float = DEFAULT_SIGMA_SLOPE
+    shrink: float = DEFAULT_SHRINK
+    max_residual: float | None = 3.0
+    max_rejected: float = 0.25
+    stretch_tolerance: float | None = 0.03
+    target_sigma: float | None = DEFAULT_TARGET_SIGMA
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.mesh, TshirtMesh):
+            raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(self.mesh).__name__}")
+        n = len(self.mesh.vertices)
+        D = np.asarray(self.geodesics)
+        if D.shape != (n, n):
+            raise InvalidInputError(
+                f"geodesics: expected shape ({n}, {n}) (the mesh's table), got {D.shape}"
+            )
+        m = self.min_markers
+        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
+            raise InvalidInputError(f"min_markers: expected an integer >= 1, got {m!r}")
+        check_positive(self.sigma0, "sigma0")
+        check_nonnegative(self.sigma_slope, "sigma_slope")
+        if not 0.0 <= float(self.shrink) < 1.0:
+            raise InvalidInputError(f"shrink: expected a value in [0, 1), got {self.shrink!r}")
+        if self.max_residual is not None:
+            check_positive(self.max_residual, "max_residual")
+        if self.stretch_tolerance is not None:
+            check_nonnegative(self.stretch_tolerance, "stretch_tolerance")
+        if self.target_sigma is not None:
+            check_positive(self.target_sigma, "target_sigma")
+        if not 0.0 <= float(self.max_rejected) < 1.0:
+            raise InvalidInputError(
+                f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
+            )
+
+    def consistent_markers(
+        self, positions: NDArray[np.float64], vertices: NDArray[np.int64]
+    ) -> NDArray[np.bool_]:
+        """(K,) markers kept by the inextensibility check (see the class notes).
+
+        Two markers are inconsistent when they are farther apart than their geodesic distance
+        plus ``stretch_tolerance``. The marker with the most such violations is dropped until
+        none is left, at most ``max_rejected`` of them.
+
+        Parameters
+        ----------
+        positions : (K, 3) ndarray of float
+            Marker positions [m].
+        vertices : (K,) ndarray of int
+            Their mesh vertices.
+        """
+        keep = np.ones(len(vertices), bool)
+        if self.stretch_tolerance is None or len(vertices) < 3:
+            return keep
+        E = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+        bad = E > self.geodesics[np.ix_(vertices, vertices)] + self.stretch_tolerance
+        for _ in range(int(np.floor(self.max_rejected * len(vertices)))):
+            counts = (bad & keep[None]).sum(axis=1) * keep
+            worst = int(np.argmax(counts))
+            if counts[worst] == 0:
+                break
+            keep[worst] = False
+        return keep
+
+    def __call__(self, obs: Observation, target_vertex: int | None = None) -> VertexEstimate | None:
+        """The estimate for the gripper at the origin of the observation's frame.
+
+        Parameters
+        ----------
+        obs : Observation
+            Markers in the holding gripper's frame; ids not on the mesh are ignored.
+        target_vertex : int, optional
+            The vertex the holding gripper aimed at when it grasped (None after a pick-up or
+            when unknown); see ``target_sigma``.
+
+        Returns
+        -------
+        VertexEstimate or None
+            ``n_markers`` counts the markers kept after the rejection; None with fewer than
+            ``min_markers`` markers.
+        """
+        prior = None
+        if target_vertex is not None and self.target_sigma is not None:
+            v = as_index(target_vertex, "target_vertex", len(self.mesh.vertices))
+            prior = grasp_target_prior(self.geodesics[v], self.target_sigma)
+        ids = np.asarray(obs.marker_ids, dtype=np.int64).reshape(-1)
+        X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
+        if len(X) != len(ids):
+            raise InvalidInputError(
+                f"obs.marker_positions: expected shape ({len(ids)}, 3), got {X.shape}"
+            )
+        known = np.isin(ids, np.asarray(self.mesh.marker_ids))
+        ids, X = ids[known], X[known]
+        if len(ids) < self.min_markers:
+            return None
+        verts = self.mesh.marker_vertex_array(ids)
+        D = self.geodesics[verts]
+        keep = self.consistent_markers(X, verts)
+        if keep.sum() < self.min_markers:
+            return None
+        limit = int(np.floor(self.max_rejected * len(ids))) - int((~keep).sum())
+        d_eukl = np.linalg.norm(X, axis=1)
+        while True:
+            est = estimate_grasped_vertex(
+                X[keep],
+                verts[keep],
+                np.zeros(3),
+                D[keep],
+                sigma0=self.sigma0,
+                sigma_slope=self.sigma_slope,
+                shrink=self.shrink,
+                prior_cost=prior,
+            )
+            if self.max_residual is None or limit <= 0 or keep.sum() <= self.min_markers:
+                return est
+            dg = D[:, est.vertex]
+            r = np.abs(d_eukl - (1.0 - self.shrink) * dg) / (self.sigma0 + self.sigma_slope * dg)
+            r[~keep] = -np.inf
+            worst = int(np.argmax(r))
+            if r[worst] <= self.max_residual:
+                return est
+            keep[worst] = False
+            limit -= 1

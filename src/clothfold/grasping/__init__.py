@@ -4,6 +4,7 @@
 * :mod:`.sampling` — random-tree pose sampling with roll / lateral / opening adjustment;
 * :mod:`.features` — the paper's geometric grasp features;
 * :mod:`.scoring` — the RBF-SVM score function, cross-validation, ROC, CSV training data;
+* :mod:`.planner` — the folding procedure's grasp planner: segment, sample, score (Sec. VI-A..C);
 * :mod:`.synthetic` — synthetic clouds and feature tables with known answers.
 """
 
@@ -11,7 +12,8 @@ from __future__ import annotations
 
 from .features import FEATURE_NAMES, grasp_features
 from .gripper import BOX_NAMES, GraspPose, GripperModel, count_points_in_boxes
-from .sampling import GraspSearch, sample_grasp_poses
+from .planner import CloudGraspPlanner
+from .sampling import GraspSearch, SamplerOptions, sample_grasp_poses
 from .scoring import (
     GRASP_DATA_FILENAME,
     PAPER_OPERATING_POINT,
@@ -40,6 +42,7 @@ __all__ = [
     "count_points_in_boxes",
     # sampling
     "GraspSearch",
+    "SamplerOptions",
     "sample_grasp_poses",
     # features
     "FEATURE_NAMES",
@@ -56,6 +59,8 @@ __all__ = [
     "GRASP_DATA_FILENAME",
     "grasp_data_path",
     "default_scorer",
+    # the procedure's planner
+    "CloudGraspPlanner",
     # synthetic data
     "SyntheticCloud",
     "hairpin_fold_cloud",

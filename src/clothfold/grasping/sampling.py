@@ -73,7 +73,57 @@ from .gripper import (
     _local_coordinates,
 )
 
-__all__ = ["GraspSearch", "sample_grasp_poses"]
+__all__ = ["GraspSearch", "SamplerOptions", "sample_grasp_poses"]
+
+
+@dataclass(frozen=True)
+class SamplerOptions:
+    """Settings of the grasp-pose search (:func:`sample_grasp_poses`, paper Sec. VI-B).
+
+    Validated on construction; :func:`sample_grasp_poses` documents each field (its keyword
+    arguments of the same names).
+    """
+
+    max_samples: int = 256
+    batch_size: int = 32
+    search_radius: float = 0.03
+    step_size: float = 0.01
+    angle_step: float = float(np.deg2rad(25.0))
+    n_roll: int = 8
+    min_space_points: int = 10
+    opening_margin: float = 0.005
+    near_border: bool | None = None
+    border_radius: float = 0.02
+    border_ratio: float = 0.2
+    max_poses: int | None = None
+    max_backoff: float = 0.03
+    backoff_step: float = 0.01
+    min_depth: float = 0.01
+
+    def __post_init__(self) -> None:
+        checked: dict[str, object] = {
+            "max_samples": _check_int(self.max_samples, "max_samples", 1),
+            "batch_size": _check_int(self.batch_size, "batch_size", 1),
+            "n_roll": _check_int(self.n_roll, "n_roll", 1),
+            "min_space_points": _check_int(self.min_space_points, "min_space_points", 1),
+            "search_radius": check_nonnegative(self.search_radius, "search_radius"),
+            "max_backoff": check_nonnegative(self.max_backoff, "max_backoff"),
+            "backoff_step": check_positive(self.backoff_step, "backoff_step"),
+            "min_depth": check_nonnegative(self.min_depth, "min_depth"),
+            "step_size": check_positive(self.step_size, "step_size"),
+            "angle_step": check_positive(self.angle_step, "angle_step"),
+            "opening_margin": check_nonnegative(self.opening_margin, "opening_margin"),
+            "border_radius": check_positive(self.border_radius, "border_radius"),
+            "border_ratio": check_nonnegative(self.border_ratio, "border_ratio"),
+            "max_poses": None
+            if self.max_poses is None
+            else _check_int(self.max_poses, "max_poses", 1),
+        }
+        nb = self.near_border
+        if nb is not None and not isinstance(nb, bool | np.bool_):
+            raise InvalidInputError(f"near_border: expected bool or None, got {nb!r}")
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,6 +335,7 @@ def sample_grasp_poses(
     max_backoff: float = 0.03,
     backoff_step: float = 0.01,
     min_depth: float = 0.01,
+    options: SamplerOptions | None = None,
 ) -> GraspSearch:
     """Sample valid gripper poses around a desired grasp point (paper Sec. VI-B).
 
@@ -326,12 +377,14 @@ def sample_grasp_poses(
         The paper's local adjustment "along its roll axis": each sample may also move back along
         its approach axis by ``0, backoff_step, 2 backoff_step, ...`` up to ``max_backoff`` [m],
         keeping the collision-free offset with the most space points. ``0`` adjusts roll,
-        centre and opening only. Default 3 cm: on the simulator's hanging shirt (seed 7, first
-        scan) it finds valid poses for 26 of 30 seen markers instead of 8.
+        centre and opening only. Without back-off a tree whose root collides never grows.
     min_depth : float
         A valid pose holds cloth at least this far behind the fingertips [m] (its deepest
         space-box point); rejects poses whose fingertips only skim a surface, which back-offs
         would otherwise produce on a flat sheet.
+    options : SamplerOptions, optional
+        All the settings above in one object (e.g. a planner's); when given, the individual
+        keywords must be left at their defaults.
 
     Returns
     -------
@@ -352,23 +405,51 @@ def sample_grasp_poses(
     if not isinstance(g, GripperModel):
         raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
     rng = as_rng(rng)
-    n_max = _check_int(max_samples, "max_samples", 1)
-    batch = _check_int(batch_size, "batch_size", 1)
-    K = _check_int(n_roll, "n_roll", 1)
-    min_space = _check_int(min_space_points, "min_space_points", 1)
-    radius = check_nonnegative(search_radius, "search_radius")
-    b_max = check_nonnegative(max_backoff, "max_backoff")
-    b_step = check_positive(backoff_step, "backoff_step")
-    depth_min = check_nonnegative(min_depth, "min_depth")
-    backs = np.arange(int(np.floor(b_max / b_step + 1e-9)) + 1) * b_step
-    step = check_positive(step_size, "step_size")
-    astep = check_positive(angle_step, "angle_step")
-    margin = check_nonnegative(opening_margin, "opening_margin")
-    b_radius = check_positive(border_radius, "border_radius")
-    b_ratio = check_nonnegative(border_ratio, "border_ratio")
-    cap = None if max_poses is None else _check_int(max_poses, "max_poses", 1)
-    if near_border is not None and not isinstance(near_border, bool | np.bool_):
-        raise InvalidInputError(f"near_border: expected bool or None, got {near_border!r}")
+    keywords = SamplerOptions(
+        max_samples=max_samples,
+        batch_size=batch_size,
+        search_radius=search_radius,
+        step_size=step_size,
+        angle_step=angle_step,
+        n_roll=n_roll,
+        min_space_points=min_space_points,
+        opening_margin=opening_margin,
+        near_border=near_border,
+        border_radius=border_radius,
+        border_ratio=border_ratio,
+        max_poses=max_poses,
+        max_backoff=max_backoff,
+        backoff_step=backoff_step,
+        min_depth=min_depth,
+    )
+    if options is None:
+        opts = keywords
+    elif not isinstance(options, SamplerOptions):
+        raise InvalidInputError(
+            f"options: expected a SamplerOptions or None, got {type(options).__name__}"
+        )
+    elif keywords != SamplerOptions():
+        raise InvalidInputError(
+            "options: expected either options or the individual keywords, got both"
+        )
+    else:
+        opts = options
+    n_max = opts.max_samples
+    batch = opts.batch_size
+    K = opts.n_roll
+    min_space = opts.min_space_points
+    radius = opts.search_radius
+    b_max = opts.max_backoff
+    b_step = opts.backoff_step
+    depth_min = opts.min_depth
+    backs = np.arange(int(np.floor(b_max / b_step + 1e-9)) + 1, dtype=np.float64) * b_step
+    step = opts.step_size
+    astep = opts.angle_step
+    margin = opts.opening_margin
+    b_radius = opts.border_radius
+    b_ratio = opts.border_ratio
+    cap = opts.max_poses
+    near_border = opts.near_border
     if tree is None:
         tree = cKDTree(pts)
     elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
@@ -402,7 +483,7 @@ def sample_grasp_poses(
     crop_idx = np.sort(np.asarray(tree.query_ball_point(p0, crop_r), dtype=np.int64))
     crop = pts[crop_idx]
     crop_n = nrm[crop_idx] / lengths[crop_idx, None]
-    rolls = np.arange(K) * (np.pi / K)
+    rolls = np.arange(K, dtype=np.float64) * (np.pi / K)
 
     node_c = np.array(root_c)
     node_a = np.array(root_a)

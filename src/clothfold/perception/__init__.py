@@ -1,5 +1,9 @@
 """Perception (paper Sec. IV and VI-A): markers, point clouds, fold lines, segmentation.
 
+:mod:`.scan` puts them together: a scan's views → one :class:`Observation` of the held shirt
+(:class:`ScanPerceiver`, the folding procedure's perception); :mod:`.print_colours` makes the
+grey image the fold detector sees on a printed shirt.
+
 Pure numpy / OpenCV / scipy; nothing here imports the simulator. Synthetic test scenes with
 ground truth live in :mod:`clothfold.perception.synthetic` (imported explicitly).
 """
@@ -38,6 +42,19 @@ from clothfold.perception.markers import (
     marker_positions_3d,
     marker_vertices_of,
     markers_from_views,
+)
+from clothfold.perception.print_colours import print_colours, print_grey_weights, weighted_grey
+from clothfold.perception.scan import (
+    CLOTH_FOLD_OPTIONS,
+    CLOTH_MARKER_PARAMETERS,
+    FoldDetectorOptions,
+    Observation,
+    ScanPerceiver,
+    ScanPerceiverOptions,
+    default_perceiver,
+    markers_nearer_to_holder,
+    unique_detections,
+    views_for_arm,
 )
 from clothfold.perception.segmentation import (
     CutLines,
@@ -84,4 +101,19 @@ __all__ = [
     "perpendiculars",
     "select_cut_lines",
     "segment_by_fold_lines",
+    # print colours (Sec. VI-A, an extension)
+    "print_colours",
+    "print_grey_weights",
+    "weighted_grey",
+    # the scan → observation (Sec. IV, VI-A)
+    "Observation",
+    "CLOTH_MARKER_PARAMETERS",
+    "FoldDetectorOptions",
+    "CLOTH_FOLD_OPTIONS",
+    "ScanPerceiver",
+    "ScanPerceiverOptions",
+    "default_perceiver",
+    "markers_nearer_to_holder",
+    "unique_detections",
+    "views_for_arm",
 ]

@@ -11,7 +11,7 @@ Each episode (one seed) drops the shirt, picks it up at its highest point, and t
 1. turn the hanging shirt by a random one of the ``n_views`` stops of a scan
    (``k · 360° / n_views``) and look at it (a one-stop :meth:`~clothfold.sim.SimRobot.scan`);
    perceive that view with the folding procedure's perception
-   (:func:`~clothfold.pipeline.default_perceiver`: head-camera cloud with normals, fold lines
+   (:func:`~clothfold.perception.default_perceiver`: head-camera cloud with normals, fold lines
    from the shadowed view, Sec. IV and VI-A);
 2. choose a point of the observed cloud uniformly at random (the cloud is a voxel grid, so this is
    uniform over the observed surface);
@@ -75,8 +75,7 @@ from clothfold._validation import check_choice, check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
 from clothfold.interface import View, other_arm
-from clothfold.perception import segment_by_fold_lines
-from clothfold.pipeline import default_perceiver
+from clothfold.perception import default_perceiver, segment_by_fold_lines
 from clothfold.procedure import first_reachable_pose
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.scene import SimConfig

@@ -19,9 +19,9 @@ from typing import Any
 from clothfold.experiments import fold_quality
 from clothfold.garment import tshirt_dimensions
 from clothfold.grasping import GraspScorer
-from clothfold.pipeline import build_procedure
-from clothfold.procedure import EpisodeRecord, ProcedureConfig, StepRecord
+from clothfold.procedure import EpisodeRecord, ProcedureConfig, StepRecord, build_procedure
 from clothfold.sim.backend import SimRobot
+from clothfold.sim.calibration import marker_estimator
 from clothfold.sim.scene import SimConfig
 from clothfold.sim.video import EpisodeVideo
 
@@ -86,6 +86,7 @@ def run_episode(
             policy=policy,
             config=config,
             truth=robot.truth,
+            estimator=marker_estimator(mesh),
         )
         record = proc.run(rng=int(seed), on_step=on_step)
     finally:

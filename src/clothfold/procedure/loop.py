@@ -1,0 +1,568 @@
+"""The folding loop of the paper's Fig. 1 / Sec. III-B over the robot protocol."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from clothfold._validation import as_rng
+from clothfold.errors import InvalidInputError
+from clothfold.interface import ARMS, Arm, PoseLike, Robot, View, other_arm
+from clothfold.perception.scan import Observation
+from clothfold.policy import GraspPointPolicy
+
+from .config import ProcedureConfig
+from .protocols import GraspPlanner, HeldVertexEstimator, Perceiver
+from .reach import WorldPose, first_reachable_pose
+from .records import EpisodeRecord, StepRecord, StepRecorder
+
+__all__ = ["EpisodeState", "FoldingProcedure"]
+
+
+@dataclass
+class EpisodeState:
+    """What one run of :class:`FoldingProcedure` keeps between its steps."""
+
+    record: EpisodeRecord
+    """The episode's record, filled as it runs."""
+    recorder: StepRecorder
+    """Books the steps into ``record``."""
+    rng: np.random.Generator
+    """Every random choice of the episode (grasp sampling)."""
+    wall_start: float
+    """``time.perf_counter()`` at the start [s]."""
+    robot_start: float
+    """Robot time at the start [s]."""
+    targets: dict[Arm, int | None] = field(default_factory=dict)
+    """The vertex each gripper aimed at when it grasped the shirt (None after a pick-up)."""
+    futile: set[int] = field(default_factory=set)
+    """``keep_shoulder``: points not to grasp again while the same gripper holds the shirt."""
+
+
+@dataclass
+class _Candidate:
+    """A grasp point: a seen marker's vertex and its fused position (holding gripper frame)."""
+
+    vertex: int
+    marker: int
+    position: NDArray[np.float64]
+
+
+@dataclass
+class _Sight:
+    """The latest look at the held shirt (``ProcedureConfig.reobserve``)."""
+
+    observation: Observation
+    views: list[View]
+
+
+def _last_stop(views: Sequence[View]) -> list[View]:
+    """The views of a scan's last stop: those taken at the last view's gripper pose."""
+    views = list(views)
+    if not views:
+        return []
+    G = getattr(views[-1], "gripper_pose", None)
+    if G is None:
+        return views[-1:]
+    T_world_gripper = np.asarray(G, dtype=float)
+    return [
+        v
+        for v in views
+        if getattr(v, "gripper_pose", None) is not None
+        and np.allclose(np.asarray(v.gripper_pose, dtype=float), T_world_gripper, atol=1e-6)
+    ]
+
+
+class FoldingProcedure:
+    """The paper's procedure (Fig. 1) as a policy-agnostic loop over a :class:`Robot`.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot (simulated or real).
+    shoulders : (2,) int
+        Mesh vertices of the left and right shoulder (``TshirtMesh.shoulder_vertices``).
+    geodesics : (V, V) array
+        Geodesic distances between all mesh vertices [m].
+    marker_vertices : dict[int, int]
+        Marker id → mesh vertex.
+    perceive : Perceiver
+        Views → :class:`Observation`.
+    estimate : HeldVertexEstimator
+        :class:`Observation` → estimate with ``.vertex`` (Sec. V), or ``None`` with too few
+        markers; called with the vertex the holding gripper aimed at (``target_vertex``).
+    plan : GraspPlanner
+        Observation + grasp point → poses in the gripper frame, best first.
+    policy : GraspPointPolicy
+        Ranks candidate vertices (the paper's greedy policy by default in
+        :func:`~clothfold.procedure.build_procedure`).
+    config : ProcedureConfig, optional
+    truth : callable, optional
+        Returns the robot's ground truth where it has one (the simulator's ``truth()``), for
+        the record only; the decisions never read it. Called without arguments; read are
+        ``held_vertices`` {arm: list of vertex ids} and ``grasp`` {arm: the truth of that
+        arm's latest grasp attempt}.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        *,
+        shoulders: Sequence[int],
+        geodesics: NDArray[np.floating],
+        marker_vertices: dict[int, int],
+        perceive: Perceiver,
+        estimate: HeldVertexEstimator,
+        plan: GraspPlanner,
+        policy: GraspPointPolicy,
+        config: ProcedureConfig | None = None,
+        truth: Callable[[], dict[str, Any]] | None = None,
+    ) -> None:
+        geodesics = np.asarray(geodesics)
+        if geodesics.ndim != 2 or geodesics.shape[0] != geodesics.shape[1]:
+            raise InvalidInputError(f"geodesics: expected shape (V, V), got {geodesics.shape}")
+        if len(shoulders) != 2:
+            raise InvalidInputError(f"shoulders: expected 2 vertices, got {len(shoulders)}")
+        if truth is not None and not callable(truth):
+            raise InvalidInputError(
+                f"truth: expected a callable or None, got {type(truth).__name__}"
+            )
+        self.robot = robot
+        self.shoulders = (int(shoulders[0]), int(shoulders[1]))
+        self.geodesics = geodesics
+        self.marker_vertices = dict(marker_vertices)
+        self.perceive = perceive
+        self.estimate = estimate
+        self.plan = plan
+        self.policy = policy
+        self.config = config or ProcedureConfig()
+        self.truth = truth
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(
+        self,
+        *,
+        rng: np.random.Generator | int | None = None,
+        on_step: Callable[[StepRecord], None] | None = None,
+    ) -> EpisodeRecord:
+        """Run one episode from the shirt lying on the table to folded (or a documented end).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator or int, optional
+            Every random choice of the procedure (grasp sampling) comes from it.
+        on_step : callable, optional
+            Called with each :class:`StepRecord` as soon as the step ends (logging, progress).
+
+        Returns
+        -------
+        EpisodeRecord
+        """
+        if on_step is not None and not callable(on_step):
+            raise InvalidInputError(
+                f"on_step: expected a callable or None, got {type(on_step).__name__}"
+            )
+        record = EpisodeRecord()
+        ep = EpisodeState(
+            record=record,
+            recorder=StepRecorder(self.robot, record, on_step),
+            rng=as_rng(rng),
+            wall_start=time.perf_counter(),
+            robot_start=self.robot.time,
+        )
+        cfg = self.config
+        arm = self._pick_up(ep)
+        if arm is None:
+            return self._finish(ep, self._over_limits(ep) or "pick-up failed")
+        failed_scans = 0
+        idle_cycles = 0
+        verifications = 0
+        while True:
+            reason = self._over_limits(ep)
+            if reason:
+                return self._finish(ep, reason)
+            if not self.robot.holding(arm):  # dropped: pick it up again
+                arm = self._pick_up(ep)
+                if arm is None:
+                    return self._finish(ep, self._over_limits(ep) or "pick-up failed")
+                continue
+            with ep.recorder.step("scan", arm=arm) as info:
+                views = self.robot.scan(arm, cfg.n_views)
+                info["n_views"] = len(views)
+            if self.robot.fault:
+                continue
+            obs, held_vertex = self._scan_estimate(ep, arm, views)
+            if held_vertex is None:
+                failed_scans += 1
+                if failed_scans >= cfg.max_failed_scans:
+                    return self._finish(ep, "too few markers to estimate the held point")
+                continue
+            failed_scans = 0
+            grasps_before = record.grasps
+            outcome = self._regrasp(ep, arm, obs, held_vertex, views)
+            if outcome is None:  # no reachable valid pose, or the grasp failed: rescan
+                idle_cycles = 0 if record.grasps > grasps_before else idle_cycles + 1
+                if idle_cycles >= cfg.max_idle_cycles:
+                    return self._finish(ep, "no reachable valid grasp pose")
+                continue
+            idle_cycles = 0
+            new_arm, both = outcome
+            if not both:
+                if cfg.keep_shoulder and self._at_shoulder(held_vertex) is not None:
+                    ep.futile.add(int(ep.targets.get(new_arm) or -1))
+                    self._release(ep, new_arm)  # keep the shoulder
+                    continue
+                self._release(ep, arm)
+                ep.futile = set()
+                arm = new_arm
+                continue
+            # Both grippers believed to hold the shoulders: verify (step 7).
+            verifications += 1
+            ok, keep = self._verify(ep, prefer=arm)
+            if ok:
+                with ep.recorder.step("fold") as info:
+                    folded = bool(self.robot.fold())
+                    info["ran"] = folded
+                if self.robot.fault:
+                    return self._finish(ep, f"robot fault: {self.robot.fault}")
+                return self._finish(ep, "folded" if folded else "fold failed", success=folded)
+            if verifications >= cfg.max_verifications:
+                return self._finish(ep, "verification failed")
+            self._release(ep, other_arm(keep))
+            arm = keep
+
+    # -- bookkeeping ---------------------------------------------------------------------------
+    def _finish(self, ep: EpisodeState, reason: str, success: bool = False) -> EpisodeRecord:
+        rec = ep.record
+        rec.reason, rec.success = reason, success
+        rec.robot_time = self.robot.time - ep.robot_start
+        rec.wall_time = time.perf_counter() - ep.wall_start
+        return rec
+
+    def _over_limits(self, ep: EpisodeState) -> str:
+        if self.robot.fault:
+            return f"robot fault: {self.robot.fault}"
+        if ep.record.grasps >= self.config.max_grasps:
+            return "grasp budget exhausted"
+        if self.robot.time > self.config.max_robot_time:
+            return "robot time limit"
+        if time.perf_counter() - ep.wall_start > self.config.max_wall_time:
+            return "wall time limit"
+        return ""
+
+    def _truth_held(self, arm: Arm) -> list[int] | None:
+        if self.truth is None:
+            return None
+        held = self.truth().get("held_vertices", {}).get(arm)
+        return None if held is None else [int(v) for v in held]
+
+    def _truth_grasp(self, arm: Arm) -> dict[str, Any] | None:
+        """The ground truth of ``arm``'s latest grasp attempt, where the robot has one."""
+        if self.truth is None:
+            return None
+        grasp: dict[str, Any] | None = self.truth().get("grasp", {}).get(arm)
+        return grasp
+
+    def _at_shoulder(self, vertex: int, tolerance: float | None = None) -> int | None:
+        d = self.geodesics[list(self.shoulders), vertex]
+        i = int(np.argmin(d))
+        tol = self.config.shoulder_tolerance if tolerance is None else tolerance
+        return i if d[i] <= tol else None
+
+    def _estimate(self, ep: EpisodeState, obs: Observation, arm: Arm) -> Any:
+        return self.estimate(obs, target_vertex=ep.targets.get(arm))
+
+    # -- robot steps ---------------------------------------------------------------------------
+    def _pick_up(self, ep: EpisodeState) -> Arm | None:
+        """Step 1, repeated while it fails, at most ``max_pickups`` times an episode."""
+        while ep.record.pickups < self.config.max_pickups and not self.robot.fault:
+            ep.record.pickups += 1
+            with ep.recorder.step("pickup") as info:
+                arm = self.robot.pick_up_highest_point()
+                ep.targets = {}
+                ep.futile = set()
+                info["arm"] = arm
+            if arm is not None:
+                return arm
+        return None
+
+    def _release(self, ep: EpisodeState, arm: Arm) -> None:
+        with ep.recorder.step("release", arm=arm):
+            self.robot.release(arm)
+            ep.targets[arm] = None
+
+    def _scan_estimate(
+        self, ep: EpisodeState, arm: Arm, views: Sequence[View]
+    ) -> tuple[Observation, int | None]:
+        """Steps 2-3: the scan's observation and the held vertex estimated from it (or None)."""
+        with ep.recorder.step("estimate", compute=True, arm=arm) as info:
+            obs = self.perceive(views, arm)
+            est = self._estimate(ep, obs, arm)
+            info.update(
+                {
+                    "n_markers": len(obs.marker_ids),
+                    "marker_ids": sorted(int(i) for i in obs.marker_ids),
+                    **obs.info,
+                }
+            )
+            if est is not None:
+                info["vertex"] = int(est.vertex)
+                truth = self._truth_held(arm)
+                ep.record.estimates.append(
+                    {"arm": arm, "vertex": int(est.vertex), "true_vertices": truth}
+                )
+        return obs, None if est is None else int(est.vertex)
+
+    def _verify(self, ep: EpisodeState, prefer: Arm = "left") -> tuple[bool, Arm]:
+        """Step 7: estimate both held vertices; True when they are the two shoulders.
+
+        Also returns the arm to keep holding when verification fails: the one estimated at a
+        shoulder, else ``prefer`` (the arm the walk believed at a shoulder; e.g. when the
+        verification views show too few markers to estimate either).
+        """
+        with ep.recorder.step("verify") as info:
+            views = self.robot.present_for_verification()
+            held: dict[str, int | None] = {}
+            for arm in ARMS:
+                est = self._estimate(ep, self.perceive(views, arm), arm) if views else None
+                held[arm] = None if est is None else int(est.vertex)
+            sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
+            ok = sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
+            at = [a for a in ARMS if sh[a] is not None]
+            keep: Arm = at[0] if len(at) == 1 else prefer
+            truth = {a: self._truth_held(a) for a in ARMS} if self.truth is not None else None
+            info.update(held=held, at_shoulder=sh, ok=ok, n_views=len(views), true_held=truth)
+        return ok, keep
+
+    # -- steps 4-6: choose a point, plan, grasp ------------------------------------------------
+    def _candidates(
+        self, ep: EpisodeState, obs: Observation, held_vertex: int
+    ) -> list[_Candidate] | None:
+        """Step 4: the seen markers' vertices ranked by the policy, at most ``max_candidates``.
+
+        None when no marker of the shirt is seen.
+        """
+        ids = np.asarray(obs.marker_ids, dtype=np.int64)
+        known = np.array([i in self.marker_vertices for i in ids.tolist()], dtype=bool)
+        ids, positions = ids[known], np.asarray(obs.marker_positions)[known]
+        if len(ids) == 0:
+            return None
+        vertices = np.array([self.marker_vertices[int(i)] for i in ids], dtype=np.int64)
+        ranking = self.policy.rank(vertices, held_vertex, self.shoulders, self.geodesics)
+        order = [int(v) for v in ranking.vertices if int(v) not in ep.futile]
+        out = []
+        for vertex in order[: self.config.max_candidates]:
+            k = int(np.flatnonzero(vertices == vertex)[0])
+            out.append(_Candidate(vertex, int(ids[k]), positions[k]))
+        return out
+
+    def _regrasp(
+        self,
+        ep: EpisodeState,
+        arm: Arm,
+        obs: Observation,
+        held_vertex: int,
+        views: Sequence[View] = (),
+    ) -> tuple[Arm, bool] | None:
+        """Steps 4–6. Returns (new holding arm, both shoulders believed held) or None."""
+        cfg = self.config
+        free = other_arm(arm)
+        candidates = self._candidates(ep, obs, held_vertex)
+        if candidates is None:
+            return None
+        sight = None
+        if cfg.reobserve:
+            fresh_views = _last_stop(views)
+            fresh = self.perceive(fresh_views, arm) if fresh_views else obs
+            sight = _Sight(fresh, fresh_views)
+        tried = 0
+        for cand in candidates:
+            if cand.vertex == held_vertex or cand.vertex in ep.futile:
+                continue
+            tried += 1
+            info: dict[str, Any] = {"vertex": cand.vertex}
+            plan_obs: Observation | None = obs
+            point = cand.position
+            if sight is not None:
+                sight, point, how = self._locate(ep, arm, sight, cand.marker, point)
+                plan_obs = None if how == "lost" else sight.observation
+                info["located"] = how
+                if self.robot.fault or not self.robot.holding(arm):
+                    return None
+            chosen, angle = self._plan_point(ep, free, plan_obs, point, cfg.turn_angles, info)
+            if chosen is None:
+                continue
+            if angle:
+                chosen = self._turn_for_reach(ep, arm, free, cand, point, chosen, angle)
+            return self._grasp(ep, arm, free, cand.vertex, chosen, held_vertex)
+        # no candidate gave a reachable pose: one "plan" step says so
+        with ep.recorder.step("plan", compute=True, arm=free, candidates_tried=tried, found=False):
+            pass
+        return None
+
+    def _locate(
+        self,
+        ep: EpisodeState,
+        arm: Arm,
+        sight: _Sight,
+        marker: int,
+        point: NDArray[np.float64],
+        *,
+        may_turn: bool = True,
+    ) -> tuple[_Sight, NDArray[np.float64], str]:
+        """Where the grasp point is now: (the latest sight, the point, how it was located).
+
+        ``how`` is ``"seen"`` (its marker is in the current view), ``"cloud"`` (the current
+        cloud is around its fused position) or ``"lost"`` (neither, also after turning it to the
+        camera: not to be planned on).
+        """
+        seen = self._marker_position(sight.observation, marker)
+        if seen is not None:
+            return sight, seen, "seen"
+        if self._covers(sight.observation, point):
+            return sight, point, "cloud"
+        angle = self._face_angle(sight.observation, point, sight.views) if may_turn else None
+        if angle is not None and abs(angle) >= self.config.face_min_angle:
+            with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
+                self.robot.rotate_held(arm, angle)
+            if self.robot.fault or not self.robot.holding(arm):
+                return sight, point, "lost"
+            sight = self._look(ep, arm, "face the camera")
+            return self._locate(ep, arm, sight, marker, point, may_turn=False)
+        # Nothing current around the point: where it is now is not known.
+        return sight, point, "lost"
+
+    def _look(self, ep: EpisodeState, arm: Arm, why: str) -> _Sight:
+        """A one-stop look at the held shirt as it hangs now."""
+        with ep.recorder.step("look", arm=arm, why=why) as info:
+            views = list(self.robot.scan(arm, 1))
+            obs = self.perceive(views, arm)
+            info["n_markers"] = len(obs.marker_ids)
+        return _Sight(obs, views)
+
+    def _covers(self, obs: Observation, point: NDArray[np.float64]) -> bool:
+        pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
+        if len(pts) == 0:
+            return False
+        near = np.linalg.norm(pts - point, axis=1) <= self.config.fresh_radius
+        return int(np.count_nonzero(near)) >= self.config.fresh_min_points
+
+    @staticmethod
+    def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | None:
+        hit = np.flatnonzero(np.asarray(obs.marker_ids) == marker)
+        return None if len(hit) == 0 else np.asarray(obs.marker_positions, float)[int(hit[0])]
+
+    def _face_angle(
+        self, obs: Observation, point: NDArray[np.float64], views: Sequence[View]
+    ) -> float | None:
+        """Turn [rad] about the vertical bringing ``point`` (gripper frame) towards the camera."""
+        cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+        if cam is None:
+            return None
+        T_world_gripper = np.asarray(obs.gripper_pose, dtype=float)
+        g = T_world_gripper[:3, 3]
+        r = (T_world_gripper[:3, :3] @ point)[:2]
+        c = (np.asarray(cam.camera_pose, dtype=float)[:3, 3] - g)[:2]
+        if np.linalg.norm(r) < 0.02 or np.linalg.norm(c) < 1e-6:  # on the axis: no side faces
+            return None
+        a = np.arctan2(c[1], c[0]) - np.arctan2(r[1], r[0])
+        return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+    def _plan_point(
+        self,
+        ep: EpisodeState,
+        free: Arm,
+        obs: Observation | None,
+        point: NDArray[np.float64],
+        turn_angles: Sequence[float],
+        info: dict[str, Any],
+    ) -> tuple[WorldPose | None, float]:
+        """Steps 5-6: plan at ``point`` and keep the first pose ``free`` reaches ("plan" step).
+
+        ``obs`` ``None``: nothing to plan on (a lost point). Poses may be turned by one of
+        ``turn_angles`` to be reached (:func:`first_reachable_pose`); ``info`` goes into the
+        step's record after the planning results.
+        """
+        with ep.recorder.step("plan", compute=True, arm=free) as step:
+            poses: list[PoseLike] = [] if obs is None else self.plan(obs, point, ep.rng)
+            chosen, angle = first_reachable_pose(
+                self.robot,
+                free,
+                poses,
+                np.eye(4) if obs is None else obs.gripper_pose,
+                turn_angles=turn_angles,
+                max_poses=self.config.max_reach_checks,
+            )
+            step.update(
+                {"n_poses": len(poses), "reachable": chosen is not None, "turn": angle, **info}
+            )
+        return chosen, angle
+
+    def _turn_for_reach(
+        self,
+        ep: EpisodeState,
+        arm: Arm,
+        free: Arm,
+        cand: _Candidate,
+        point: NDArray[np.float64],
+        chosen: WorldPose,
+        angle: float,
+    ) -> WorldPose:
+        """Step 6: turn the held shirt so that ``free`` reaches the pose.
+
+        With ``reobserve`` the shirt is looked at and planned on again after the turn; the
+        pose of that plan is returned when there is one, else the turned pose of the first plan.
+        """
+        with ep.recorder.step("turn", arm=arm, angle=angle, why="reach"):
+            self.robot.rotate_held(arm, angle)
+        if self.config.reobserve and not self.robot.fault and self.robot.holding(arm):
+            sight = self._look(ep, arm, "after the turn for reach")
+            sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, may_turn=False)
+            again, _ = self._plan_point(
+                ep,
+                free,
+                None if how == "lost" else sight.observation,
+                p2,
+                (),
+                {"vertex": cand.vertex, "located": how},
+            )
+            if again is not None:
+                return again
+        return chosen
+
+    def _grasp(
+        self,
+        ep: EpisodeState,
+        arm: Arm,
+        free: Arm,
+        vertex: int,
+        pose: WorldPose,
+        held_vertex: int,
+    ) -> tuple[Arm, bool] | None:
+        """Step 6: grasp with ``free`` at ``pose`` aimed at ``vertex``.
+
+        Returns (``free``, both shoulders believed held) on success, None on failure (after
+        opening ``free`` if it holds something).
+        """
+        with ep.recorder.step("grasp") as info:
+            out = self.robot.grasp(free, pose)
+            ep.record.grasps += 1
+            info.update(arm=free, vertex=vertex, success=out.success, reason=out.reason)
+            truth = self._truth_grasp(free)
+            if truth:
+                info["truth"] = truth
+        if not out.success:
+            ep.record.failed_grasps += 1
+            if self.robot.holding(free):
+                self.robot.release(free)
+            return None
+        ep.targets[free] = vertex
+        at = self._at_shoulder(held_vertex)
+        target = self._at_shoulder(vertex, self.config.target_tolerance)
+        both = at is not None and target is not None and target != at
+        return free, both
