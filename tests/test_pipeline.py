@@ -480,3 +480,21 @@ def test_build_procedure_takes_an_estimator(mesh, geodesics):
     assert proc.estimate is estimate
     with pytest.raises(InvalidInputError, match="estimator: expected a callable"):
         build_procedure(_Robot(), mesh, geodesics=geodesics, scorer=None, estimator=3)
+
+
+def test_fold_detector_options_are_the_detectors_keywords():
+    import inspect
+
+    from clothfold.perception import CLOTH_FOLD_OPTIONS, FoldDetectorOptions
+
+    sig = inspect.signature(detect_fold_lines).parameters
+    for name, value in vars(FoldDetectorOptions()).items():
+        assert sig[name].default == value, name
+    assert {"sigma": 2.0, "min_response": 2.0, "min_length": 40.0}.items() <= vars(
+        CLOTH_FOLD_OPTIONS
+    ).items()
+    p = ScanPerceiver([1, 2], fold_options={"sigma": 2.5})
+    assert p.fold_options == FoldDetectorOptions(sigma=2.5)
+    assert ScanPerceiver([1, 2]).fold_options == CLOTH_FOLD_OPTIONS
+    with pytest.raises(InvalidInputError, match="fold_options: expected keywords among"):
+        ScanPerceiver([1, 2], fold_options={"sigmaa": 2.5})

@@ -4,6 +4,7 @@ import pytest
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import (
     GripperModel,
+    SamplerOptions,
     flat_sheet_cloud,
     hairpin_fold_cloud,
     sample_grasp_poses,
@@ -170,3 +171,38 @@ def test_sampling_bad_inputs(fold):
         sample_grasp_poses(P, N, gp, search_radius=-1.0)
     with pytest.raises(InvalidInputError, match="near_border"):
         sample_grasp_poses(P, N, gp, near_border="yes")
+
+
+def test_sampler_options_give_the_same_poses_as_the_keywords(fold):
+    P, N, gp = fold.points, fold.normals, fold.grasp_point
+    opts = SamplerOptions(max_samples=96, n_roll=4, max_backoff=0.02, max_poses=7)
+    a = sample_grasp_poses(P, N, gp, rng=2, options=opts)
+    b = sample_grasp_poses(P, N, gp, rng=2, max_samples=96, n_roll=4, max_backoff=0.02, max_poses=7)
+    assert len(a.poses) == len(b.poses) > 0 and a.n_evaluations == b.n_evaluations
+    for p, q in zip(a.poses, b.poses, strict=True):
+        np.testing.assert_array_equal(p.position, q.position)
+        np.testing.assert_array_equal(p.rotation, q.rotation)
+    # the defaults are the keywords' defaults
+    default = sample_grasp_poses(P, N, gp, rng=2, options=SamplerOptions())
+    plain = sample_grasp_poses(P, N, gp, rng=2)
+    np.testing.assert_array_equal(default.poses[0].position, plain.poses[0].position)
+    with pytest.raises(InvalidInputError, match="either options or the individual keywords"):
+        sample_grasp_poses(P, N, gp, options=opts, n_roll=2)
+    with pytest.raises(InvalidInputError, match="options: expected a SamplerOptions"):
+        sample_grasp_poses(P, N, gp, options={"n_roll": 2})
+
+
+def test_sampler_options_are_validated_on_construction():
+    for kw, msg in (
+        ({"max_samples": 0}, "max_samples: expected an integer >= 1"),
+        ({"n_roll": 2.5}, "n_roll: expected an integer >= 1"),
+        ({"search_radius": -1.0}, "search_radius"),
+        ({"backoff_step": 0.0}, "backoff_step"),
+        ({"angle_step": np.nan}, "angle_step"),
+        ({"max_poses": 0}, "max_poses"),
+        ({"near_border": "yes"}, "near_border"),
+    ):
+        with pytest.raises(InvalidInputError, match=msg):
+            SamplerOptions(**kw)
+    o = SamplerOptions(search_radius=np.float32(0.02), max_poses=np.int64(3))
+    assert type(o.search_radius) is float and type(o.max_poses) is int
