@@ -78,6 +78,38 @@ def _last_stop(views: Sequence[View]) -> list[View]:
     ]
 
 
+def _covers(obs: Observation, point: NDArray[np.float64], radius: float, min_points: int) -> bool:
+    """Whether ``obs`` has at least ``min_points`` cloud points within ``radius`` of ``point``."""
+    pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
+    if len(pts) == 0:
+        return False
+    near = np.linalg.norm(pts - point, axis=1) <= radius
+    return int(np.count_nonzero(near)) >= min_points
+
+
+def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | None:
+    """The position of ``marker`` in ``obs`` (holding gripper frame), or None if not seen."""
+    hit = np.flatnonzero(np.asarray(obs.marker_ids) == marker)
+    return None if len(hit) == 0 else np.asarray(obs.marker_positions, float)[int(hit[0])]
+
+
+def _face_angle(
+    obs: Observation, point: NDArray[np.float64], views: Sequence[View]
+) -> float | None:
+    """Turn [rad] about the vertical bringing ``point`` (gripper frame) towards the camera."""
+    cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+    if cam is None:
+        return None
+    T_world_gripper = np.asarray(obs.gripper_pose, dtype=float)
+    g = T_world_gripper[:3, 3]
+    r = (T_world_gripper[:3, :3] @ point)[:2]
+    c = (np.asarray(cam.camera_pose, dtype=float)[:3, 3] - g)[:2]
+    if np.linalg.norm(r) < 0.02 or np.linalg.norm(c) < 1e-6:  # on the axis: no side faces
+        return None
+    a = np.arctan2(c[1], c[0]) - np.arctan2(r[1], r[0])
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
 class FoldingProcedure:
     """The paper's procedure (Fig. 1) as a policy-agnostic loop over a :class:`Robot`.
 
@@ -421,13 +453,14 @@ class FoldingProcedure:
         cloud is around its fused position) or ``"lost"`` (neither, also after turning it to the
         camera: not to be planned on).
         """
-        seen = self._marker_position(sight.observation, marker)
+        cfg = self.config
+        seen = _marker_position(sight.observation, marker)
         if seen is not None:
             return sight, seen, "seen"
-        if self._covers(sight.observation, point):
+        if _covers(sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points):
             return sight, point, "cloud"
-        angle = self._face_angle(sight.observation, point, sight.views) if may_turn else None
-        if angle is not None and abs(angle) >= self.config.face_min_angle:
+        angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
+        if angle is not None and abs(angle) >= cfg.face_min_angle:
             with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
                 self.robot.rotate_held(arm, angle)
             if self.robot.fault or not self.robot.holding(arm):
@@ -444,34 +477,6 @@ class FoldingProcedure:
             obs = self.perceive(views, arm)
             info["n_markers"] = len(obs.marker_ids)
         return _Sight(obs, views)
-
-    def _covers(self, obs: Observation, point: NDArray[np.float64]) -> bool:
-        pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
-        if len(pts) == 0:
-            return False
-        near = np.linalg.norm(pts - point, axis=1) <= self.config.fresh_radius
-        return int(np.count_nonzero(near)) >= self.config.fresh_min_points
-
-    @staticmethod
-    def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | None:
-        hit = np.flatnonzero(np.asarray(obs.marker_ids) == marker)
-        return None if len(hit) == 0 else np.asarray(obs.marker_positions, float)[int(hit[0])]
-
-    def _face_angle(
-        self, obs: Observation, point: NDArray[np.float64], views: Sequence[View]
-    ) -> float | None:
-        """Turn [rad] about the vertical bringing ``point`` (gripper frame) towards the camera."""
-        cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
-        if cam is None:
-            return None
-        T_world_gripper = np.asarray(obs.gripper_pose, dtype=float)
-        g = T_world_gripper[:3, 3]
-        r = (T_world_gripper[:3, :3] @ point)[:2]
-        c = (np.asarray(cam.camera_pose, dtype=float)[:3, 3] - g)[:2]
-        if np.linalg.norm(r) < 0.02 or np.linalg.norm(c) < 1e-6:  # on the axis: no side faces
-            return None
-        a = np.arctan2(c[1], c[0]) - np.arctan2(r[1], r[0])
-        return float((a + np.pi) % (2 * np.pi) - np.pi)
 
     def _plan_point(
         self,
