@@ -30,8 +30,20 @@ class _StepPrinter:
         self.seed = seed
 
     def __call__(self, step) -> None:
-        keys = ("arm", "vertex", "n_markers", "n_poses", "located", "why", "success", "reason")
-        keys += ("held", "at_shoulder", "ok", "ran")
+        keys = (
+            "arm",
+            "vertex",
+            "n_markers",
+            "n_poses",
+            "located",
+            "why",
+            "success",
+            "reason",
+            "held",
+            "at_shoulder",
+            "ok",
+            "ran",
+        )
         info = {k: step.info[k] for k in keys if k in step.info and step.info[k] != ""}
         print(
             f"seed {self.seed}: {step.kind:<8} robot {step.robot_time:6.1f} s "
