@@ -30,6 +30,7 @@ __all__ = [
     "as_image",
     "as_mask",
     "as_rng",
+    "check_int",
     "check_positive",
     "check_nonnegative",
     "check_same_length",
@@ -196,6 +197,16 @@ def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
             f"rng: expected numpy.random.Generator, int or None, got {type(rng).__name__}"
         )
     return np.random.default_rng(rng)
+
+
+def check_int(value: Any, name: str, minimum: int | None = None) -> int:
+    """An integer (not a bool, not a float), at least ``minimum`` when given."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        low = "" if minimum is None else f" >= {minimum}"
+        raise InvalidInputError(f"{name}: expected an integer{low}, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise InvalidInputError(f"{name}: expected an integer >= {minimum}, got {value!r}")
+    return int(value)
 
 
 def check_positive(value: float, name: str) -> float:

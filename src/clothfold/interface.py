@@ -1,4 +1,4 @@
-"""The small robot interface that the folding procedure talks to (DESIGN.md, "The robot interface").
+"""The small robot interface that the folding procedure talks to.
 
 The procedure (:mod:`clothfold.procedure`) only ever calls a :class:`Robot`, so it runs unchanged on
 the MuJoCo backend (:class:`clothfold.sim.SimRobot`), on a scripted fake in the tests, or on a real
@@ -16,8 +16,9 @@ Frames and conventions
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol, runtime_checkable
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,12 +52,35 @@ class PoseLike(Protocol):
     """Distance between the finger pads before closing [m]."""
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, init=False)
 class View:
-    """One camera image of the scene, with everything needed to reason about it.
+    """One camera image of the scene, with the camera and gripper poses it was taken at.
 
-    ``truth`` holds the simulator's ground truth where there is one (e.g. cloth vertex
-    positions, the visible marker ids); the algorithms never read it, only evaluation does.
+    The gripper poses are stored once, in :attr:`gripper_poses`; :attr:`gripper_pose` is the pose
+    of the gripper named by :attr:`arm` (the one holding the shirt during a scan, the one whose
+    frame the view is read in during verification). A view carries no ground truth: evaluation
+    gets it from the simulator (``clothfold.sim.SimRobot.truth``, ``clothfold.sim.TruthRecorder``).
+
+    Parameters
+    ----------
+    rgb, depth, mask, intrinsics, camera_pose
+        As the attributes.
+    gripper_pose : (4, 4) array_like of float, optional
+        TCP pose (world) of the gripper of ``arm``; stored as ``gripper_poses[arm]``. Needs
+        ``arm``.
+    arm : {"left", "right"}, optional
+        The arm whose gripper ``gripper_pose`` is.
+    gripper_poses : mapping of arm to (4, 4) array_like, optional
+        TCP pose of every gripper that holds cloth (both during verification).
+    camera : str
+        Which camera took the image.
+    shadows : bool
+        Whether the image was rendered with cast shadows.
+
+    Raises
+    ------
+    InvalidInputError
+        If ``gripper_pose`` is given without ``arm``, or ``arm`` is not an arm.
     """
 
     rgb: NDArray[np.uint8]
@@ -69,27 +93,70 @@ class View:
     """(3, 3) pinhole matrix ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` [px]."""
     camera_pose: NDArray[np.float64]
     """(4, 4) camera-to-world transform (camera looks along its -z)."""
-    gripper_pose: NDArray[np.float64]
-    """(4, 4) pose of the holding gripper's TCP (world) when the image was taken."""
-    arm: Arm | None = None
-    """The arm whose gripper ``gripper_pose`` is (the holding arm during a scan)."""
-    gripper_poses: dict[str, NDArray[np.float64]] = field(default_factory=dict)
-    """(4, 4) TCP pose of every gripper that holds cloth, by arm (both during verification)."""
-    camera: str = "head"
+    gripper_poses: Mapping[Arm, NDArray[np.float64]]
+    """(4, 4) TCP pose (world) of every gripper that holds cloth, by arm."""
+    arm: Arm | None
+    """The arm whose gripper :attr:`gripper_pose` is (the holding arm during a scan)."""
+    camera: str
     """Which camera took the image."""
-    shadows: bool = False
+    shadows: bool
     """Whether the image was rendered / lit with cast shadows (fold detection needs them)."""
-    truth: dict[str, Any] = field(default_factory=dict)
-    """Ground truth, evaluation only."""
+
+    def __init__(
+        self,
+        rgb: NDArray[np.uint8],
+        depth: NDArray[np.float32] | NDArray[np.float64],
+        mask: NDArray[np.bool_],
+        intrinsics: NDArray[np.float64],
+        camera_pose: NDArray[np.float64],
+        gripper_pose: NDArray[np.float64] | None = None,
+        arm: Arm | None = None,
+        gripper_poses: Mapping[Arm, NDArray[np.float64]] | None = None,
+        camera: str = "head",
+        shadows: bool = False,
+    ) -> None:
+        if arm is not None and arm not in ARMS:
+            from .errors import InvalidInputError
+
+            raise InvalidInputError(f"arm: expected one of {list(ARMS)} or None, got {arm!r}")
+        poses: dict[Arm, NDArray[np.float64]] = dict(gripper_poses or {})
+        if gripper_pose is not None:
+            if arm is None:
+                from .errors import InvalidInputError
+
+                raise InvalidInputError(
+                    "arm: expected the arm whose gripper is at gripper_pose, got None"
+                )
+            poses[arm] = gripper_pose
+        object.__setattr__(self, "rgb", rgb)
+        object.__setattr__(self, "depth", depth)
+        object.__setattr__(self, "mask", mask)
+        object.__setattr__(self, "intrinsics", intrinsics)
+        object.__setattr__(self, "camera_pose", camera_pose)
+        object.__setattr__(self, "gripper_poses", poses)
+        object.__setattr__(self, "arm", arm)
+        object.__setattr__(self, "camera", camera)
+        object.__setattr__(self, "shadows", shadows)
+
+    @property
+    def gripper_pose(self) -> NDArray[np.float64]:
+        """(4, 4) TCP pose (world) of the gripper of :attr:`arm` when the image was taken.
+
+        ``gripper_poses[arm]``; the identity when no arm is named or its pose is not recorded
+        (a view taken while no gripper holds cloth).
+        """
+        if self.arm is None or self.arm not in self.gripper_poses:
+            return np.eye(4)
+        return self.gripper_poses[self.arm]
 
 
 @dataclass(frozen=True)
 class GraspOutcome:
-    """The result of one grasp attempt.
+    """The result of one grasp attempt, as the robot senses it.
 
     ``success`` is what the robot senses (something between the pads, the gripper stopped short of
-    closing); ``truth`` is the simulator's ground truth (``held_vertices``, ``n_layers``), kept
-    apart for evaluation and for training labels.
+    closing). The simulator's ground truth of the attempt (vertices held, layers) is not here:
+    evaluation reads it from ``clothfold.sim.SimRobot.truth()["grasp"]``.
     """
 
     success: bool
@@ -100,8 +167,6 @@ class GraspOutcome:
     """Why it failed ("unreachable", "nothing between the pads", "simulation unstable", ...)."""
     duration: float = 0.0
     """Robot time the attempt took [s]."""
-    truth: dict[str, Any] = field(default_factory=dict)
-    """Ground truth, evaluation only."""
 
 
 @runtime_checkable

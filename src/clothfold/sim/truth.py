@@ -1,0 +1,196 @@
+"""Ground truth of the simulation, for evaluation only: a channel the algorithms never see.
+
+The algorithms get :class:`~clothfold.interface.View` and
+:class:`~clothfold.interface.GraspOutcome`, which carry only what a robot senses. Evaluation
+reads the simulator's truth apart from them:
+
+* :meth:`GroundTruth.truth` (``SimRobot.truth()``): the cloth now, what each gripper holds, the
+  latest grasp attempt of each arm, and (optionally) the markers the head camera sees;
+* a truth observer (``SimRobot.add_truth_observer``, e.g. a :class:`TruthRecorder`) receives the
+  truth at every captured view, together with the view, so that a benchmark can pair them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from clothfold.interface import ARMS, View
+
+from .cameras import CameraRig, Frame, project_points
+from .physics import Physics
+
+__all__ = ["GroundTruth", "TruthRecorder", "ViewTruth"]
+
+
+class GroundTruth:
+    """What the simulator knows and the robot does not.
+
+    Parameters
+    ----------
+    physics : Physics
+        The shared simulation state.
+    rig : CameraRig
+        The renderer (for the markers the head camera sees).
+    """
+
+    def __init__(self, physics: Physics, rig: CameraRig) -> None:
+        self.p = physics
+        self._rig = rig
+        self._markers = self._marker_table()
+
+    def _marker_table(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+        mesh = self.p.scene.mesh
+        if hasattr(mesh, "marker_faces") and hasattr(mesh, "marker_barycentric"):
+            ids = np.asarray(mesh.marker_ids, dtype=np.int64)
+            faces = np.asarray(mesh.marker_faces, dtype=np.int64)
+            bary = np.asarray(mesh.marker_barycentric, dtype=np.float64)
+            return ids, self.p.faces[faces], bary
+        mv = dict(getattr(mesh, "marker_vertices", {}))
+        ids = np.array(sorted(mv), dtype=np.int64)
+        tri = np.array([[mv[i]] * 3 for i in ids], dtype=np.int64).reshape(-1, 3)
+        return ids, tri, np.full((len(ids), 3), 1.0 / 3.0)
+
+    def marker_positions(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Marker ids (M,) and their current centres on the cloth (M, 3), world [m]."""
+        ids, tri, bary = self._markers
+        X = self.p.vertices()
+        return ids.copy(), np.einsum("mk,mkd->md", bary, X[tri])
+
+    def visible_markers(self, frame: Frame) -> dict[str, Any]:
+        """The markers inside ``frame``, on cloth pixels and not occluded (depth test).
+
+        Returns
+        -------
+        dict
+            ``marker_ids`` (M,), ``marker_positions`` (M, 3) world [m], ``marker_pixels``
+            (M, 2) ``(u, v)`` [px], ``marker_visible`` (M,) bool, ``visible_marker_ids``.
+        """
+        ids, pos = self.marker_positions()
+        uv, z = project_points(pos, frame.intrinsics, frame.camera_pose)
+        H, W = frame.mask.shape
+        inside = np.isfinite(uv).all(axis=1)
+        inside &= (uv[:, 0] >= 0) & (uv[:, 0] <= W - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= H - 1)
+        vis = np.zeros(len(ids), dtype=bool)
+        idx = np.flatnonzero(inside)
+        if idx.size:
+            r = np.round(uv[idx, 1]).astype(int)
+            c = np.round(uv[idx, 0]).astype(int)
+            dz = frame.depth[r, c]
+            tol = self.p.config.radius + 0.008
+            vis[idx] = frame.mask[r, c] & (np.abs(dz - z[idx]) < tol)
+        return {
+            "marker_ids": ids,
+            "marker_positions": pos,
+            "marker_pixels": uv,
+            "marker_visible": vis,
+            "visible_marker_ids": ids[vis],
+        }
+
+    def held(self) -> dict[str, list[int]]:
+        """Arm -> ids of the cloth vertices its gripper's slots hold."""
+        return {a: self.p.slots[a].held.tolist() for a in ARMS}
+
+    def at_view(self, frame: Frame) -> dict[str, Any]:
+        """The truth at a captured view: ``cloth_vertices``, ``held_vertices`` and the markers
+        of :meth:`visible_markers` in ``frame``."""
+        truth = {"cloth_vertices": self.p.vertices(), "held_vertices": self.held()}
+        truth.update(self.visible_markers(frame))
+        return truth
+
+    def truth(self, *, markers: bool = True) -> dict[str, Any]:
+        """The simulator's ground truth now (evaluation only, never for the algorithms).
+
+        Parameters
+        ----------
+        markers : bool
+            Also render the head camera's depth and mask to tell which markers it sees. Without
+            it no MuJoCo function is called (the simulation is the same either way).
+
+        Returns
+        -------
+        dict
+            ``cloth_vertices`` (V, 3) [m]; ``held_vertices`` {arm: list of vertex ids};
+            ``n_layers`` {arm: layers held}; ``grasp`` {arm: truth of that arm's latest grasp
+            attempt: ``held_vertices``, ``n_layers``, ``n_components``, ``crossing_faces``
+            when the gripper closed, only ``held_vertices`` after a fault while closing, empty
+            when it never closed} for the arms that tried a grasp since the reset; ``time``
+            [s]; ``fault``. With ``markers``: ``marker_ids`` (M,), ``marker_positions``
+            (M, 3), ``marker_pixels`` (M, 2), ``marker_visible`` (M,) bool and
+            ``visible_marker_ids`` from the head camera now (or ``render_error``).
+        """
+        p = self.p
+        out: dict[str, Any] = {
+            "cloth_vertices": p.vertices(),
+            "held_vertices": self.held(),
+            "n_layers": {a: (c.n_layers if (c := p.arms[a].contents) else 0) for a in ARMS},
+            "grasp": {a: dict(t) for a, t in p.grasp_truth.items()},
+            "time": p.time,
+            "fault": p.fault,
+        }
+        if not markers:
+            return out
+        try:
+            mujoco.mj_fwdPosition(p.model, p.data)
+            frame = self._rig.render(p.data, p.ids.cameras["head"], rgb=False)
+            out.update(self.visible_markers(frame))
+        except Exception as exc:  # rendering must never break evaluation
+            out["render_error"] = repr(exc)
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class ViewTruth:
+    """The ground truth at one captured view."""
+
+    index: int
+    """Position of the view among those the recorder received (0, 1, ...)."""
+    view: View
+    """The view as the robot returned it."""
+    truth: dict[str, Any]
+    """``cloth_vertices``, ``held_vertices`` and the markers of
+    :meth:`GroundTruth.visible_markers` when the view was captured."""
+
+
+class TruthRecorder:
+    """Collects the ground truth of every view a :class:`~clothfold.sim.SimRobot` captures.
+
+    Register it with ``robot.add_truth_observer(recorder)``; afterwards ``recorder[view]`` is the
+    truth of ``view`` (a dict, see :class:`ViewTruth`) and iterating gives every
+    :class:`ViewTruth` in capture order.
+    """
+
+    def __init__(self) -> None:
+        self.records: list[ViewTruth] = []
+        self._by_view: dict[int, ViewTruth] = {}
+
+    def __call__(self, view: View, truth: dict[str, Any]) -> None:
+        rec = ViewTruth(len(self.records), view, truth)
+        self.records.append(rec)
+        self._by_view[id(view)] = rec
+
+    def __getitem__(self, view: View) -> dict[str, Any]:
+        rec = self._by_view.get(id(view))
+        if rec is None or rec.view is not view:
+            raise KeyError("view: not captured while this recorder was registered")
+        return rec.truth
+
+    def __contains__(self, view: object) -> bool:
+        rec = self._by_view.get(id(view))
+        return rec is not None and rec.view is view
+
+    def __iter__(self) -> Iterator[ViewTruth]:
+        return iter(self.records)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def clear(self) -> None:
+        """Forget every recorded view."""
+        self.records.clear()
+        self._by_view.clear()
