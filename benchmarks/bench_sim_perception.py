@@ -4,7 +4,8 @@ Prints one JSON object. For every seed: reset the crumpled shirt, pick it up at 
 scan it (``--stops`` stops of the 360° turn; head views without and with shadows and a forearm
 view per stop), then run the default :class:`clothfold.pipeline.ScanPerceiver` and
 :class:`clothfold.pipeline.MarkerEstimator` (those of :func:`clothfold.build_procedure`) and
-compare with the simulator's ground truth (``View.truth``, ``SimRobot.truth()``):
+compare with the simulator's ground truth (a :class:`clothfold.sim.TruthRecorder` for each view's
+truth, ``SimRobot.truth()``):
 
 * markers visible (ground truth: centre in the image and passing the depth test) and decoded,
   per camera (head / forearm), as unique ids and as detections summed over the views;
@@ -18,7 +19,7 @@ compare with the simulator's ground truth (``View.truth``, ``SimRobot.truth()``)
 * timings: reset, pick-up, scan (wall and simulated time), one render per camera kind, and the
   perception / estimation time.
 
-``--save-scans DIR`` pickles each scan (views, truth, mesh); ``--load-scans DIR`` re-evaluates
+``--save-scans DIR`` pickles each scan (views, their truths, mesh); ``--load-scans DIR`` re-evaluates
 saved scans without simulating (for tuning perception parameters), ``--subsample k`` keeps every
 k-th stop of a loaded scan, ``--scale s`` resizes loaded images (a proxy for a lower camera
 resolution; intrinsics scaled accordingly). ``--perceiver legacy`` evaluates the parameters the
@@ -50,13 +51,7 @@ import numpy as np
 from clothfold.estimation import DEFAULT_SHRINK, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
 from clothfold.geodesic import mesh_geodesics
 from clothfold.pipeline import MarkerEstimator, ScanPerceiver, default_perceiver
-
-
-def _inv(T: np.ndarray) -> np.ndarray:
-    out = np.eye(4)
-    out[:3, :3] = T[:3, :3].T
-    out[:3, 3] = -T[:3, :3].T @ T[:3, 3]
-    return out
+from clothfold.transforms import invert, transform_points
 
 
 def _median_ms(fn, repeats: int = 3) -> float:
@@ -70,7 +65,7 @@ def _median_ms(fn, repeats: int = 3) -> float:
 
 def simulate(seed: int, args: argparse.Namespace) -> dict[str, Any] | None:
     """Reset, pick up, scan; the scan's views and truth, with timings (None: pick-up failed)."""
-    from clothfold.sim import SimConfig, SimRobot
+    from clothfold.sim import SimConfig, SimRobot, TruthRecorder
 
     cfg = SimConfig(
         edge_length=args.edge_length,
@@ -94,12 +89,16 @@ def simulate(seed: int, args: argparse.Namespace) -> dict[str, Any] | None:
     if arm is None:
         return out
     s0 = robot.time
+    recorder = TruthRecorder()
+    robot.add_truth_observer(recorder)
     views = robot.scan(arm, args.stops)
+    robot.remove_truth_observer(recorder)
     t3 = time.perf_counter()
     out.update(
         scan_wall=round(t3 - t2, 2),
         scan_sim=round(robot.time - s0, 2),
         views=views,
+        truths=[recorder[v] for v in views],
         held=list(robot.truth()["held_vertices"][arm]),
         mesh=robot.scene.mesh,
         width=args.width,
@@ -119,28 +118,30 @@ def _subsample(views: list, stops: int, k: int) -> list:
     return [v for i, v in enumerate(views) if (i // per_stop) % k == 0]
 
 
-def _rescale(v: Any, s: float) -> Any:
+def _rescale(v: Any, truth: dict[str, Any], s: float) -> tuple[Any, dict[str, Any]]:
     K = np.array(v.intrinsics, dtype=float)
     K[:2] *= s
     size = (round(v.rgb.shape[1] * s), round(v.rgb.shape[0] * s))
-    return replace(
+    view = replace(
         v,
         rgb=cv2.resize(v.rgb, size, interpolation=cv2.INTER_AREA),
         depth=cv2.resize(np.asarray(v.depth, np.float32), size, interpolation=cv2.INTER_NEAREST),
         mask=cv2.resize(v.mask.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0,
         intrinsics=K,
-        truth=dict(v.truth, marker_pixels=np.asarray(v.truth["marker_pixels"]) * s),
     )
+    return view, dict(truth, marker_pixels=np.asarray(truth["marker_pixels"]) * s)
 
 
 def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     """Perception and estimation of one scan against its ground truth."""
     mesh = scan["mesh"]
-    views = scan["views"]
+    views, truths = scan["views"], scan["truths"]
     if args.subsample > 1:
         views = _subsample(views, scan["stops"], args.subsample)
+        truths = _subsample(truths, scan["stops"], args.subsample)
     if args.scale != 1.0:
-        views = [_rescale(v, args.scale) for v in views]
+        pairs = [_rescale(v, t, args.scale) for v, t in zip(views, truths, strict=True)]
+        views, truths = [v for v, _ in pairs], [t for _, t in pairs]
     arm = scan["arm"]
     held = np.asarray(scan["held"], dtype=np.int64)
     D = mesh_geodesics(mesh)
@@ -181,10 +182,10 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
     for kind, idx in kinds.items():
         vis, dec, n_det, n_vis = set(), set(), 0, 0
         for i in idx:
-            v = views[i]
+            v, truth = views[i], truths[i]
             det = perceiver.detect(v)
-            tid = np.asarray(v.truth["marker_ids"])
-            px = np.asarray(v.truth["marker_pixels"])
+            tid = np.asarray(truth["marker_ids"])
+            px = np.asarray(truth["marker_pixels"])
             row = {int(m): j for j, m in enumerate(tid)}
             good = []
             for m, c in zip(det.ids.tolist(), det.centres, strict=True):
@@ -195,10 +196,10 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
                     false_ids += 1
                 else:
                     good.append(int(m))
-            vis |= set(np.asarray(v.truth["visible_marker_ids"]).tolist())
+            vis |= set(np.asarray(truth["visible_marker_ids"]).tolist())
             dec |= set(good)
             n_det += len(det)
-            n_vis += len(v.truth["visible_marker_ids"])
+            n_vis += len(truth["visible_marker_ids"])
         n_detections += n_det
         markers[kind] = {
             "views": len(idx),
@@ -211,10 +212,10 @@ def evaluate(scan: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
 
     # fused-marker position error, gripper frame
     ref: dict[int, list] = {}
-    for v in views:
-        G = _inv(np.asarray(v.gripper_pose))
-        P = np.asarray(v.truth["marker_positions"]) @ G[:3, :3].T + G[:3, 3]
-        for m, p in zip(np.asarray(v.truth["marker_ids"]).tolist(), P, strict=True):
+    for v, truth in zip(views, truths, strict=True):
+        T_gripper_world = invert(v.gripper_pose)
+        P = transform_points(T_gripper_world, truth["marker_positions"])
+        for m, p in zip(np.asarray(truth["marker_ids"]).tolist(), P, strict=True):
             ref.setdefault(int(m), []).append(p)
     errs = np.array(
         [

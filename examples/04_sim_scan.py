@@ -29,7 +29,7 @@ import cv2
 import numpy as np
 
 from clothfold import detect_markers
-from clothfold.sim import SimConfig, SimRobot
+from clothfold.sim import SimConfig, SimRobot, TruthRecorder
 
 
 def depth_to_png(depth: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -66,6 +66,8 @@ def main(argv: Sequence[str] | None = None) -> dict:
     if arm is None:
         print("pick-up failed:", robot.fault or "no grasp")
         return summary
+    truths = TruthRecorder()  # the ground truth of every view, for the "visible" column
+    robot.add_truth_observer(truths)
     views = robot.scan(arm, args.views)
     known = np.asarray(robot.scene.mesh.marker_ids)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -80,14 +82,14 @@ def main(argv: Sequence[str] | None = None) -> dict:
         cv2.imwrite(str(args.out / f"{tag}_rgb.png"), bgr)
         cv2.imwrite(str(args.out / f"{tag}_depth.png"), depth_to_png(v.depth, v.mask))
         cv2.imwrite(str(args.out / f"{tag}_mask.png"), v.mask.astype(np.uint8) * 255)
-        n_vis = int(np.count_nonzero(v.truth["marker_visible"]))
+        n_vis = int(np.count_nonzero(truths[v]["marker_visible"]))
         print(f"{tag:28s} markers detected {len(det):2d}, visible (truth) {n_vis:2d}")
         summary["views"].append(
             {
                 "camera": v.camera,
                 "shadows": v.shadows,
                 "detected": det.ids.tolist(),
-                "visible": v.truth["visible_marker_ids"].tolist(),
+                "visible": truths[v]["visible_marker_ids"].tolist(),
             }
         )
     summary.update(

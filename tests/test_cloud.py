@@ -193,7 +193,7 @@ def _scan_views(yaws, shape=(96, 128)):
         # to the gripper, then store the world poses in the view
         rel = np.linalg.inv(G) @ T_cam
         v = render_accordion(cur, rel, shape=shape, rng=0)
-        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G, truth={"curtain": cur}))
+        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G, arm="left"))
     return cur, views
 
 

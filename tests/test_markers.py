@@ -206,7 +206,7 @@ def test_markers_from_views_on_a_turning_curtain():
     for yaw in (0.0, 0.25, -0.25):
         G = _pose(_rotz(yaw), grip)
         v = render_accordion(cur, np.linalg.inv(G) @ T_cam, shape=(240, 320), rng=0)
-        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G))
+        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_cam, G, arm="left"))
     fused = markers_from_views(views, known_ids=[5, 6, 7])
     assert fused.ids.tolist() == [5, 6, 7]
     assert (fused.counts >= 2).all()

@@ -40,6 +40,7 @@ class FakeRobot:
     n_scans: int = 0
     turned: list = field(default_factory=list)
     folded: bool = False
+    grasp_truth: dict = field(default_factory=dict)
     _fault: str = ""
     _time: float = 0.0
 
@@ -79,13 +80,15 @@ class FakeRobot:
         self._time += 20
         k = self.n_grasps
         self.n_grasps += 1
+        self.grasp_truth[arm] = {}  # the latest attempt's truth (none when it fails)
         if k in self.fail_grasps:
             if self.drop_on_fail:
                 self.held = {}
             return GraspOutcome(success=False, reason="nothing between the pads")
         vertex = round(abs(pose.position[0])) - 1
         self.held[arm] = vertex
-        return GraspOutcome(success=True, truth={"held_vertices": [vertex]})
+        self.grasp_truth[arm] = {"held_vertices": [vertex]}
+        return GraspOutcome(success=True)
 
     def release(self, arm):
         self._time += 5
@@ -100,7 +103,10 @@ class FakeRobot:
         return True
 
     def truth(self):
-        return {"held_vertices": {a: [v] for a, v in self.held.items()}}
+        return {
+            "held_vertices": {a: [v] for a, v in self.held.items()},
+            "grasp": {a: dict(t) for a, t in self.grasp_truth.items()},
+        }
 
 
 def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):

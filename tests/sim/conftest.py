@@ -19,7 +19,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from clothfold.garment import build_tshirt_mesh
-from clothfold.sim import SimConfig, SimRobot
+from clothfold.sim import SimConfig, SimRobot, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
 
 SEED = 7
@@ -61,6 +61,8 @@ def frame(approach, closing) -> np.ndarray:
 class Episode:
     robot: SimRobot
     records: dict[str, Any] = field(default_factory=dict)
+    truths: TruthRecorder = field(default_factory=TruthRecorder)
+    """Ground truth of every view the episode captured."""
 
 
 def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
@@ -109,6 +111,7 @@ def episode(sim_config) -> Episode:
     """reset -> pick up -> scan -> empty-air grasp -> edge grasp -> verification -> fold."""
     robot = SimRobot(sim_config)
     ep = Episode(robot)
+    robot.add_truth_observer(ep.truths)
     rec = ep.records
     robot.reset(SEED)
     t = robot.truth()
@@ -147,6 +150,7 @@ def episode(sim_config) -> Episode:
     air = _empty_air_pose(robot, free)
     rec["air"] = {"pose": air, "outcome": robot.grasp(free, air) if air is not None else None}
     rec["air"]["holding"] = robot.holding(free)
+    rec["air"]["truth"] = robot.truth(markers=False)["grasp"].get(free)
     pose = _lowest_edge_pose(robot, free)
     rec["edge"] = {"pose": pose}
     if pose is None:
@@ -154,6 +158,7 @@ def episode(sim_config) -> Episode:
     before = robot.truth()["cloth_vertices"]
     out = robot.grasp(free, pose)
     rec["edge"].update(outcome=out, before=before, truth=robot.truth(), fault=robot.fault)
+    rec["edge"]["grasp_truth"] = rec["edge"]["truth"]["grasp"][free]
     if out.success:
         rec["edge"]["gripper"] = robot.gripper_pose(free)
         rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}

@@ -103,8 +103,9 @@ def test_scan_views(episode):
     assert set(found) <= set(np.asarray(mesh.marker_ids).tolist())
     # ground truth: visible markers are inside the image and on cloth pixels
     for v in head:
-        vis = v.truth["marker_visible"]
-        uv = v.truth["marker_pixels"][vis]
+        truth = episode.truths[v]
+        vis = truth["marker_visible"]
+        uv = truth["marker_pixels"][vis]
         assert vis.any()
         assert np.all(v.mask[np.round(uv[:, 1]).astype(int), np.round(uv[:, 0]).astype(int)])
 
@@ -128,7 +129,7 @@ def test_depth_matches_the_cloth(episode):
     assert np.all(np.isfinite(z))
     pc = np.stack([(cols - K[0, 2]) * z / K[0, 0], -(rows - K[1, 2]) * z / K[1, 1], -z], axis=1)
     pw = pc @ T[:3, :3].T + T[:3, 3]
-    X = v.truth["cloth_vertices"]
+    X = episode.truths[v]["cloth_vertices"]
     from scipy.spatial import cKDTree
 
     dist, _ = cKDTree(X).query(pw)
@@ -159,7 +160,7 @@ def test_grasp_in_empty_air_fails(episode):
     assert isinstance(out, GraspOutcome)
     assert not out.success
     assert out.reason == "nothing between the pads"
-    assert out.truth["held_vertices"] == []
+    assert rec["truth"]["held_vertices"] == [] and rec["truth"]["n_layers"] == 0
     assert out.opening == 0.0
     assert not rec["holding"]
     assert out.duration > 0.5
@@ -171,10 +172,11 @@ def test_grasp_on_hanging_edge_succeeds(episode):
     out = rec["outcome"]
     assert rec["fault"] == ""
     assert out.success, out.reason
-    held = out.truth["held_vertices"]
+    truth = rec["grasp_truth"]
+    held = truth["held_vertices"]
     assert len(held) >= 3
-    assert out.truth["n_layers"] >= 1
-    assert np.isclose(out.opening, out.truth["n_layers"] * episode.robot.config.layer_thickness)
+    assert truth["n_layers"] >= 1 and truth["n_components"] >= 1 and truth["crossing_faces"]
+    assert np.isclose(out.opening, truth["n_layers"] * episode.robot.config.layer_thickness)
     # the held vertices are those at the grasp point
     X = rec["before"]
     p = rec["pose"].position
@@ -182,7 +184,7 @@ def test_grasp_on_hanging_edge_succeeds(episode):
     free = "right" if episode.records["pickup"]["arm"] == "left" else "left"
     assert rec["truth"]["held_vertices"][free] == held
     # attached vertices follow the gripper (pulled back 3 cm): within 2 cm of their anchors
-    slots = episode.robot._slots[free]
+    slots = episode.robot.physics.slots[free]
     assert slots.tracking_error(episode.robot.data) < 0.02 or episode.records.get("fold")
 
 
@@ -208,11 +210,13 @@ def test_hold_width_spreads_the_grippers(episode):
     try:
         for want, got in ((0.2, 0.2), (0.5, cfg.verify_width), (0.01, 0.08)):
             robot.config = dataclasses.replace(cfg, hold_width=want)
-            assert robot._hold_width() == pytest.approx(got)
+            assert robot.verification.hold_width() == pytest.approx(got)
         robot.config = cfg  # None: the grippers' current spacing, clipped
         pl, pr = (robot.gripper_pose(a)[:3, 3] for a in ("left", "right"))
         d = float(np.linalg.norm((pl - pr)[:2]))
-        assert robot._hold_width() == pytest.approx(float(np.clip(d, 0.08, cfg.verify_width)))
+        assert robot.verification.hold_width() == pytest.approx(
+            float(np.clip(d, 0.08, cfg.verify_width))
+        )
     finally:
         robot.config = cfg
 

@@ -211,7 +211,11 @@ class _FakeRobot:
         self.yaw = {"left": 0.0, "right": 0.0}
         self.grasp_yaw: list[float] = []
         self.outcomes = list(_FakeRobot.outcomes)
+        self.grasp_truth: dict[str, dict] = {}
         _FakeRobot.last = self
+
+    def truth(self, *, markers=True):
+        return {"grasp": dict(self.grasp_truth)}
 
     def pick_up_highest_point(self):
         self.closed = {"left"}
@@ -252,12 +256,13 @@ class _FakeRobot:
         self.log.append(("grasp", arm, ok))
         self.grasp_yaw.append(self.yaw[other_arm(arm)] % (2 * np.pi))
         self.time += 2.0
+        self.grasp_truth[arm] = {}
         if ok is None:  # the motion failed before closing
             return GraspOutcome(False, reason="unreachable")
         if ok:
             self.closed.add(arm)
-        truth = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
-        return GraspOutcome(ok, reason="" if ok else "nothing between the pads", truth=truth)
+        self.grasp_truth[arm] = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
+        return GraspOutcome(ok, reason="" if ok else "nothing between the pads")
 
     def release(self, arm):
         self.log.append(("release", arm))

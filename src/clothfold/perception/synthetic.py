@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import cv2
 import numpy as np
@@ -26,6 +27,7 @@ from clothfold.interface import View
 
 __all__ = [
     "SyntheticImage",
+    "SyntheticView",
     "AccordionCurtain",
     "marker_patch",
     "fold_line_endpoints",
@@ -48,6 +50,21 @@ def marker_patch(marker_id: int, side: int, *, dictionary: str = "DICT_4X4_100")
     if side < 6:
         raise InvalidInputError(f"side: expected >= 6 px, got {side}")
     return cv2.aruco.generateImageMarker(aruco_dictionary(dictionary), int(marker_id), side, 1)
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class SyntheticView(View):
+    """A :class:`~clothfold.interface.View` of a synthetic scene, with the scene's ground truth.
+
+    Test scenes only: the simulator's views carry no truth.
+    """
+
+    truth: dict[str, Any]
+    """Ground truth of the synthetic scene."""
+
+    def __init__(self, *args: Any, truth: dict[str, Any] | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        object.__setattr__(self, "truth", {} if truth is None else truth)
 
 
 @dataclass(frozen=True, eq=False)
@@ -372,12 +389,13 @@ def render_accordion(
     gripper_pose: ArrayLike | None = None,
     dictionary: str = "DICT_4X4_100",
     rng: np.random.Generator | int | None = None,
-) -> View:
-    """Ray-cast the curtain into a :class:`~clothfold.interface.View` (RGB, depth, mask).
+) -> SyntheticView:
+    """Ray-cast the curtain into a :class:`SyntheticView` (RGB, depth, mask).
 
     Lambertian shading from ``light_direction`` (towards the light) plus ambient, a crease shadow
     (Gaussian darkening of ``crease_shadow`` and width ``crease_width`` [m] along the sheet) at
-    every fold, fabric noise, and the panels' markers. ``truth`` holds ``panel`` (H, W) int (-1 =
+    every fold, fabric noise, and the panels' markers. ``gripper_pose`` (if given) is recorded as the
+left gripper's. ``truth`` holds ``panel`` (H, W) int (-1 =
     background) and ``fold_lines`` (F, 2, 3).
     """
     rng = as_rng(rng)
@@ -450,14 +468,15 @@ def render_accordion(
     rgb = grey[..., None] * _CLOTH_RGB + noise[..., None]
     rgb = np.where(mask[..., None], rgb, _BACKGROUND)
     rgb = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
-    G = np.eye(4) if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
-    return View(
+    G = None if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
+    return SyntheticView(
         rgb=rgb,
         depth=depth,
         mask=mask,
         intrinsics=K,
         camera_pose=T,
         gripper_pose=G,
+        arm=None if G is None else "left",
         camera="synthetic",
         shadows=True,
         truth={"panel": panel, "fold_lines": curtain.fold_lines},

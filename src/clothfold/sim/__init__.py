@@ -7,8 +7,17 @@ its GL backend when it is first imported, so import :mod:`clothfold.sim` before 
 display fails.
 
 Public names: :class:`SimRobot` (implements :class:`clothfold.interface.Robot`, plus
-``reset(seed)`` and ``truth()``), :class:`SimConfig` (scene variants) and
+``reset(seed)``, ``truth()`` and ``add_truth_observer``), :class:`SimConfig` (scene variants, in
+the parts :class:`SceneConfig`, :class:`CameraConfig` and :class:`SkillConfig`),
+:class:`TruthRecorder` (the ground truth of every captured view, for evaluation) and
 :func:`run_episode` (one folding episode end to end, returning its record).
+
+Layout: :mod:`~clothfold.sim.backend` (the :class:`SimRobot` facade) over
+:mod:`~clothfold.sim.physics`, :mod:`~clothfold.sim.motion`, :mod:`~clothfold.sim.hands`,
+:mod:`~clothfold.sim.reset`, the skills :mod:`~clothfold.sim.pickup`,
+:mod:`~clothfold.sim.scan`, :mod:`~clothfold.sim.verification` and :mod:`~clothfold.sim.fold`,
+:mod:`~clothfold.sim.views` and :mod:`~clothfold.sim.truth`; the scene in
+:mod:`~clothfold.sim.scene` and :mod:`~clothfold.sim.config`.
 """
 
 from __future__ import annotations
@@ -18,7 +27,16 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from .backend import SimRobot
+from .config import CameraConfig, SceneConfig, SimConfig, SkillConfig
 from .episode import run_episode
-from .scene import SimConfig
+from .truth import TruthRecorder
 
-__all__ = ["SimRobot", "SimConfig", "run_episode"]
+__all__ = [
+    "SimRobot",
+    "SimConfig",
+    "SceneConfig",
+    "CameraConfig",
+    "SkillConfig",
+    "TruthRecorder",
+    "run_episode",
+]

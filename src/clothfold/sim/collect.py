@@ -47,7 +47,8 @@ Choices and deviations (clothfold's, not the paper's):
   (:func:`selection_check`).
 * A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
   describe the fault, not the grasp). Nor is a grasp whose motion failed before the gripper closed
-  (``GraspOutcome.truth`` without ``n_layers``): the shirt is rescanned and another point chosen.
+  (its truth, ``SimRobot.truth()["grasp"]``, has no ``n_layers``): the shirt is rescanned and
+  another point chosen.
 
 :func:`collect_grasps` runs episodes in-process (``jobs=1``) or over processes and appends every
 attempt to a CSV as soon as it is done (each row is written, flushed and synced under a file lock):
@@ -316,7 +317,8 @@ def _attempts(
         out = robot.grasp(free, pose)
         if robot.fault:
             return
-        if "n_layers" not in (out.truth or {}):
+        truth = robot.truth(markers=False)["grasp"].get(free, {})
+        if "n_layers" not in truth:
             obs = None  # never closed (a motion out of reach): no attempt; the arm may have moved
             continue
         if out.success:
@@ -324,7 +326,6 @@ def _attempts(
             arm = free
         n_cloud, n_lines = len(obs.points), len(obs.fold_lines)
         obs = None  # the attempt moved the cloth: rescan
-        truth = out.truth or {}
         held = truth.get("held_vertices") or []
         w_now, t_now = time.perf_counter(), robot.time
         yield {

@@ -12,6 +12,7 @@ outline with the simulator's ground truth. Everything random comes from ``seed``
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable
 from typing import Any
@@ -85,7 +86,7 @@ def run_episode(
             scorer=scorer,
             policy=policy,
             config=config,
-            truth=robot.truth,
+            truth=functools.partial(robot.truth, markers=False),
         )
         record = proc.run(rng=int(seed), on_step=on_step)
     finally:
