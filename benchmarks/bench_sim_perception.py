@@ -19,9 +19,9 @@ truth, ``SimRobot.truth()``):
 * timings: reset, pick-up, scan (wall and simulated time), one render per camera kind, and the
   perception / estimation time.
 
-``--save-scans DIR`` pickles each scan (views, their truths, mesh); ``--load-scans DIR`` re-evaluates
-saved scans without simulating (for tuning perception parameters), ``--subsample k`` keeps every
-k-th stop of a loaded scan, ``--scale s`` resizes loaded images (a proxy for a lower camera
+``--save-scans DIR`` pickles each scan (views, their truths, mesh); ``--load-scans DIR``
+re-evaluates saved scans without simulating (for tuning perception parameters), ``--subsample k``
+keeps every k-th stop of a loaded scan, ``--scale s`` resizes loaded images (a proxy for a lower camera
 resolution; intrinsics scaled accordingly). ``--perceiver legacy`` evaluates the parameters the
 pipeline had before the simulator tuning (for before/after comparisons).
 

@@ -132,10 +132,8 @@ def main() -> None:
             flush=True,
         )
         if args.truth == "full":
-            print(
-                f"{'':10s} markers={_h(t['marker_ids'], t['marker_positions'], t['marker_visible'])}",
-                flush=True,
-            )
+            markers = _h(t["marker_ids"], t["marker_positions"], t["marker_visible"])
+            print(f"{'':10s} markers={markers}", flush=True)
 
     robot.reset(args.seed)
     state("reset")

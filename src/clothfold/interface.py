@@ -44,12 +44,20 @@ def other_arm(arm: Arm) -> Arm:
 class PoseLike(Protocol):
     """Anything with a gripper pose: :class:`clothfold.grasping.GraspPose` is one."""
 
-    position: NDArray[np.float64]
-    """(3,) TCP position, world frame [m]."""
-    rotation: NDArray[np.float64]
-    """(3, 3) columns: approach, closing and finger-height axes, world frame."""
-    opening: float
-    """Distance between the finger pads before closing [m]."""
+    @property
+    def position(self) -> NDArray[np.float64]:
+        """(3,) TCP position, world frame [m]."""
+        ...
+
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """(3, 3) columns: approach, closing and finger-height axes, world frame."""
+        ...
+
+    @property
+    def opening(self) -> float:
+        """Distance between the finger pads before closing [m]."""
+        ...
 
 
 @dataclass(frozen=True, eq=False, init=False)

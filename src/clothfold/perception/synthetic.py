@@ -394,9 +394,9 @@ def render_accordion(
 
     Lambertian shading from ``light_direction`` (towards the light) plus ambient, a crease shadow
     (Gaussian darkening of ``crease_shadow`` and width ``crease_width`` [m] along the sheet) at
-    every fold, fabric noise, and the panels' markers. ``gripper_pose`` (if given) is recorded as the
-left gripper's. ``truth`` holds ``panel`` (H, W) int (-1 =
-    background) and ``fold_lines`` (F, 2, 3).
+    every fold, fabric noise, and the panels' markers. ``gripper_pose`` (if given) is recorded as
+    the left gripper's. ``truth`` holds ``panel`` (H, W) int (-1 = background) and ``fold_lines``
+    (F, 2, 3).
     """
     rng = as_rng(rng)
     T = as_transform(camera_pose, "camera_pose")

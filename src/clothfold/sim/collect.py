@@ -67,12 +67,12 @@ import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from clothfold._validation import check_choice, check_positive
+from clothfold._validation import check_choice, check_int, check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
 from clothfold.interface import View, other_arm
@@ -136,12 +136,6 @@ first row of an episode includes the reset and the pick-up), ``reason`` (why a g
 
 MAX_POINTS_PER_VIEW = 5
 """Grasp points tried on one view before the shirt is turned and looked at again."""
-
-
-def _check_int(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < low:
-        raise InvalidInputError(f"{name}: expected an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 def _look(
@@ -217,13 +211,13 @@ def grasp_attempts(
         non-positive ``radius``, ``max_candidates``, ``max_tries``, ``max_pickups`` < 1, an
         unknown ``selection``, or ``"best"`` without a fitted scorer.
     """
-    seed = _check_int(seed, "seed", 0)
-    n_attempts = _check_int(n_attempts, "n_attempts", 1)
-    n_views = _check_int(n_views, "n_views", 1)
+    seed = check_int(seed, "seed", 0)
+    n_attempts = check_int(n_attempts, "n_attempts", 1)
+    n_views = check_int(n_views, "n_views", 1)
     radius = check_positive(radius, "radius")
-    max_candidates = _check_int(max_candidates, "max_candidates", 1)
-    limit = 10 * n_attempts if max_tries is None else _check_int(max_tries, "max_tries", 1)
-    max_pickups = _check_int(max_pickups, "max_pickups", 1)
+    max_candidates = check_int(max_candidates, "max_candidates", 1)
+    limit = 10 * n_attempts if max_tries is None else check_int(max_tries, "max_tries", 1)
+    max_pickups = check_int(max_pickups, "max_pickups", 1)
     if sim_config is not None and not isinstance(sim_config, SimConfig):
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
@@ -312,7 +306,7 @@ def _attempts(
         pose, _ = first_reachable_pose(robot, free, candidates, robot.gripper_pose(arm))
         if pose is None:
             continue  # nothing moved: the same view serves the next point
-        x = grasp_features(pts, nrm, [pose.source])[0]
+        x = grasp_features(pts, nrm, [cast(Any, pose).source])[0]  # the pose in the holder frame
         decision = float(scorer.decision_function(x[None])[0]) if scorer else float("nan")
         out = robot.grasp(free, pose)
         if robot.fault:
@@ -483,18 +477,18 @@ def collect_grasps(
     InvalidInputError
         For arguments out of range, or an ``out`` file that is not a collection CSV.
     """
-    n = _check_int(n, "n", 1)
-    seed = _check_int(seed, "seed", 0)
-    jobs = _check_int(jobs, "jobs", 1)
-    per = _check_int(attempts_per_episode, "attempts_per_episode", 1)
-    n_views = _check_int(n_views, "n_views", 1)
+    n = check_int(n, "n", 1)
+    seed = check_int(seed, "seed", 0)
+    jobs = check_int(jobs, "jobs", 1)
+    per = check_int(attempts_per_episode, "attempts_per_episode", 1)
+    n_views = check_int(n_views, "n_views", 1)
     if sim_config is not None and not isinstance(sim_config, SimConfig):
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
         )
     selection = check_choice(selection, "selection", ("random", "best"))
     _check_scorer(scorer, selection)
-    options = {
+    options: dict[str, Any] = {
         "sim_config": sim_config,
         "n_views": n_views,
         "scorer": scorer,

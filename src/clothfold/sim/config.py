@@ -441,8 +441,7 @@ if set(_PART_OF) != set(_RULES):  # pragma: no cover - a field without a rule is
 
 @dataclass(frozen=True, init=False)
 class SimConfig:
-    """Every variant of the simulated scene: :class:`SceneConfig`, :class:`CameraConfig` and
-    :class:`SkillConfig` together.
+    """Every variant of the simulated scene: the scene, camera and skill parts together.
 
     Parameters
     ----------

@@ -63,8 +63,7 @@ class Hands:
         return p, R, o
 
     def holding(self, arm: Any) -> bool:
-        """Whether the gripper of ``arm`` is closed with its opening above the success
-        threshold."""
+        """Whether the gripper of ``arm`` is closed with its opening above the threshold."""
         a = check_arm(arm)
         st = self.p.arms[a]
         return bool(st.closed and st.sensed > self.p.config.success_opening)

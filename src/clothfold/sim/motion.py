@@ -127,8 +127,10 @@ class Motion:
         return self.execute({arm: self.plan(arm, position, rotation, **kw)})
 
     def fingers(self, arm: str, opening: float, duration: float | None = None) -> float:
-        """Open or close the fingers of ``arm`` to ``opening`` [m] (default time
-        ``SimConfig.gripper_time``)."""
+        """Open or close the fingers of ``arm`` to ``opening`` [m].
+
+        The motion takes ``duration`` [s] (default ``SimConfig.gripper_time``).
+        """
         o0 = self.p.arms[arm].opening
         t = self.p.config.gripper_time if duration is None else duration
         return self.execute({}, {arm: (o0, float(opening))}, min_duration=t)
@@ -136,8 +138,11 @@ class Motion:
     def pair_plans(
         self, centre: NDArray, width: float, yaw: float, R: dict[str, NDArray]
     ) -> dict[str, MotionPlan]:
-        """Plans of both grippers side by side, ``width`` apart about ``centre``, turned by
-        ``yaw`` [rad] about the vertical, with rotations ``R[arm]`` before the turn."""
+        """Plans of both grippers side by side about ``centre`` (3,) [m].
+
+        The grippers are ``width`` [m] apart along the turned y axis, with rotations ``R[arm]``
+        turned by ``yaw`` [rad] about the vertical.
+        """
         off = rot_z(yaw) @ np.array([0.0, width / 2, 0.0])
         return {
             "left": self.plan("left", centre + off, rot_z(yaw) @ R["left"]),

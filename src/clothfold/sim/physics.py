@@ -204,8 +204,7 @@ class Physics:
     # ------------------------------------------------------------------ mocap bodies
 
     def apply_gripper(self, arm: str, T: NDArray[np.float64], opening: float) -> None:
-        """Place the gripper of ``arm`` at TCP pose ``T`` (4, 4) with its fingers ``opening``
-        [m] apart."""
+        """Place the gripper of ``arm`` at TCP pose ``T`` (4, 4), fingers ``opening`` [m] apart."""
         d, ids, g = self.data, self.ids, self.config.gripper
         R, p = T[:3, :3], T[:3, 3]
         q = quat(R)

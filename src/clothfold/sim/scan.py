@@ -67,8 +67,10 @@ class Scan:
         return self.motion.plan(a, T[:3, 3], rot_z(angle) @ T[:3, :3])
 
     def rotate(self, a: str, angle: float, extra: dict[str, MotionPlan] | None = None) -> None:
-        """Turn gripper ``a`` by ``angle`` [rad], running the ``extra`` plans at the same time;
-        no faster than ``SimConfig.scan_rate``."""
+        """Turn gripper ``a`` by ``angle`` [rad] while the ``extra`` plans run.
+
+        The turn is no faster than ``SimConfig.scan_rate``.
+        """
         plans = {a: self.rotation_plan(a, angle)}
         plans.update(extra or {})
         self.motion.execute(plans, min_duration=abs(angle) / self.p.config.scan_rate)

@@ -242,25 +242,33 @@ def _add_gripper(world: ET.Element, eq: ET.Element, arm: str, cfg: SimConfig) ->
         )
 
 
+def _find(parent: ET.Element, path: str) -> ET.Element:
+    """The element at ``path`` below ``parent`` (the packaged base MJCF has all of them)."""
+    el = parent.find(path)
+    if el is None:  # pragma: no cover - the packaged scene.xml is complete
+        raise InvalidInputError(f"scene.xml: no element {path!r}")
+    return el
+
+
 def _scene_xml(cfg: SimConfig) -> str:
     text = (importlib.resources.files("clothfold.sim") / "assets" / "scene.xml").read_text()
     root = ET.fromstring(text)
-    opt = root.find("option")
+    opt = _find(root, "option")
     opt.set("timestep", f"{float(cfg.timestep):.9g}")
-    vis = root.find("visual")
-    vis.find("global").set("offwidth", str(int(cfg.image_width)))
-    vis.find("global").set("offheight", str(int(cfg.image_height)))
-    vis.find("quality").set("shadowsize", str(int(cfg.shadow_size)))
-    asset = root.find("asset")
+    vis = _find(root, "visual")
+    _find(vis, "global").set("offwidth", str(int(cfg.image_width)))
+    _find(vis, "global").set("offheight", str(int(cfg.image_height)))
+    _find(vis, "quality").set("shadowsize", str(int(cfg.shadow_size)))
+    asset = _find(root, "asset")
     ET.SubElement(asset, "texture", name="shirt", type="2d", file="shirt_texture.png")
     ET.SubElement(
         asset, "material", name="shirt", texture="shirt", specular="0.05", shininess="0.1"
     )
-    world = root.find("worldbody")
-    table = world.find("body[@name='table']")
+    world = _find(root, "worldbody")
+    table = _find(world, "body[@name='table']")
     table.set("pos", _fmt(cfg.table_center))
-    table.find("geom").set("size", _fmt(cfg.table_half_extents))
-    world.find("body[@name='head_camera']/camera").set("fovy", f"{float(cfg.head_fovy):.6g}")
+    _find(table, "geom").set("size", _fmt(cfg.table_half_extents))
+    _find(world, "body[@name='head_camera']/camera").set("fovy", f"{float(cfg.head_fovy):.6g}")
     flex = ET.SubElement(
         world,
         "flexcomp",

@@ -97,8 +97,11 @@ class GroundTruth:
         return {a: self.p.slots[a].held.tolist() for a in ARMS}
 
     def at_view(self, frame: Frame) -> dict[str, Any]:
-        """The truth at a captured view: ``cloth_vertices``, ``held_vertices`` and the markers
-        of :meth:`visible_markers` in ``frame``."""
+        """The truth at a captured view.
+
+        ``cloth_vertices``, ``held_vertices`` and the markers of :meth:`visible_markers` in
+        ``frame``.
+        """
         truth = {"cloth_vertices": self.p.vertices(), "held_vertices": self.held()}
         truth.update(self.visible_markers(frame))
         return truth
@@ -170,6 +173,7 @@ class TruthRecorder:
         self._by_view: dict[int, ViewTruth] = {}
 
     def __call__(self, view: View, truth: dict[str, Any]) -> None:
+        """Record the truth of ``view`` (the robot calls this)."""
         rec = ViewTruth(len(self.records), view, truth)
         self.records.append(rec)
         self._by_view[id(view)] = rec

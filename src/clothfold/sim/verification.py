@@ -24,8 +24,11 @@ _UP = np.array([0.0, 0.0, 1.0])
 
 
 def hold_width(physics: Physics) -> float:
-    """Gripper spacing for verification and the fold [m] (``SimConfig.hold_width``, or the
-    grippers' current horizontal distance), clipped to ``[0.08, SimConfig.verify_width]``."""
+    """Gripper spacing for verification and the fold [m].
+
+    ``SimConfig.hold_width``, or the grippers' current horizontal distance, clipped to
+    ``[0.08, SimConfig.verify_width]``.
+    """
     cfg = physics.config
     if cfg.hold_width is None:
         pl, pr = physics.gripper_pose("left")[:3, 3], physics.gripper_pose("right")[:3, 3]

@@ -117,7 +117,7 @@ class EpisodeVideo:
         self._camera.distance = float(distance)
         self._camera.azimuth = float(azimuth)
         self._camera.elevation = float(elevation)
-        self._writer = imageio.get_writer(
+        self._writer: Any = imageio.get_writer(
             str(self.path), fps=self.fps, codec="libx264", quality=7, macro_block_size=8
         )
         self.narrated = _Narrated(robot, self)

@@ -83,8 +83,11 @@ class Cameras:
         noise: DepthNoise | None = None,
         arm: str | None = None,
     ) -> View:
-        """Render ``camera`` into a view whose :attr:`~clothfold.interface.View.arm` is ``arm``
-        (default: the first arm that holds cloth, or none)."""
+        """Render ``camera`` into a view.
+
+        The view's :attr:`~clothfold.interface.View.arm` is ``arm`` (default: the first arm
+        that holds cloth, or none).
+        """
         p = self.p
         mujoco.mj_fwdPosition(p.model, p.data)  # positions only: no solver warm start
         frame = self.rig.render(
