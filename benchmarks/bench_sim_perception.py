@@ -21,9 +21,9 @@ truth, ``SimRobot.truth()``):
 
 ``--save-scans DIR`` pickles each scan (views, their truths, mesh); ``--load-scans DIR``
 re-evaluates saved scans without simulating (for tuning perception parameters), ``--subsample k``
-keeps every k-th stop of a loaded scan, ``--scale s`` resizes loaded images (a proxy for a lower camera
-resolution; intrinsics scaled accordingly). ``--perceiver legacy`` evaluates the parameters the
-pipeline had before the simulator tuning (for before/after comparisons).
+keeps every k-th stop of a loaded scan, ``--scale s`` resizes loaded images (a proxy for a lower
+camera resolution; intrinsics scaled accordingly). ``--perceiver legacy`` evaluates the parameters
+the pipeline had before the simulator tuning (for before/after comparisons).
 
 Run (about 2.5 min per seed with the default mesh on 2 cores):
 
