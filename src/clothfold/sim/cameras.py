@@ -5,8 +5,8 @@ mono cameras of the head and of the forearms detect the fiducial markers; images
 detection come from distinct positions. Here every camera is a MuJoCo camera rendered through
 :class:`mujoco.Renderer` (EGL): RGB, depth from the depth buffer (metric, along the optical axis)
 and the cloth mask from segmentation (``objtype == mjOBJ_FLEX``). Fold detection needs cast
-shadows, so RGB can be rendered with them; without them it is ~8x faster on llvmpipe
-(notes/mujoco-flex.md §2).
+shadows, so RGB can be rendered with them; without them rendering is several times faster on a
+software renderer (``docs/simulator.md``).
 
 Conventions (:mod:`clothfold.interface`): the camera looks along its ``-z``, ``y`` up, ``x``
 right; ``camera_pose`` is camera-to-world (4, 4). The pinhole ``K`` maps a camera-frame point

@@ -8,7 +8,8 @@ with ground truth:
 * :func:`cloth_in_closing_region` finds the cloth surface inside the space box. The mesh is coarse
   next to the pads (vertices a few centimetres apart), so the test is on triangles (an exact,
   vectorised separating-axis triangle–box test), not vertices; the vertices of the crossing
-  triangles form the patch that gets attached (never a single vertex, notes/mujoco-flex.md §3a).
+  triangles form the patch that gets attached (never a single vertex: a single ``connect`` carries
+  no torque, ``docs/simulator.md``).
   It also counts the cloth layers: distinct sheets met by rays along the closing axis, and the
   connected components of the crossing triangles.
 * :func:`sensed_opening` is the gripper's opening after closing on those layers
@@ -17,7 +18,7 @@ with ground truth:
   equalities of the scene (retargeted at run time) and releases it.
 
 Deviation from the paper: the grasp is kinematic (equality constraints), not friction between
-pads; friction-only grasps of a flex proved unreliable (notes/mujoco-flex.md §3b).
+pads; friction-only grasps of a flex needed per-case tuning (``docs/simulator.md``).
 """
 
 from __future__ import annotations
