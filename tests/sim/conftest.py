@@ -21,6 +21,7 @@ pytest.importorskip("mujoco")
 from clothfold.garment import build_tshirt_mesh
 from clothfold.sim import SimConfig, SimRobot, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
+from clothfold.transforms import frame_from_axes
 
 SEED = 7
 EDGE = 0.06
@@ -48,15 +49,6 @@ class GraspPose:
     opening: float
 
 
-def frame(approach, closing) -> np.ndarray:
-    a = np.asarray(approach, float)
-    a = a / np.linalg.norm(a)
-    c = np.asarray(closing, float)
-    c = c - a * (a @ c)
-    c = c / np.linalg.norm(c)
-    return np.stack([a, c, np.cross(a, c)], axis=1)
-
-
 @dataclass
 class Episode:
     robot: SimRobot
@@ -82,7 +74,7 @@ def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
         n[2] = 0.0
         if np.linalg.norm(n) < 1e-6:
             continue
-        pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame([0, 0, 1], n), 0.08)
+        pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame_from_axes([0, 0, 1], n), 0.08)
         inside = cloth_in_closing_region(X, faces, pose.position, pose.rotation, pose.opening)
         if not inside.empty and robot.reachable(arm, pose):
             return pose

@@ -248,10 +248,11 @@ class _FakeRobot:
 
     def grasp(self, arm, pose):
         assert arm not in self.closed
-        G = self.gripper_pose(other_arm(arm))
+        T_world_holder = self.gripper_pose(other_arm(arm))
         src = pose.source  # the pose in the holding gripper's frame, mapped to the world
-        assert np.allclose(pose.position, G[:3, :3] @ src.position + G[:3, 3])
-        assert np.allclose(pose.rotation, G[:3, :3] @ src.rotation)
+        R, t = T_world_holder[:3, :3], T_world_holder[:3, 3]
+        assert np.allclose(pose.position, R @ src.position + t)
+        assert np.allclose(pose.rotation, R @ src.rotation)
         ok = self.outcomes.pop(0)
         self.log.append(("grasp", arm, ok))
         self.grasp_yaw.append(self.yaw[other_arm(arm)] % (2 * np.pi))
