@@ -31,13 +31,11 @@ Choices and deviations (clothfold's, not the paper's):
   them (reachability is checked by IK for each).
 * Protocol version 3 plans on what the camera sees *now*, as the folding procedure does
   (``ProcedureConfig.reobserve``): the hanging shirt swings and twists between the stops of a
-  scan (~3 cm RMS in the gripper frame), and versions 1-2, which planned on the cloud registered
-  from a 4-stop scan, executed poses whose features described cloth that had moved (grasps
-  "succeeded" 30-60 cm from the chosen point; the features predicted the label with a
-  cross-validated AUC of only 0.60). So each attempt looks once, after a random turn, and plans
-  on that view only; poses are not turned for reach (a turn would make the view stale): when the
-  free arm reaches no pose of ``max_points`` points of one view, the shirt turns and is looked at
-  again.
+  scan, so poses planned on the cloud registered from a whole scan (versions 1-2) described
+  cloth that had moved (``docs/grasp-scorer.md`` has the numbers). So each attempt looks once,
+  after a random turn, and plans on that view only; poses are not turned for reach (a turn would
+  make the view stale): when the free arm reaches no pose of ``max_points`` points of one view,
+  the shirt turns and is looked at again.
 * Selection (an extension for the paper's observation in Sec. VII-A that executed grasps succeed
   more often than the classifier's precision predicts, because the best-scored pose is executed):
   with ``selection="best"`` and a fitted :class:`~clothfold.grasping.GraspScorer`, the valid poses
