@@ -195,7 +195,7 @@ def _scan_views(yaws, shape=(96, 128)):
                 v.intrinsics,
                 T_world_camera,
                 T_world_gripper,
-                truth={"curtain": cur},
+                arm="left",
             )
         )
     return cur, views

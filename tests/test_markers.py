@@ -202,7 +202,9 @@ def test_markers_from_views_on_a_turning_curtain():
         T_world_gripper = tf.make_pose(tf.rot_z(yaw), grip)
         T_gripper_camera = tf.compose(tf.invert(T_world_gripper), T_world_camera)
         v = render_accordion(cur, T_gripper_camera, shape=(240, 320), rng=0)
-        views.append(View(v.rgb, v.depth, v.mask, v.intrinsics, T_world_camera, T_world_gripper))
+        views.append(
+            View(v.rgb, v.depth, v.mask, v.intrinsics, T_world_camera, T_world_gripper, arm="left")
+        )
     fused = markers_from_views(views, known_ids=[5, 6, 7])
     assert fused.ids.tolist() == [5, 6, 7]
     assert (fused.counts >= 2).all()

@@ -19,8 +19,9 @@ import pytest
 pytest.importorskip("mujoco")
 
 from clothfold.garment import build_tshirt_mesh
-from clothfold.sim import SimConfig, SimRobot
+from clothfold.sim import SimConfig, SimRobot, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
+from clothfold.transforms import frame_from_axes
 
 SEED = 7
 EDGE = 0.06
@@ -48,19 +49,12 @@ class GraspPose:
     opening: float
 
 
-def frame(approach, closing) -> np.ndarray:
-    a = np.asarray(approach, float)
-    a = a / np.linalg.norm(a)
-    c = np.asarray(closing, float)
-    c = c - a * (a @ c)
-    c = c / np.linalg.norm(c)
-    return np.stack([a, c, np.cross(a, c)], axis=1)
-
-
 @dataclass
 class Episode:
     robot: SimRobot
     records: dict[str, Any] = field(default_factory=dict)
+    truths: TruthRecorder = field(default_factory=TruthRecorder)
+    """Ground truth of every view the episode captured."""
 
 
 def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
@@ -80,7 +74,7 @@ def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
         n[2] = 0.0
         if np.linalg.norm(n) < 1e-6:
             continue
-        pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame([0, 0, 1], n), 0.08)
+        pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame_from_axes([0, 0, 1], n), 0.08)
         inside = cloth_in_closing_region(X, faces, pose.position, pose.rotation, pose.opening)
         if not inside.empty and robot.reachable(arm, pose):
             return pose
@@ -109,6 +103,7 @@ def episode(sim_config) -> Episode:
     """reset -> pick up -> scan -> empty-air grasp -> edge grasp -> verification -> fold."""
     robot = SimRobot(sim_config)
     ep = Episode(robot)
+    robot.add_truth_observer(ep.truths)
     rec = ep.records
     robot.reset(SEED)
     t = robot.truth()
@@ -147,6 +142,7 @@ def episode(sim_config) -> Episode:
     air = _empty_air_pose(robot, free)
     rec["air"] = {"pose": air, "outcome": robot.grasp(free, air) if air is not None else None}
     rec["air"]["holding"] = robot.holding(free)
+    rec["air"]["truth"] = robot.truth(markers=False)["grasp"].get(free)
     pose = _lowest_edge_pose(robot, free)
     rec["edge"] = {"pose": pose}
     if pose is None:
@@ -154,6 +150,7 @@ def episode(sim_config) -> Episode:
     before = robot.truth()["cloth_vertices"]
     out = robot.grasp(free, pose)
     rec["edge"].update(outcome=out, before=before, truth=robot.truth(), fault=robot.fault)
+    rec["edge"]["grasp_truth"] = rec["edge"]["truth"]["grasp"][free]
     if out.success:
         rec["edge"]["gripper"] = robot.gripper_pose(free)
         rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}

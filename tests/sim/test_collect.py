@@ -211,7 +211,11 @@ class _FakeRobot:
         self.yaw = {"left": 0.0, "right": 0.0}
         self.grasp_yaw: list[float] = []
         self.outcomes = list(_FakeRobot.outcomes)
+        self.grasp_truth: dict[str, dict] = {}
         _FakeRobot.last = self
+
+    def truth(self, *, markers=True):
+        return {"grasp": dict(self.grasp_truth)}
 
     def pick_up_highest_point(self):
         self.closed = {"left"}
@@ -244,20 +248,22 @@ class _FakeRobot:
 
     def grasp(self, arm, pose):
         assert arm not in self.closed
-        G = self.gripper_pose(other_arm(arm))
+        T_world_holder = self.gripper_pose(other_arm(arm))
         src = pose.source  # the pose in the holding gripper's frame, mapped to the world
-        assert np.allclose(pose.position, G[:3, :3] @ src.position + G[:3, 3])
-        assert np.allclose(pose.rotation, G[:3, :3] @ src.rotation)
+        R, t = T_world_holder[:3, :3], T_world_holder[:3, 3]
+        assert np.allclose(pose.position, R @ src.position + t)
+        assert np.allclose(pose.rotation, R @ src.rotation)
         ok = self.outcomes.pop(0)
         self.log.append(("grasp", arm, ok))
         self.grasp_yaw.append(self.yaw[other_arm(arm)] % (2 * np.pi))
         self.time += 2.0
+        self.grasp_truth[arm] = {}
         if ok is None:  # the motion failed before closing
             return GraspOutcome(False, reason="unreachable")
         if ok:
             self.closed.add(arm)
-        truth = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
-        return GraspOutcome(ok, reason="" if ok else "nothing between the pads", truth=truth)
+        self.grasp_truth[arm] = {"held_vertices": [3, 4] if ok else [], "n_layers": int(ok)}
+        return GraspOutcome(ok, reason="" if ok else "nothing between the pads")
 
     def release(self, arm):
         self.log.append(("release", arm))

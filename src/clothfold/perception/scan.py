@@ -77,15 +77,16 @@ class Observation:
 
 
 def views_for_arm(views: Sequence[View], arm: Arm) -> list[View]:
-    """The views with ``gripper_pose`` set to the TCP pose of ``arm``'s gripper.
+    """The views read in the frame of ``arm``'s gripper (``View.arm`` set to ``arm``).
 
-    During a scan ``gripper_pose`` already is the holding gripper's; during verification both
-    grippers hold and ``View.gripper_poses`` has each one's pose.
+    During a scan ``View.gripper_pose`` already is the holding gripper's; during verification both
+    grippers hold and ``View.gripper_poses`` has each one's pose. Views without a pose for ``arm``
+    are returned unchanged.
     """
     out = []
     for v in views:
-        pose = v.gripper_poses.get(arm) if v.gripper_poses else None
-        out.append(v if pose is None or v.arm == arm else replace(v, gripper_pose=pose, arm=arm))
+        has_pose = arm in v.gripper_poses
+        out.append(v if not has_pose or v.arm == arm else replace(v, arm=arm))
     return out
 
 

@@ -28,6 +28,7 @@ from clothfold.transforms import make_pose
 
 __all__ = [
     "SyntheticImage",
+    "SyntheticView",
     "AccordionCurtain",
     "marker_patch",
     "fold_line_endpoints",
@@ -54,6 +55,21 @@ def marker_patch(marker_id: int, side: int, *, dictionary: str = "DICT_4X4_100")
             aruco_dictionary(dictionary), int(marker_id), side, borderBits=1
         )
     )
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class SyntheticView(View):
+    """A :class:`~clothfold.interface.View` of a synthetic scene, with the scene's ground truth.
+
+    Test scenes only: the simulator's views carry no truth.
+    """
+
+    truth: dict[str, Any]
+    """Ground truth of the synthetic scene."""
+
+    def __init__(self, *args: Any, truth: dict[str, Any] | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        object.__setattr__(self, "truth", {} if truth is None else truth)
 
 
 @dataclass(frozen=True, eq=False)
@@ -377,8 +393,8 @@ def render_accordion(
     gripper_pose: ArrayLike | None = None,
     dictionary: str = "DICT_4X4_100",
     rng: np.random.Generator | int | None = None,
-) -> View:
-    """Ray-cast the curtain into a :class:`~clothfold.interface.View` (RGB, depth, mask).
+) -> SyntheticView:
+    """Ray-cast the curtain into a :class:`SyntheticView` (RGB, depth, mask).
 
     Lambertian shading from ``light_direction`` (towards the light) plus ambient, a crease shadow
     (Gaussian darkening of ``crease_shadow`` and width ``crease_width`` [m] along the sheet) at
@@ -400,7 +416,7 @@ def render_accordion(
     crease_shadow, crease_width : float
         Relative darkening at a fold and its Gaussian width along the sheet [m].
     gripper_pose : (4, 4) array_like of float, optional
-        Stored as ``View.gripper_pose`` (default identity).
+        Recorded as the left gripper's pose (``View.gripper_poses["left"]``).
     dictionary : str
         ArUco dictionary of the markers.
     rng : numpy.random.Generator or int, optional
@@ -482,16 +498,15 @@ def render_accordion(
     rgb = grey[..., None] * _CLOTH_RGB + noise[..., None]
     rgb = np.where(mask[..., None], rgb, _BACKGROUND)
     rgb = np.clip(np.rint(rgb), 0, 255).astype(np.uint8)
-    T_world_gripper = (
-        np.eye(4) if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
-    )
-    return View(
+    T_world_gripper = None if gripper_pose is None else as_transform(gripper_pose, "gripper_pose")
+    return SyntheticView(
         rgb=rgb,
         depth=depth,
         mask=mask,
         intrinsics=K,
         camera_pose=T_curtain_camera,
         gripper_pose=T_world_gripper,
+        arm=None if T_world_gripper is None else "left",
         camera="synthetic",
         shadows=True,
         truth={"panel": panel, "fold_lines": curtain.fold_lines},

@@ -31,13 +31,11 @@ Choices and deviations (clothfold's, not the paper's):
   them (reachability is checked by IK for each).
 * Protocol version 3 plans on what the camera sees *now*, as the folding procedure does
   (``ProcedureConfig.reobserve``): the hanging shirt swings and twists between the stops of a
-  scan (~3 cm RMS in the gripper frame), and versions 1-2, which planned on the cloud registered
-  from a 4-stop scan, executed poses whose features described cloth that had moved (grasps
-  "succeeded" 30-60 cm from the chosen point; the features predicted the label with a
-  cross-validated AUC of only 0.60). So each attempt looks once, after a random turn, and plans
-  on that view only; poses are not turned for reach (a turn would make the view stale): when the
-  free arm reaches no pose of ``max_points`` points of one view, the shirt turns and is looked at
-  again.
+  scan, so poses planned on the cloud registered from a whole scan (versions 1-2) described
+  cloth that had moved (``docs/grasp-scorer.md`` has the numbers). So each attempt looks once,
+  after a random turn, and plans on that view only; poses are not turned for reach (a turn would
+  make the view stale): when the free arm reaches no pose of ``max_points`` points of one view,
+  the shirt turns and is looked at again.
 * Selection (an extension for the paper's observation in Sec. VII-A that executed grasps succeed
   more often than the classifier's precision predicts, because the best-scored pose is executed):
   with ``selection="best"`` and a fitted :class:`~clothfold.grasping.GraspScorer`, the valid poses
@@ -47,7 +45,8 @@ Choices and deviations (clothfold's, not the paper's):
   (:func:`selection_check`).
 * A simulator fault ends the episode; the attempt it happened in is not recorded (its label would
   describe the fault, not the grasp). Nor is a grasp whose motion failed before the gripper closed
-  (``GraspOutcome.truth`` without ``n_layers``): the shirt is rescanned and another point chosen.
+  (its truth, ``SimRobot.truth()["grasp"]``, has no ``n_layers``): the shirt is rescanned and
+  another point chosen.
 
 :func:`collect_grasps` runs episodes in-process (``jobs=1``) or over processes and appends every
 attempt to a CSV as soon as it is done (each row is written, flushed and synced under a file lock):
@@ -66,12 +65,12 @@ import sys
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from clothfold._validation import check_choice, check_positive
+from clothfold._validation import check_choice, check_int, check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
 from clothfold.interface import View, other_arm
@@ -134,12 +133,6 @@ first row of an episode includes the reset and the pick-up), ``reason`` (why a g
 
 MAX_POINTS_PER_VIEW = 5
 """Grasp points tried on one view before the shirt is turned and looked at again."""
-
-
-def _check_int(value: Any, name: str, low: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or int(value) < low:
-        raise InvalidInputError(f"{name}: expected an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 def _look(
@@ -215,13 +208,13 @@ def grasp_attempts(
         non-positive ``radius``, ``max_candidates``, ``max_tries``, ``max_pickups`` < 1, an
         unknown ``selection``, or ``"best"`` without a fitted scorer.
     """
-    seed = _check_int(seed, "seed", 0)
-    n_attempts = _check_int(n_attempts, "n_attempts", 1)
-    n_views = _check_int(n_views, "n_views", 1)
+    seed = check_int(seed, "seed", 0)
+    n_attempts = check_int(n_attempts, "n_attempts", 1)
+    n_views = check_int(n_views, "n_views", 1)
     radius = check_positive(radius, "radius")
-    max_candidates = _check_int(max_candidates, "max_candidates", 1)
-    limit = 10 * n_attempts if max_tries is None else _check_int(max_tries, "max_tries", 1)
-    max_pickups = _check_int(max_pickups, "max_pickups", 1)
+    max_candidates = check_int(max_candidates, "max_candidates", 1)
+    limit = 10 * n_attempts if max_tries is None else check_int(max_tries, "max_tries", 1)
+    max_pickups = check_int(max_pickups, "max_pickups", 1)
     if sim_config is not None and not isinstance(sim_config, SimConfig):
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
@@ -310,12 +303,13 @@ def _attempts(
         pose, _ = first_reachable_pose(robot, free, candidates, robot.gripper_pose(arm))
         if pose is None:
             continue  # nothing moved: the same view serves the next point
-        x = grasp_features(pts, nrm, [pose.source])[0]
+        x = grasp_features(pts, nrm, [cast(Any, pose).source])[0]  # the pose in the holder frame
         decision = float(scorer.decision_function(x[None])[0]) if scorer else float("nan")
         out = robot.grasp(free, pose)
         if robot.fault:
             return
-        if "n_layers" not in (out.truth or {}):
+        truth = robot.truth(markers=False)["grasp"].get(free, {})
+        if "n_layers" not in truth:
             obs = None  # never closed (a motion out of reach): no attempt; the arm may have moved
             continue
         if out.success:
@@ -323,7 +317,6 @@ def _attempts(
             arm = free
         n_cloud, n_lines = len(obs.points), len(obs.fold_lines)
         obs = None  # the attempt moved the cloth: rescan
-        truth = out.truth or {}
         held = truth.get("held_vertices") or []
         w_now, t_now = time.perf_counter(), robot.time
         yield {
@@ -481,18 +474,18 @@ def collect_grasps(
     InvalidInputError
         For arguments out of range, or an ``out`` file that is not a collection CSV.
     """
-    n = _check_int(n, "n", 1)
-    seed = _check_int(seed, "seed", 0)
-    jobs = _check_int(jobs, "jobs", 1)
-    per = _check_int(attempts_per_episode, "attempts_per_episode", 1)
-    n_views = _check_int(n_views, "n_views", 1)
+    n = check_int(n, "n", 1)
+    seed = check_int(seed, "seed", 0)
+    jobs = check_int(jobs, "jobs", 1)
+    per = check_int(attempts_per_episode, "attempts_per_episode", 1)
+    n_views = check_int(n_views, "n_views", 1)
     if sim_config is not None and not isinstance(sim_config, SimConfig):
         raise InvalidInputError(
             f"sim_config: expected a SimConfig or None, got {type(sim_config).__name__}"
         )
     selection = check_choice(selection, "selection", ("random", "best"))
     _check_scorer(scorer, selection)
-    options = {
+    options: dict[str, Any] = {
         "sim_config": sim_config,
         "n_views": n_views,
         "scorer": scorer,
