@@ -9,14 +9,16 @@ display fails.
 Public names: :class:`SimRobot` (implements :class:`clothfold.interface.Robot`, plus
 ``reset(seed)``, ``truth()`` and ``add_truth_observer``), :class:`SimConfig` (scene variants, in
 the parts :class:`SceneConfig`, :class:`CameraConfig` and :class:`SkillConfig`),
-:class:`TruthRecorder` (the ground truth of every captured view, for evaluation) and
-:func:`run_episode` (one folding episode end to end, returning its record).
+:class:`TruthRecorder` (the ground truth of every captured view, for evaluation),
+:class:`SimState` (a saved simulator state: ``SimRobot.save_state`` / ``load_state`` continue
+bit-identically) and :func:`run_episode` (one folding episode end to end, returning its record).
 
 Layout: :mod:`~clothfold.sim.backend` (the :class:`SimRobot` facade) over
 :mod:`~clothfold.sim.physics`, :mod:`~clothfold.sim.motion`, :mod:`~clothfold.sim.hands`,
 :mod:`~clothfold.sim.reset`, the skills :mod:`~clothfold.sim.pickup`,
 :mod:`~clothfold.sim.scan`, :mod:`~clothfold.sim.verification` and :mod:`~clothfold.sim.fold`,
-:mod:`~clothfold.sim.views` and :mod:`~clothfold.sim.truth`; the scene in
+:mod:`~clothfold.sim.views`, :mod:`~clothfold.sim.truth` and :mod:`~clothfold.sim.state`; the
+scene in
 :mod:`~clothfold.sim.scene` and :mod:`~clothfold.sim.config`.
 """
 
@@ -29,6 +31,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 from .backend import SimRobot
 from .config import CameraConfig, SceneConfig, SimConfig, SkillConfig
 from .episode import run_episode
+from .state import SimState
 from .truth import TruthRecorder
 
 __all__ = [
@@ -38,5 +41,6 @@ __all__ = [
     "CameraConfig",
     "SkillConfig",
     "TruthRecorder",
+    "SimState",
     "run_episode",
 ]

@@ -34,6 +34,7 @@ stereo pair is a depth buffer with optional noise.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -55,6 +56,7 @@ from .pickup import PickUp
 from .reset import reset
 from .scan import Scan
 from .scene import Scene, SimConfig
+from .state import SimState, capture_state, restore_state
 from .truth import GroundTruth
 from .verification import Verification
 from .views import Cameras, TruthObserver
@@ -177,6 +179,45 @@ class SimRobot:
     def remove_step_callback(self, callback: Callable[[Any], Any]) -> None:
         """Stop calling ``callback`` (no error if it was not registered)."""
         self.physics.remove_step_callback(callback)
+
+    def save_state(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        name: str = "",
+        info: dict[str, Any] | None = None,
+    ) -> SimState:
+        """The complete simulator state now (:mod:`clothfold.sim.state`), written to ``path``.
+
+        Parameters
+        ----------
+        path : path-like, optional
+            Also write it there (``.npz``, atomically).
+        name : str
+            What the moment is (e.g. ``"after pickup"``).
+        info : dict, optional
+            JSON-compatible extras stored with it (seed, step, labels).
+        """
+        state = capture_state(self.physics, name, info)
+        if path is not None:
+            state.save(path)
+        return state
+
+    def load_state(self, state: SimState | str | os.PathLike[str]) -> None:
+        """Continue from a saved state (a :class:`SimState` or a file from :meth:`save_state`).
+
+        The robot must have been built with the same scene (mesh and scene fields of
+        :class:`SimConfig`); the run then continues bit-identically to the one that saved it.
+        Step callbacks and truth observers stay registered.
+
+        Raises
+        ------
+        InvalidInputError
+            If the state is not a saved state or belongs to another scene.
+        """
+        if not isinstance(state, SimState):
+            state = SimState.load(state)
+        restore_state(self.physics, state)
 
     # ------------------------------------------------------------------ sensing
 

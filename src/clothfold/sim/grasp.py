@@ -311,6 +311,19 @@ class GraspSlots:
         A = as_array(anchors, "anchors", (len(self._held), 3))
         self._m.eq_data[self._slots[: len(self._held)], 0:3] = A
 
+    def restore(self, held: ArrayLike) -> None:
+        """Record ``held`` as attached, the model's slot equalities being restored already.
+
+        For :func:`clothfold.sim.state.restore_state`: the equality targets, anchors and
+        ``eq_active`` come back with the saved model fields and MuJoCo state.
+        """
+        v = as_indices(held, "held", len(self._vert_body))
+        if len(v) > self.capacity:
+            raise InvalidInputError(
+                f"held: expected at most {self.capacity} vertices, got {len(v)}"
+            )
+        self._held = np.sort(v)
+
     def release(self, data: mujoco.MjData) -> None:
         """Deactivate every slot."""
         data.eq_active[self._slots] = 0

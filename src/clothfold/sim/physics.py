@@ -106,6 +106,10 @@ class Physics:
         Empty while the simulation is healthy, else why it stopped.
     grasp_truth : dict
         Arm -> ground truth of that arm's latest grasp attempt (cleared on reset).
+    t0 : float
+        ``data.time`` at the last reset (robot time counts from it) [s].
+    warn0 : int
+        :meth:`warnings` at the last reset (more is a fault).
     owner : object
         What the step callbacks receive (the :class:`~clothfold.sim.SimRobot`).
     """
@@ -151,7 +155,7 @@ class Physics:
         self.arms: dict[str, ArmState] = {}
         self.grasp_truth: dict[str, dict[str, Any]] = {}
         self.owner: Any = self
-        self._warn0 = 0
+        self.warn0 = 0
 
     @property
     def time(self) -> float:
@@ -181,9 +185,10 @@ class Physics:
         self.fault = ""
         self.grasp_truth = {}
         self.t0 = float(d.time)
-        self._warn0 = self._warnings()
+        self.warn0 = self.warnings()
 
-    def _warnings(self) -> int:
+    def warnings(self) -> int:
+        """MuJoCo's count of bad-acceleration / velocity / position warnings so far."""
         return sum(int(self.data.warning[w].number) for w in self._BAD)
 
     def table_point(self) -> NDArray[np.float64]:
@@ -253,7 +258,7 @@ class Physics:
         vmax = float(np.max(np.abs(qv))) if qv.size else 0.0
         if vmax > self.config.max_speed:
             raise SimFault(f"simulation unstable: cloth speed {vmax:.1f} m/s")
-        if self._warnings() > self._warn0:
+        if self.warnings() > self.warn0:
             raise SimFault("simulation unstable: MuJoCo reported NaN / huge values (auto-reset)")
 
     def run(

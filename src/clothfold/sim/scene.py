@@ -23,6 +23,7 @@ chosen through :class:`SimConfig` (:mod:`clothfold.sim.config`); the base MJCF
 
 from __future__ import annotations
 
+import hashlib
 import importlib.resources
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -100,6 +101,8 @@ class Scene:
     mesh: Any
     rest_vertices: NDArray[np.float64]
     """(V, 3) vertex positions at compile time (flat shirt, world) [m]."""
+    fingerprint: str = ""
+    """SHA-256 of the scene's MJCF text and assets: equal fingerprints compile the same model."""
 
 
 def resolve_mesh(config: SimConfig) -> Any:
@@ -290,14 +293,26 @@ def build_scene(config: SimConfig | None = None) -> Scene:
         "shirt.obj": export_obj(V, F, mesh.uv, mesh.face_uv, digits=9).encode(),
         "shirt_texture.png": png.tobytes(),
     }
-    model = mujoco.MjModel.from_xml_string(_scene_xml(cfg), assets=assets)
+    xml = _scene_xml(cfg)
+    digest = hashlib.sha256(xml.encode())
+    for name in sorted(assets):
+        digest.update(name.encode())
+        digest.update(assets[name])
+    model = mujoco.MjModel.from_xml_string(xml, assets=assets)
     ids = _resolve_ids(model, cfg, len(V))
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     rest = np.array(data.flexvert_xpos, dtype=np.float64)
     if rest.shape != V.shape or np.max(np.abs(rest - V)) > 1e-5:
         raise InvalidInputError("mesh: MuJoCo did not keep the vertex order or positions")
-    return Scene(model=model, ids=ids, config=cfg, mesh=mesh, rest_vertices=rest)
+    return Scene(
+        model=model,
+        ids=ids,
+        config=cfg,
+        mesh=mesh,
+        rest_vertices=rest,
+        fingerprint=digest.hexdigest(),
+    )
 
 
 def _resolve_ids(m: mujoco.MjModel, cfg: SimConfig, n_vert: int) -> SceneIds:
