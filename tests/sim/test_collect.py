@@ -271,7 +271,9 @@ class _FakeRobot:
 
 
 def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
-    cloud = hairpin_fold_cloud(transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]])
+    cloud = hairpin_fold_cloud(
+        spacing=0.005, transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]]
+    )
     obs = SimpleNamespace(
         points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
     )
@@ -329,7 +331,9 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
 
 
 def test_best_selection_executes_the_top_scored_pose(monkeypatch):
-    cloud = hairpin_fold_cloud(transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]])
+    cloud = hairpin_fold_cloud(
+        spacing=0.005, transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]]
+    )
     obs = SimpleNamespace(
         points=cloud.points, normals=cloud.normals, fold_lines=np.zeros((0, 2, 3))
     )
