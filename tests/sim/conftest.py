@@ -1,7 +1,9 @@
-"""Shared fixtures of the MuJoCo backend tests: a coarse shirt and one simulated episode.
+"""Shared fixtures of the MuJoCo backend tests: a coarse shirt, a saved hanging state, an episode.
 
-The expensive parts (settling the dropped shirt, the pick-up, the scan) run once per session in
-:func:`episode`; the tests read its records.
+The expensive parts run once per session: :func:`hanging` settles the dropped shirt, picks it up
+and saves the simulator state; tests that need the hanging shirt load it into their own robot
+(:meth:`Hanging.robot`), so they do not depend on one another. :func:`episode` continues from
+that state through a scan, two grasps, verification and the fold; its tests read its records.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import pytest
 pytest.importorskip("mujoco")
 
 from clothfold.garment import build_tshirt_mesh
-from clothfold.sim import SimConfig, SimRobot, TruthRecorder
+from clothfold.sim import SimConfig, SimRobot, SimState, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
 from clothfold.transforms import frame_from_axes
 
@@ -98,15 +100,28 @@ def _empty_air_pose(robot: SimRobot, arm: str) -> GraspPose | None:
     return None
 
 
+@dataclass
+class Hanging:
+    """The shirt of seed :data:`SEED` after the reset and the pick-up, as a saved state."""
+
+    state: SimState
+    arm: str | None
+    records: dict[str, Any]
+
+    def robot(self, config: SimConfig) -> SimRobot:
+        """A fresh robot that continues from the saved state."""
+        robot = SimRobot(config)
+        robot.load_state(self.state)
+        return robot
+
+
 @pytest.fixture(scope="session")
-def episode(sim_config) -> Episode:
-    """reset -> pick up -> scan -> empty-air grasp -> edge grasp -> verification -> fold."""
+def hanging(sim_config) -> Hanging:
+    """reset(SEED) -> pick up, recorded and saved: the start of the simulator tests' episodes."""
     robot = SimRobot(sim_config)
-    ep = Episode(robot)
-    robot.add_truth_observer(ep.truths)
-    rec = ep.records
     robot.reset(SEED)
     t = robot.truth()
+    rec: dict[str, Any] = {}
     rec["reset"] = {
         "vertices": t["cloth_vertices"],
         "speed": float(np.max(np.abs(robot.data.qvel[robot.scene.ids.vert_dof]))),
@@ -124,6 +139,19 @@ def episode(sim_config) -> Episode:
         "fault": robot.fault,
         "time": robot.time,
     }
+    state = robot.save_state(name="after pickup", info={"seed": SEED, "arm": arm})
+    return Hanging(state=state, arm=arm, records=rec)
+
+
+@pytest.fixture(scope="session")
+def episode(sim_config, hanging) -> Episode:
+    """From the hanging shirt: scan -> empty-air grasp -> edge grasp -> verification -> fold."""
+    robot = hanging.robot(sim_config)
+    ep = Episode(robot)
+    robot.add_truth_observer(ep.truths)
+    rec = ep.records
+    rec.update(hanging.records)
+    arm = hanging.arm
     if arm is None:
         return ep
     rec["scan"] = {"views": robot.scan(arm, 3), "fault": robot.fault}

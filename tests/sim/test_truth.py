@@ -19,8 +19,10 @@ def quick_config(sim_config):
 
 def test_reading_the_truth_does_not_change_the_simulation(quick_config):
     runs = []
+    robot = SimRobot(quick_config, seed=1)
+    start = robot.save_state(name="after reset")
     for mode in ("none", "markers", "plain"):
-        robot = SimRobot(quick_config, seed=1)
+        robot.load_state(start)
         for _ in range(3):
             robot.step(0.02)
             if mode == "markers":
