@@ -261,13 +261,13 @@ def test_point_cloud_select():
 
 
 def test_closed_form_smallest_eigenvectors_match_eigh():
-    from clothfold.perception.cloud import _smallest_eigenvectors
+    from clothfold.perception.cloud import smallest_eigenvectors
 
     rng = np.random.default_rng(9)
     A = rng.normal(size=(500, 3, 3))
     C = A @ A.transpose(0, 2, 1)
     C[:3] = [np.eye(3), np.diag([1.0, 1.0, 0.0]), np.zeros((3, 3))]  # degenerate cases
-    v = _smallest_eigenvectors(C)
+    v = smallest_eigenvectors(C)
     w, V = np.linalg.eigh(C)
     np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0)
     # v is an eigenvector of the smallest eigenvalue
@@ -296,3 +296,12 @@ def test_round_trip_property(fx, fy, cx, cy, axis, angle, t, seed):
     np.testing.assert_allclose(
         project_points(P, Kh, T), np.column_stack([uu.ravel(), vv.ravel()]), atol=1e-6
     )
+
+
+def test_smallest_eigenvectors_rejects_bad_matrices():
+    from clothfold.perception.cloud import smallest_eigenvectors
+
+    with pytest.raises(InvalidInputError, match=r"matrices: expected shape \(N, 3, 3\)"):
+        smallest_eigenvectors(np.zeros((4, 3)))
+    with pytest.raises(InvalidInputError, match="matrices: expected symmetric"):
+        smallest_eigenvectors(np.arange(9.0).reshape(1, 3, 3))

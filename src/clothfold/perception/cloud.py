@@ -480,6 +480,20 @@ def remove_outliers(
 # ----------------------------------------------------------------------------------------------
 
 
+def smallest_eigenvectors(matrices: ArrayLike) -> NDArray[np.float64]:
+    """Unit eigenvectors of the smallest eigenvalue of symmetric (N, 3, 3) matrices.
+
+    The closed form :func:`estimate_normals` uses for the covariance of each neighbourhood
+    (Sec. IV-B); signs are arbitrary. ``(N, 3)`` out.
+    """
+    C = as_array(matrices, "matrices", (None, 3, 3))
+    if not np.allclose(C, np.swapaxes(C, 1, 2), rtol=1e-9, atol=1e-12):
+        raise InvalidInputError(
+            "matrices: expected symmetric (N, 3, 3) matrices, got asymmetric ones"
+        )
+    return _smallest_eigenvectors(C)
+
+
 def _smallest_eigenvectors(C: NDArray[np.float64]) -> NDArray[np.float64]:
     """Unit eigenvectors of the smallest eigenvalue of symmetric (N, 3, 3) matrices.
 
