@@ -59,6 +59,7 @@ def _fold_episode(
     video_dir: str | None = None,
     video_seed: int = -1,
     steps: bool = False,
+    states_dir: str | None = None,
     **kw,
 ):
     """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``."""
@@ -67,7 +68,9 @@ def _fold_episode(
     video = None
     if video_dir is not None and seed == video_seed:
         video = Path(video_dir) / f"episode_{seed}.mp4"
-    return run_episode(seed, video=video, on_step=_StepPrinter(seed) if steps else None, **kw)
+    states = None if states_dir is None else Path(states_dir) / f"seed_{seed}"
+    on_step = _StepPrinter(seed) if steps else None
+    return run_episode(seed, video=video, on_step=on_step, save_states=states, **kw)
 
 
 def _fold(args: argparse.Namespace) -> int:
@@ -98,6 +101,7 @@ def _fold(args: argparse.Namespace) -> int:
         video_dir=args.out if args.video else None,
         video_seed=args.seed,
         steps=args.steps,
+        states_dir=str(Path(args.out) / "states") if args.save_states else None,
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
     saved = Path(args.out) / "episodes"  # one JSON per finished episode: a rerun resumes
@@ -252,6 +256,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument(
         "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
+    )
+    p.add_argument(
+        "--save-states",
+        action="store_true",
+        help="save the simulator state after every step as OUT/states/seed_<seed>/<k>_<kind>.npz "
+        "(SimRobot.load_state continues from it)",
     )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_fold)

@@ -7,15 +7,37 @@ import pytest
 from clothfold.experiments import summarise_episodes, write_report
 from clothfold.geodesic import mesh_geodesics
 from clothfold.procedure import ProcedureConfig
+from clothfold.sim import SimRobot, SimState
 from clothfold.sim.episode import ideal_fold_outline, run_episode
 
 pytestmark = pytest.mark.sim
 
 
 @pytest.fixture(scope="module")
-def short_episode(sim_config):
+def states_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("states")
+
+
+@pytest.fixture(scope="module")
+def short_episode(sim_config, states_dir):
     cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=90.0, max_failed_scans=2)
-    return run_episode(7, sim_config=sim_config, config=cfg)
+    return run_episode(7, sim_config=sim_config, config=cfg, save_states=states_dir)
+
+
+def test_saved_states_are_the_ends_of_the_steps(short_episode, sim_config, states_dir):
+    files = sorted(states_dir.glob("*.npz"))
+    steps = short_episode.steps
+    assert [f.stem for f in files] == [f"{k:03d}_{s.kind}" for k, s in enumerate(steps)]
+    robot = SimRobot(sim_config)
+    times = []
+    for k, (f, s) in enumerate(zip(files, steps, strict=True)):
+        state = SimState.load(f)
+        assert state.name == f"after {s.kind}" and state.info["step"] == k
+        assert state.info["seed"] == 7 and state.info["kind"] == s.kind
+        times.append(state.time)
+    assert times == sorted(times) and times[-1] == pytest.approx(short_episode.robot_time, abs=1.0)
+    robot.load_state(files[0])  # after the pick-up: the shirt hangs from the arm that took it
+    assert robot.time == times[0] and robot.holding(steps[0].info["arm"])
 
 
 def test_short_episode_records_every_step(short_episode, sim_config):

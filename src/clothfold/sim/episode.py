@@ -13,14 +13,17 @@ outline with the simulator's ground truth. Everything random comes from ``seed``
 from __future__ import annotations
 
 import functools
+import json
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from clothfold.experiments import fold_quality
 from clothfold.garment import tshirt_dimensions
 from clothfold.grasping import GraspScorer
 from clothfold.procedure import EpisodeRecord, ProcedureConfig, StepRecord, build_procedure
+from clothfold.procedure.records import jsonable
 from clothfold.sim.backend import SimRobot
 from clothfold.sim.calibration import marker_estimator
 from clothfold.sim.scene import SimConfig
@@ -40,6 +43,31 @@ def ideal_fold_outline(size: str) -> tuple[float, float]:
     return dims.chest_width, dims.body_length / 2
 
 
+class _StateSaver:
+    """An ``on_step`` hook that saves the simulator state after each step, then chains on."""
+
+    def __init__(
+        self,
+        robot: SimRobot,
+        directory: Path,
+        seed: int,
+        then: Callable[[StepRecord], None] | None,
+    ) -> None:
+        directory.mkdir(parents=True, exist_ok=True)
+        self.robot, self.directory, self.seed, self.then = robot, directory, seed, then
+        self.k = 0
+
+    def __call__(self, step: StepRecord) -> None:
+        info = {"seed": self.seed, "step": self.k, "kind": step.kind}
+        info["step_info"] = json.loads(json.dumps(jsonable(step.info), default=str))
+        self.robot.save_state(
+            self.directory / f"{self.k:03d}_{step.kind}.npz", name=f"after {step.kind}", info=info
+        )
+        self.k += 1
+        if self.then is not None:
+            self.then(step)
+
+
 def run_episode(
     seed: int,
     *,
@@ -49,6 +77,7 @@ def run_episode(
     policy: Any = None,
     video: str | os.PathLike[str] | None = None,
     on_step: Callable[[StepRecord], None] | None = None,
+    save_states: str | os.PathLike[str] | None = None,
 ) -> EpisodeRecord:
     """Run one episode on a fresh simulator and return its record.
 
@@ -70,6 +99,13 @@ def run_episode(
         (:class:`~clothfold.sim.video.EpisodeVideo`; needs the ``viz`` extra).
     on_step : callable, optional
         Called with each :class:`~clothfold.procedure.StepRecord` as it ends (live logging).
+    save_states : str or path-like, optional
+        Directory: save the simulator state (:mod:`clothfold.sim.state`) at the end of every step
+        as ``<k:03d>_<kind>.npz`` (``k`` the step's index in the record). The moments of an
+        episode are there: after the pick-up (``000_pickup``), before each grasp (the ``plan``
+        step before it), before each verification (the ``grasp`` step before it) and before the
+        fold (the ``verify`` step). ``SimRobot.load_state`` continues from any of them
+        bit-identically. Saving does not change the run.
 
     Returns
     -------
@@ -89,7 +125,10 @@ def run_episode(
             truth=functools.partial(robot.truth, markers=False),
             estimator=marker_estimator(mesh),
         )
-        record = proc.run(rng=int(seed), on_step=on_step)
+        step_hook = on_step
+        if save_states is not None:
+            step_hook = _StateSaver(robot, Path(save_states), int(seed), on_step)
+        record = proc.run(rng=int(seed), on_step=step_hook)
     finally:
         if recorder is not None:
             recorder.close()
