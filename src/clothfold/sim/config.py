@@ -165,6 +165,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "friction": _nonnegative,
     "self_collision": _flag,
     "timestep": _positive,
+    "solver_tolerance": _positive,
     "n_grasp_slots": _slots,
     "table_center": _point3,
     "table_half_extents": _half_extents,
@@ -257,6 +258,8 @@ class SceneConfig:
         ``selfcollide="auto"`` (True) or ``"none"``; off makes the panels pass through each other.
     timestep : float
         Physics step [s].
+    solver_tolerance : float
+        Tolerance of MuJoCo's CG constraint solver (``<option tolerance>``).
     n_grasp_slots : int
         Pre-declared ``connect`` equalities per gripper (the most vertices one grasp attaches),
         at least 3.
@@ -279,6 +282,7 @@ class SceneConfig:
     friction: float = 0.8
     self_collision: bool = True
     timestep: float = 0.002
+    solver_tolerance: float = 1e-6
     n_grasp_slots: int = 16
     table_center: tuple[float, float, float] = (0.75, 0.0, 0.275)
     table_half_extents: tuple[float, float, float] = (0.5, 0.65, 0.275)

@@ -208,6 +208,7 @@ def _scene_xml(cfg: SimConfig) -> str:
     root = ET.fromstring(text)
     opt = _find(root, "option")
     opt.set("timestep", f"{float(cfg.timestep):.9g}")
+    opt.set("tolerance", f"{float(cfg.solver_tolerance):.9g}")
     vis = _find(root, "visual")
     _find(vis, "global").set("offwidth", str(int(cfg.image_width)))
     _find(vis, "global").set("offheight", str(int(cfg.image_height)))
