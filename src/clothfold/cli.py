@@ -6,6 +6,7 @@ Sub-commands::
     clothfold collect-grasps --n N --seed S --jobs J --out F # labelled grasps (Sec. VII-A)
     clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
     clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
+    clothfold stage {verify,fold} STATE.npz ...              # one stage from saved states
 
 Each prints a JSON summary on standard output; progress goes to standard error. Invalid input
 (e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2.
@@ -214,6 +215,25 @@ def _build_mesh(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stage(args: argparse.Namespace) -> int:
+    from .sim import SimConfig
+    from .sim.stages import run_stage
+
+    sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
+    rows = run_stage(args.stage, args.states, sim_config=sim_config)
+    for row in rows:
+        print(json.dumps(row, default=str))
+    truly = [r for r in rows if r["truly_at_shoulders"]]
+    summary: dict[str, Any] = {"stage": args.stage, "states": len(rows), "truly": len(truly)}
+    if args.stage == "verify":
+        summary["passed_when_truly"] = sum(bool(r["ok"]) for r in truly)
+        summary["passed_when_not"] = sum(bool(r["ok"]) for r in rows if not r["truly_at_shoulders"])
+    else:
+        summary["ran"] = sum(bool(r["ran"]) for r in rows)
+    print(json.dumps({"summary": summary}))
+    return 0
+
+
 def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
     """A flag selecting CSV rows by collection protocol version (the column ``version``)."""
     p.add_argument(
@@ -291,6 +311,20 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_collect_grasps)
+
+    p = sub.add_parser(
+        "stage",
+        help="run one stage (verify or fold) from saved simulator states, scored against the truth",
+    )
+    p.add_argument("stage", choices=("verify", "fold"), help="which stage of the procedure")
+    p.add_argument("states", nargs="+", help="saved states (.npz, e.g. from fold --save-states)")
+    p.add_argument(
+        "--edge-length",
+        type=float,
+        default=None,
+        help="shirt mesh edge [m] of the run that saved them (default: the packaged mesh)",
+    )
+    p.set_defaults(func=_stage)
 
     p = sub.add_parser("train-scorer", help="the paper's SVM protocol on a grasp CSV")
     p.add_argument("--csv", required=True)

@@ -18,9 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from ._validation import as_indices, as_int, check_nonnegative
+from ._validation import as_array, as_indices, as_int, check_nonnegative
 from .errors import InvalidInputError
 from .procedure import EpisodeRecord
 
@@ -32,6 +32,7 @@ __all__ = [
     "write_report",
     "run_episodes",
     "fold_quality",
+    "held_at_shoulders",
 ]
 
 PAPER_TABLE_I: dict[str, Any] = {
@@ -257,6 +258,49 @@ def summarise_episodes(
     return out
 
 
+def _at_different_shoulders(
+    held: Mapping[str, Sequence[int] | None], to_shoulders: NDArray[np.floating], tol: float
+) -> bool:
+    near = []
+    for arm in ("left", "right"):
+        v = held.get(arm)
+        d = to_shoulders[:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
+        near.append(d <= tol)
+    return bool((near[0][0] and near[1][1]) or (near[0][1] and near[1][0]))
+
+
+def held_at_shoulders(
+    held: Mapping[str, Sequence[int] | None],
+    geodesics: ArrayLike,
+    shoulders: Sequence[int],
+    tolerance: float = 0.05,
+) -> bool:
+    """Whether each gripper truly holds a different shoulder (the truth behind Sec. III-B step 7).
+
+    Parameters
+    ----------
+    held : mapping of arm to sequence of int
+        The vertices each gripper holds (``SimRobot.truth()["held_vertices"]``).
+    geodesics : (V, V) array_like of float
+        Geodesic distances of the mesh [m].
+    shoulders : (2,) sequence of int
+        The shoulder vertices.
+    tolerance : float
+        A gripper is at a shoulder when one of its held vertices is within this geodesic
+        distance of it [m].
+    """
+    G = as_array(geodesics, "geodesics", (None, None))
+    sh = as_indices(shoulders, "shoulders", G.shape[0])
+    if sh.size != 2:
+        raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
+    check_nonnegative(tolerance, "tolerance")
+    for arm in ("left", "right"):
+        v = held.get(arm)
+        if v:
+            as_indices(v, f"held[{arm!r}]", G.shape[1])
+    return _at_different_shoulders(held, G[sh], float(tolerance))
+
+
 def _verification_figures(
     recs: Sequence[Mapping[str, Any]],
     geodesics: NDArray[np.floating] | None,
@@ -271,19 +315,13 @@ def _verification_figures(
     sh = as_indices(shoulders, "shoulders", G.shape[0])
     if sh.size != 2:
         raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
-    to_shoulders = G[sh]  # (2, V)
     truly, passed_truly, passed_not, scored = 0, 0, 0, 0
     for s in steps:
         held = s["info"].get("true_held")
         if not held:
             continue
         scored += 1
-        near = []
-        for arm in ("left", "right"):
-            v = held.get(arm)
-            d = to_shoulders[:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
-            near.append(d <= tol)
-        ok_truth = bool((near[0][0] and near[1][1]) or (near[0][1] and near[1][0]))
+        ok_truth = _at_different_shoulders(held, G[sh], tol)
         ok = bool(s["info"].get("ok"))
         truly += ok_truth
         passed_truly += ok and ok_truth

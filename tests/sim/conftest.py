@@ -181,6 +181,7 @@ def episode(sim_config, hanging) -> Episode:
     rec["edge"]["grasp_truth"] = rec["edge"]["truth"]["grasp"][free]
     if out.success:
         rec["edge"]["gripper"] = robot.gripper_pose(free)
+        rec["edge"]["state"] = robot.save_state(name="both held", info={"seed": SEED})
         rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}
         ok = robot.fold()
         rec["fold"] = {"ran": ok, "truth": robot.truth(), "fault": robot.fault}

@@ -20,7 +20,7 @@ def states_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def short_episode(sim_config, states_dir):
-    cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=90.0, max_failed_scans=2)
+    cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=60.0, max_failed_scans=2)
     return run_episode(7, sim_config=sim_config, config=cfg, save_states=states_dir)
 
 

@@ -26,7 +26,7 @@ def test_example_saves_the_views(tmp_path):
             "--views",
             "1",
             "--edge-length",
-            "0.06",
+            "0.08",
             "--width",
             "240",
             "--seed",

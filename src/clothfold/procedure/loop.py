@@ -5,12 +5,12 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from clothfold._validation import as_rng
+from clothfold._validation import as_rng, check_choice
 from clothfold.errors import InvalidInputError
 from clothfold.interface import ARMS, Arm, PoseLike, Robot, View, other_arm
 from clothfold.perception.scan import Observation
@@ -199,14 +199,8 @@ class FoldingProcedure:
             raise InvalidInputError(
                 f"on_step: expected a callable or None, got {type(on_step).__name__}"
             )
-        record = EpisodeRecord()
-        ep = EpisodeState(
-            record=record,
-            recorder=StepRecorder(self.robot, record, on_step),
-            rng=as_rng(rng),
-            wall_start=time.perf_counter(),
-            robot_start=self.robot.time,
-        )
+        ep = self._new_episode(rng, on_step)
+        record = ep.record
         cfg = self.config
         arm = self._pick_up(ep)
         if arm is None:
@@ -268,7 +262,57 @@ class FoldingProcedure:
             self._release(ep, other_arm(keep))
             arm = keep
 
+    def verify(
+        self,
+        *,
+        prefer: Arm = "left",
+        on_step: Callable[[StepRecord], None] | None = None,
+    ) -> StepRecord:
+        """Step 7 alone, on the robot as it is now (both grippers holding the shirt).
+
+        What :meth:`run` does when both grippers are believed at the shoulders: present the
+        shirt, estimate both held vertices and compare them with the shoulders. For running the
+        stage from saved simulator states (:func:`clothfold.sim.stages.run_stage`).
+
+        Parameters
+        ----------
+        prefer : {"left", "right"}
+            The arm to keep when verification fails and neither estimate is at a shoulder.
+        on_step : callable, optional
+            Called with the step's record as it ends.
+
+        Returns
+        -------
+        StepRecord
+            The ``verify`` step: ``info`` has ``held``, ``at_shoulder``, ``ok``, ``n_views``,
+            ``keep`` (the arm to keep holding) and, with a truth channel, ``true_held``.
+        """
+        prefer = cast(Arm, check_choice(prefer, "prefer", ARMS))
+        if on_step is not None and not callable(on_step):
+            raise InvalidInputError(
+                f"on_step: expected a callable or None, got {type(on_step).__name__}"
+            )
+        ep = self._new_episode(None, on_step)
+        _, keep = self._verify(ep, prefer=prefer)
+        step = ep.record.steps[-1]
+        step.info["keep"] = keep
+        return step
+
     # -- bookkeeping ---------------------------------------------------------------------------
+    def _new_episode(
+        self,
+        rng: np.random.Generator | int | None,
+        on_step: Callable[[StepRecord], None] | None,
+    ) -> EpisodeState:
+        record = EpisodeRecord()
+        return EpisodeState(
+            record=record,
+            recorder=StepRecorder(self.robot, record, on_step),
+            rng=as_rng(rng),
+            wall_start=time.perf_counter(),
+            robot_start=self.robot.time,
+        )
+
     def _finish(self, ep: EpisodeState, reason: str, success: bool = False) -> EpisodeRecord:
         rec = ep.record
         rec.reason, rec.success = reason, success

@@ -1,0 +1,117 @@
+"""One stage of the folding procedure from many saved simulator states, scored against the truth.
+
+A saved state (:mod:`clothfold.sim.state`, e.g. from ``clothfold fold --save-states``) is a
+moment of an episode. :func:`run_stage` loads each state into one simulator and runs a single
+stage of the procedure (paper Fig. 1) from it:
+
+* ``"verify"`` — Sec. III-B step 7 with the procedure's own perception and estimator
+  (:meth:`clothfold.procedure.FoldingProcedure.verify`), beside the truth: whether each gripper
+  truly holds a different shoulder (:func:`clothfold.experiments.held_at_shoulders`);
+* ``"fold"`` — step 8, the open-loop fold, and the quality of the result
+  (:func:`clothfold.experiments.fold_quality`), beside whether the shoulders were truly held.
+
+Each state gives one row; the rows are what a benchmark of that stage needs (e.g. the
+verification's true- and false-positive rates over a library of labelled states).
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+from clothfold.errors import InvalidInputError
+from clothfold.experiments import fold_quality, held_at_shoulders
+from clothfold.geodesic import mesh_geodesics
+from clothfold.procedure import build_procedure
+
+from .backend import SimRobot
+from .calibration import marker_estimator
+from .episode import ideal_fold_outline
+from .scene import SimConfig
+from .state import SimState
+
+__all__ = ["STAGES", "run_stage"]
+
+STAGES = ("verify", "fold")
+"""The stages :func:`run_stage` runs."""
+
+
+def run_stage(
+    stage: str,
+    states: Iterable[SimState | str | os.PathLike[str]],
+    *,
+    sim_config: SimConfig | None = None,
+    shoulder_tolerance: float = 0.05,
+) -> list[dict[str, Any]]:
+    """Run ``stage`` from every state and return one row per state.
+
+    Parameters
+    ----------
+    stage : {"verify", "fold"}
+        Which stage (module docstring).
+    states : iterable of SimState or path-like
+        Saved states (``.npz`` files or loaded :class:`SimState`).
+    sim_config : SimConfig, optional
+        The scene the states were saved from (default ``SimConfig()``); a state of another scene
+        is refused with :class:`~clothfold.errors.InvalidInputError`.
+    shoulder_tolerance : float
+        Geodesic distance [m] within which a held vertex counts as the shoulder (truth).
+
+    Returns
+    -------
+    list of dict
+        ``state`` (its name), ``file`` (or ``None``), ``stage``, ``truly_at_shoulders`` (truth
+        at the start), ``true_held`` (held vertices by arm), and for ``"verify"``: ``ok``,
+        ``held``, ``at_shoulder``, ``n_views``, ``keep``; for ``"fold"``: ``ran``, ``fault``
+        and the :func:`~clothfold.experiments.fold_quality` figures (``iou``, ``on_table``, ...).
+    """
+    if stage not in STAGES:
+        raise InvalidInputError(f"stage: expected one of {list(STAGES)}, got {stage!r}")
+    items: Sequence[SimState | str | os.PathLike[str]] = list(states)
+    if not items:
+        raise InvalidInputError("states: expected at least one saved state, got none")
+    robot = SimRobot(sim_config)
+    mesh = robot.scene.mesh
+    D = mesh_geodesics(mesh)
+    shoulders = list(mesh.shoulder_vertices)
+    rows = []
+    for item in items:
+        state = item if isinstance(item, SimState) else SimState.load(item)
+        robot.load_state(state)
+        held = robot.truth(markers=False)["held_vertices"]
+        row: dict[str, Any] = {
+            "state": state.name,
+            "file": None if isinstance(item, SimState) else str(Path(item)),
+            "stage": stage,
+            "true_held": held,
+            "truly_at_shoulders": held_at_shoulders(held, D, shoulders, shoulder_tolerance),
+        }
+        if stage == "verify":
+            proc = build_procedure(
+                robot,
+                mesh,
+                scorer=None,
+                truth=functools.partial(robot.truth, markers=False),
+                estimator=marker_estimator(mesh),
+            )
+            step = proc.verify()
+            row.update({k: step.info.get(k) for k in ("ok", "held", "at_shoulder", "n_views")})
+            row["keep"] = step.info.get("keep")
+            row["robot_time"] = step.robot_time
+        else:
+            ran = bool(robot.fold())
+            row.update(ran=ran, fault=robot.fault)
+            if ran:
+                row.update(
+                    fold_quality(
+                        robot.truth(markers=False)["cloth_vertices"],
+                        mesh.faces,
+                        table_height=robot.config.table_top,
+                        outline_size=ideal_fold_outline(getattr(mesh, "size", "M")),
+                    )
+                )
+        rows.append(row)
+    return rows
