@@ -23,6 +23,7 @@ pytest.importorskip("mujoco")
 from clothfold.garment import build_tshirt_mesh
 from clothfold.sim import SimConfig, SimRobot, SimState, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
+from clothfold.sim.stages import run_stage
 from clothfold.transforms import frame_from_axes
 
 SEED = 7
@@ -183,6 +184,12 @@ def episode(sim_config, hanging) -> Episode:
         rec["edge"]["gripper"] = robot.gripper_pose(free)
         rec["edge"]["state"] = robot.save_state(name="both held", info={"seed": SEED})
         rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}
-        ok = robot.fold()
-        rec["fold"] = {"ran": ok, "truth": robot.truth(), "fault": robot.fault}
+        # the fold as a stage from the state before it, in this robot (its row is tested too)
+        before_fold = robot.save_state(name="before fold", info={"seed": SEED})
+        rec["fold_stage"] = run_stage("fold", [before_fold], robot=robot)[0]
+        rec["fold"] = {
+            "ran": rec["fold_stage"]["ran"],
+            "truth": robot.truth(),
+            "fault": robot.fault,
+        }
     return ep

@@ -243,15 +243,15 @@ def test_nothing_held_after_fold_means_no_scan(episode):
 
 
 def test_same_seed_same_run(episode, sim_config, episode_seed):
-    """Two robots, same seed and actions: bit-identical cloth states and robot times."""
+    """Two robots, same seed: bit-identical crumpled shirts and robot times.
+
+    From the same state the rest of a run is bit-identical too (``test_state.py``), so the same
+    seed and actions give the same run.
+    """
     other = SimRobot(sim_config, seed=episode_seed)
-    assert np.array_equal(other.truth()["cloth_vertices"], episode.records["reset"]["vertices"])
-    arm = other.pick_up_highest_point()
-    rec = episode.records["pickup"]
-    assert arm == rec["arm"]
-    assert other.time == rec["time"]
+    rec = episode.records["reset"]
     assert np.array_equal(other.truth()["cloth_vertices"], rec["vertices"])
-    assert other.truth()["held_vertices"] == rec["held"]
+    assert other.time == rec["time"]
 
 
 def test_blow_up_is_a_fault_not_an_exception(sim_config):

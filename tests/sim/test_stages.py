@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from clothfold.cli import main
 from clothfold.errors import InvalidInputError
-from clothfold.experiments import held_at_shoulders
+from clothfold.experiments import fold_quality, held_at_shoulders
 from clothfold.geodesic import mesh_geodesics
+from clothfold.sim.episode import ideal_fold_outline
 from clothfold.sim.stages import run_stage
 
 pytestmark = pytest.mark.sim
@@ -38,13 +38,21 @@ def test_verify_stage_repeats_the_episodes_verification(both_held, sim_config, c
     )
 
 
-def test_fold_stage_scores_the_result(both_held, sim_config, tmp_path):
-    state, _ = both_held
-    path = state.save(tmp_path / "both_held.npz")
-    (row,) = run_stage("fold", [path], sim_config=sim_config)
-    assert row["file"] == str(path) and row["ran"] and row["fault"] == ""
+def test_fold_stage_scores_the_result(episode, coarse_mesh, sim_config):
+    rec = episode.records
+    if "fold_stage" not in rec:
+        pytest.fail("edge grasp failed: no fold")
+    row = rec["fold_stage"]  # the scripted episode folds through run_stage (conftest)
+    assert row["state"] == "before fold" and row["stage"] == "fold"
+    assert row["ran"] and row["fault"] == ""
     assert 0.0 <= row["iou"] <= 1.0 and 0.0 < row["on_table"] <= 1.0
-    assert np.isfinite(row["area"])
+    want = fold_quality(
+        rec["fold"]["truth"]["cloth_vertices"],
+        coarse_mesh.faces,
+        table_height=sim_config.table_top,
+        outline_size=ideal_fold_outline(coarse_mesh.size),
+    )
+    assert {k: row[k] for k in want} == want
 
 
 def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
@@ -53,6 +61,8 @@ def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
         run_stage("regrasp", [state], sim_config=sim_config)
     with pytest.raises(InvalidInputError, match="states: expected at least one"):
         run_stage("verify", [], sim_config=sim_config)
+    with pytest.raises(InvalidInputError, match="robot: expected a SimRobot"):
+        run_stage("fold", [state], robot="sim")
     # the command builds the default scene: a state of the tests' scene is refused, not run
     path = state.save(tmp_path / "s.npz")
     assert main(["stage", "verify", str(path), "--edge-length", "0.06"]) == 2

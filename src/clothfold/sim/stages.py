@@ -45,6 +45,7 @@ def run_stage(
     *,
     sim_config: SimConfig | None = None,
     shoulder_tolerance: float = 0.05,
+    robot: SimRobot | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``stage`` from every state and return one row per state.
 
@@ -59,6 +60,9 @@ def run_stage(
         is refused with :class:`~clothfold.errors.InvalidInputError`.
     shoulder_tolerance : float
         Geodesic distance [m] within which a held vertex counts as the shoulder (truth).
+    robot : SimRobot, optional
+        Run in this simulator (its scene must be the states'; it is left in the state after the
+        last stage) instead of a new one built from ``sim_config``.
 
     Returns
     -------
@@ -73,7 +77,10 @@ def run_stage(
     items: Sequence[SimState | str | os.PathLike[str]] = list(states)
     if not items:
         raise InvalidInputError("states: expected at least one saved state, got none")
-    robot = SimRobot(sim_config)
+    if robot is None:
+        robot = SimRobot(sim_config)
+    elif not isinstance(robot, SimRobot):
+        raise InvalidInputError(f"robot: expected a SimRobot or None, got {type(robot).__name__}")
     mesh = robot.scene.mesh
     D = mesh_geodesics(mesh)
     shoulders = list(mesh.shoulder_vertices)
