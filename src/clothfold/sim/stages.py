@@ -84,6 +84,14 @@ def run_stage(
     mesh = robot.scene.mesh
     D = mesh_geodesics(mesh)
     shoulders = list(mesh.shoulder_vertices)
+    proc = build_procedure(  # one procedure for every state: it reads the robot as it is now
+        robot,
+        mesh,
+        geodesics=D,
+        scorer=None,
+        truth=functools.partial(robot.truth, markers=False),
+        estimator=marker_estimator(mesh, D),
+    )
     rows = []
     for item in items:
         state = item if isinstance(item, SimState) else SimState.load(item)
@@ -97,13 +105,6 @@ def run_stage(
             "truly_at_shoulders": held_at_shoulders(held, D, shoulders, shoulder_tolerance),
         }
         if stage == "verify":
-            proc = build_procedure(
-                robot,
-                mesh,
-                scorer=None,
-                truth=functools.partial(robot.truth, markers=False),
-                estimator=marker_estimator(mesh),
-            )
             step = proc.verify()
             row.update({k: step.info.get(k) for k in ("ok", "held", "at_shoulder", "n_views")})
             row["keep"] = step.info.get("keep")
