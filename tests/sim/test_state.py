@@ -69,5 +69,9 @@ def test_state_of_another_scene_or_file_is_refused(hanging, sim_config, tmp_path
     bad.write_text("not a state")
     with pytest.raises(InvalidInputError, match="path: expected a saved simulator state"):
         robot.load_state(bad)
+    with pytest.raises(InvalidInputError, match="name: expected a str"):
+        robot.save_state(name=3)
+    with pytest.raises(InvalidInputError, match="info: expected JSON-compatible"):
+        robot.save_state(info={"pose": object()})
     with pytest.raises(InvalidInputError, match="state: expected a SimState"):
         restore_state(robot.physics, "after pickup")

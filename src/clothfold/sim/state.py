@@ -138,7 +138,21 @@ def _contents_arrays(arm: str, c: ClosingRegionContents | None) -> dict[str, NDA
 
 
 def capture_state(physics: Physics, name: str = "", info: dict[str, Any] | None = None) -> SimState:
-    """The :class:`SimState` of ``physics`` now (nothing is changed)."""
+    """The :class:`SimState` of ``physics`` now (nothing is changed).
+
+    Raises
+    ------
+    InvalidInputError
+        If ``name`` is not a string or ``info`` not a JSON-compatible dict.
+    """
+    if not isinstance(name, str):
+        raise InvalidInputError(f"name: expected a str, got {type(name).__name__}")
+    if info is not None and not isinstance(info, dict):
+        raise InvalidInputError(f"info: expected a dict or None, got {type(info).__name__}")
+    try:
+        json.dumps(info or {})
+    except (TypeError, ValueError) as exc:
+        raise InvalidInputError(f"info: expected JSON-compatible values, got {exc}") from None
     m, d = physics.model, physics.data
     size = mujoco.mj_stateSize(m, _SPEC)
     vec = np.empty(size)
