@@ -35,6 +35,7 @@ VARIANTS: dict[str, dict[str, float]] = {
     "2ms_tol1e-6": {"timestep": 0.002, "solver_tolerance": 1e-6},  # main's default
     "4ms_tol1e-5": {"timestep": 0.004, "solver_tolerance": 1e-5},
     "5ms_tol1e-5": {"timestep": 0.005, "solver_tolerance": 1e-5},
+    "5ms_tol1e-5_air1": {"timestep": 0.005, "solver_tolerance": 1e-5, "air_damping": 1.0},
 }
 _STRIDE = 100_000
 

@@ -6,7 +6,7 @@ Sub-commands::
     clothfold collect-grasps --n N --seed S --jobs J --out F # labelled grasps (Sec. VII-A)
     clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
     clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
-    clothfold stage {verify,fold} STATE.npz ...              # one stage from saved states
+    clothfold stage {verify,fold,scan,regrasp} STATE.npz ... # one stage from saved states
 
 Each prints a JSON summary on standard output; progress goes to standard error. Invalid input
 (e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2.
@@ -20,6 +20,13 @@ import json
 import sys
 from pathlib import Path
 from typing import Any
+
+from .errors import InvalidInputError
+
+STAGE_NAMES = ("verify", "fold", "scan", "regrasp")
+"""``clothfold stage``'s stages (:data:`clothfold.sim.stages.STAGES`; no MuJoCo import here)."""
+LIBRARY_KINDS = ("hanging", "both_held", "near_miss", "two_layers")
+"""The state library's kinds (:data:`clothfold.sim.scenarios.LIBRARY_KINDS`)."""
 
 __all__ = ["main"]
 
@@ -217,10 +224,19 @@ def _build_mesh(args: argparse.Namespace) -> int:
 
 def _stage(args: argparse.Namespace) -> int:
     from .sim import SimConfig
+    from .sim.scenarios import library_states
     from .sim.stages import run_stage
 
+    states: list[Any] = []
+    for item in args.states:
+        path = Path(item)
+        states += sorted(path.glob("*.npz")) if path.is_dir() else [path]
+    if args.library is not None:
+        states += library_states(None if args.library == "all" else args.library)
+    if not states:
+        raise InvalidInputError("states: expected saved states (files, a directory or --library)")
     sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
-    rows = run_stage(args.stage, args.states, sim_config=sim_config)
+    rows = run_stage(args.stage, states, sim_config=sim_config)
     for row in rows:
         print(json.dumps(row, default=str))
     truly = [r for r in rows if r["truly_at_shoulders"]]
@@ -228,8 +244,14 @@ def _stage(args: argparse.Namespace) -> int:
     if args.stage == "verify":
         summary["passed_when_truly"] = sum(bool(r["ok"]) for r in truly)
         summary["passed_when_not"] = sum(bool(r["ok"]) for r in rows if not r["truly_at_shoulders"])
-    else:
+    elif args.stage == "fold":
         summary["ran"] = sum(bool(r["ran"]) for r in rows)
+    else:
+        summary["estimated"] = sum(r["vertex"] is not None for r in rows)
+        summary["hits"] = sum(bool(r["hit"]) for r in rows)
+        if args.stage == "regrasp":
+            summary["grasped"] = sum(bool(r["success"]) for r in rows)
+            summary["both_at_shoulders"] = sum(bool(r["both_at_shoulders"]) for r in rows)
     print(json.dumps({"summary": summary}))
     return 0
 
@@ -314,10 +336,22 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser(
         "stage",
-        help="run one stage (verify or fold) from saved simulator states, scored against the truth",
+        help="run one stage (verify, fold, scan, regrasp) from saved states, against the truth",
     )
-    p.add_argument("stage", choices=("verify", "fold"), help="which stage of the procedure")
-    p.add_argument("states", nargs="+", help="saved states (.npz, e.g. from fold --save-states)")
+    p.add_argument("stage", choices=STAGE_NAMES, help="which stage of the procedure")
+    p.add_argument(
+        "states",
+        nargs="*",
+        help="saved states (.npz files or directories of them, e.g. from fold --save-states)",
+    )
+    p.add_argument(
+        "--library",
+        nargs="?",
+        const="all",
+        default=None,
+        choices=("all", *LIBRARY_KINDS),
+        help="also the shipped state library (data/states), all or one kind",
+    )
     p.add_argument(
         "--edge-length",
         type=float,
@@ -368,8 +402,6 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_build_mesh)
 
     args = parser.parse_args(argv)
-    from .errors import InvalidInputError
-
     try:
         return int(args.func(args))
     except InvalidInputError as exc:  # bad input: a message, not a traceback

@@ -26,6 +26,7 @@ __all__ = [
     "inverse_transform_points",
     "frame_from_axes",
     "rot_z",
+    "rotation_between",
     "rotate_about_z",
     "axis_angle_matrices",
     "project",
@@ -93,6 +94,24 @@ def frame_from_axes(x_axis: ArrayLike, y_axis: ArrayLike) -> NDArray[np.float64]
     c = c - a * (a @ c)
     c = c / np.linalg.norm(c)
     return np.stack([a, c, np.cross(a, c)], axis=1)
+
+
+def rotation_between(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """(3, 3) the smallest rotation that turns the direction ``a`` into the direction ``b``.
+
+    Rodrigues' formula about ``a × b``; antiparallel directions turn half a turn about x.
+    """
+    u: NDArray[np.float64] = np.asarray(a, dtype=np.float64)
+    w: NDArray[np.float64] = np.asarray(b, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    w = w / np.linalg.norm(w)
+    v = np.cross(u, w)
+    s, c = np.linalg.norm(v), float(u @ w)
+    if s < 1e-9:
+        return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / s
+    ang = np.arctan2(s, c)
+    return np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
 
 
 def rot_z(angle: float) -> NDArray[np.float64]:

@@ -1,4 +1,4 @@
-"""One stage from saved states: verification and the fold, beside the truth."""
+"""One stage from saved states: verification, the fold, the scan and a regrasp, beside the truth."""
 
 from __future__ import annotations
 
@@ -58,6 +58,8 @@ def test_fold_stage_scores_the_result(episode, coarse_mesh, sim_config):
 def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
     state, _ = both_held
     with pytest.raises(InvalidInputError, match="stage: expected one of"):
+        run_stage("grasp", [state], sim_config=sim_config)
+    with pytest.raises(InvalidInputError, match="needs one gripper holding the shirt"):
         run_stage("regrasp", [state], sim_config=sim_config)
     with pytest.raises(InvalidInputError, match="states: expected at least one"):
         run_stage("verify", [], sim_config=sim_config)
@@ -67,3 +69,27 @@ def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
     path = state.save(tmp_path / "s.npz")
     assert main(["stage", "verify", str(path), "--edge-length", "0.06"]) == 2
     assert "state: expected a state of this robot's scene" in capsys.readouterr().err
+
+
+def test_scan_and_regrasp_stages_score_the_estimate_and_the_grasp(hanging, sim_config, coarse_mesh):
+    D = mesh_geodesics(coarse_mesh)
+    (scan,) = run_stage("scan", [hanging.state], sim_config=sim_config)
+    (regrasp,) = run_stage("regrasp", [hanging.state], sim_config=sim_config)
+    held = hanging.records["pickup"]["held"][hanging.arm]
+    for row in (scan, regrasp):
+        assert row["arm"] == hanging.arm and row["true_held"][hanging.arm] == held
+        assert row["robot_time"] > 0 and row["n_markers"] >= 0
+        if row["vertex"] is None:
+            assert row["error_m"] is None and not row["hit"]
+        else:
+            assert row["error_m"] == pytest.approx(min(D[row["vertex"], v] for v in held))
+            assert row["hit"] == (row["error_m"] <= 0.05)
+    # the same state, the same scan and estimate (the simulator and the stage are deterministic)
+    assert (regrasp["n_markers"], regrasp["vertex"]) == (scan["n_markers"], scan["vertex"])
+    assert regrasp["robot_time"] > scan["robot_time"]
+    if regrasp["success"]:
+        assert regrasp["grasped"] and regrasp["target"] is not None
+        want = min(D[regrasp["target"], v] for v in regrasp["grasped"])
+        assert regrasp["target_error_m"] == pytest.approx(want)
+    else:
+        assert regrasp["grasped"] == [] and regrasp["both_at_shoulders"] is False

@@ -298,6 +298,69 @@ class FoldingProcedure:
         step.info["keep"] = keep
         return step
 
+    def regrasp(
+        self,
+        arm: Arm | None = None,
+        *,
+        grasp: bool = True,
+        rng: np.random.Generator | int | None = None,
+        on_step: Callable[[StepRecord], None] | None = None,
+    ) -> list[StepRecord]:
+        """Steps 2-6 once, on the robot as it is now (one gripper holding the shirt).
+
+        What one cycle of :meth:`run` does: scan the shirt held by ``arm``, estimate the held
+        vertex, rank the seen points by the policy and grasp the best reachable one with the
+        other gripper. For running the stage from saved simulator states
+        (:func:`clothfold.sim.stages.run_stage`).
+
+        Parameters
+        ----------
+        arm : {"left", "right"}, optional
+            The holding arm (default: the one gripper that holds the shirt).
+        grasp : bool
+            False stops after the estimate (the ``scan`` and ``estimate`` steps only).
+        rng : numpy.random.Generator or int, optional
+            The grasp sampling's random choices.
+        on_step : callable, optional
+            Called with each step's record as it ends.
+
+        Returns
+        -------
+        list of StepRecord
+            The steps in order: ``scan``, ``estimate`` (``info``: ``n_markers``, ``vertex`` when
+            estimated) and, with ``grasp``, any ``turn`` / ``look`` / ``plan`` steps and the
+            ``grasp`` step (``info``: ``vertex`` aimed at, ``success``).
+
+        Raises
+        ------
+        InvalidInputError
+            If ``arm`` is not an arm, or no arm (or not ``arm``) holds the shirt.
+        """
+        if on_step is not None and not callable(on_step):
+            raise InvalidInputError(
+                f"on_step: expected a callable or None, got {type(on_step).__name__}"
+            )
+        holding = [a for a in ARMS if self.robot.holding(a)]
+        if arm is None:
+            if len(holding) != 1:
+                raise InvalidInputError(
+                    f"arm: expected exactly one gripper holding the shirt, got {holding}"
+                )
+            arm = holding[0]
+        arm = cast(Arm, check_choice(arm, "arm", ARMS))
+        if arm not in holding:
+            raise InvalidInputError(f"arm: expected a holding arm ({holding}), got {arm!r}")
+        ep = self._new_episode(rng, on_step)
+        with ep.recorder.step("scan", arm=arm) as info:
+            views = self.robot.scan(arm, self.config.n_views)
+            info["n_views"] = len(views)
+        if self.robot.fault:
+            return ep.record.steps
+        obs, held_vertex = self._scan_estimate(ep, arm, views)
+        if grasp and held_vertex is not None:
+            self._regrasp(ep, arm, obs, held_vertex, views)
+        return ep.record.steps
+
     # -- bookkeeping ---------------------------------------------------------------------------
     def _new_episode(
         self,

@@ -166,6 +166,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "self_collision": _flag,
     "timestep": _positive,
     "solver_tolerance": _positive,
+    "air_damping": _nonnegative,
     "n_grasp_slots": _slots,
     "table_center": _point3,
     "table_half_extents": _half_extents,
@@ -186,6 +187,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "settle_time": _positive,
     "settle_speed": _positive,
     "hang_settle_time": _positive,
+    "hang_settle_speed": _positive,
     "view_settle_time": _nonnegative,
     "gripper_time": _positive,
     "success_opening": _positive,
@@ -260,6 +262,10 @@ class SceneConfig:
         Physics step [s].
     solver_tolerance : float
         Tolerance of MuJoCo's CG constraint solver (``<option tolerance>``).
+    air_damping : float
+        Linear drag of every cloth vertex per unit mass [1/s] (each vertex dof's damping is this
+        times the vertex mass): the air resistance that brings a swinging shirt to rest. 0 turns
+        it off; ``docs/simulator.md`` gives the measured effect.
     n_grasp_slots : int
         Pre-declared ``connect`` equalities per gripper (the most vertices one grasp attaches),
         at least 3.
@@ -283,6 +289,7 @@ class SceneConfig:
     self_collision: bool = True
     timestep: float = 0.002
     solver_tolerance: float = 1e-6
+    air_damping: float = 0.0
     n_grasp_slots: int = 16
     table_center: tuple[float, float, float] = (0.75, 0.0, 0.275)
     table_half_extents: tuple[float, float, float] = (0.5, 0.65, 0.275)
@@ -351,6 +358,11 @@ class SkillConfig:
         Time limits of the settling after a reset / lift / before each view [s].
     settle_speed : float
         A reset's settling ends when no cloth vertex is faster than this [m/s].
+    hang_settle_speed : float
+        A settling of the hanging shirt (after a lift, a move to the scan position, before a
+        view) ends once the RMS speed of the cloth vertices has stayed below this [m/s] for
+        0.2 s, i.e. over both ends of a swing (a pendulum is slow only briefly at its turning
+        points), or at its time limit.
     gripper_time : float
         Time to open or close the gripper [s].
     success_opening : float
@@ -367,8 +379,9 @@ class SkillConfig:
         How many of the highest points a pick-up tries (when the highest is out of reach), and
         how many grasps it tries at each (both at least 1).
     scan_rate : float
-        Fastest turn rate of the held shirt (scan stops, :meth:`SimRobot.rotate_held`) [rad/s];
-        turns are slower where the wrist speed limit requires it.
+        Fastest mean turn rate of the held shirt (scan stops, :meth:`SimRobot.rotate_held`)
+        [rad/s]. The default is the PR2's wrist roll speed limit (3.6 rad/s), so that the
+        joint speed limits alone time the turn (the rest-to-rest profile peaks at that speed).
     scan_look_below : float
         The head looks this far below the holding TCP during a scan [m].
     scan_shadows : bool
@@ -403,6 +416,7 @@ class SkillConfig:
     settle_time: float = 3.0
     settle_speed: float = 0.03
     hang_settle_time: float = 1.0
+    hang_settle_speed: float = 0.05
     view_settle_time: float = 0.2
     gripper_time: float = 0.3
     success_opening: float = 0.004
@@ -413,7 +427,7 @@ class SkillConfig:
     pickup_attempts: int = 2
     pickup_clearance: float = 0.012
     lift_height: float = 0.15
-    scan_rate: float = 1.0
+    scan_rate: float = 3.6
     scan_look_below: float = 0.25
     scan_shadows: bool = True
     forearm_heights: tuple[float, ...] = (0.15, 0.15, -0.2, -0.2)

@@ -54,7 +54,7 @@ class Fold:
             # 1. hold the shirt up over the table
             c = np.array([cfg.fold_near_x, 0.0, cfg.fold_height])
             mo.execute(mo.pair_plans(c, width, 0.0, fwd))
-            ph.settle(cfg.hang_settle_time, min_time=0.2, speed=0.1)
+            ph.settle_hanging()
             # 2. sleeves and sides inwards: each gripper turns towards the other, closing in
             turn = np.deg2rad(60.0)
             plans = {

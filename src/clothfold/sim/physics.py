@@ -309,17 +309,51 @@ class Physics:
         except SimFault as exc:
             self.fault = str(exc)
 
-    def settle(self, max_time: float, *, min_time: float = 0.0, speed: float = 0.05) -> float:
-        """Run until every cloth vertex is slower than ``speed`` [m/s] or ``max_time`` [s]."""
+    def settle(
+        self,
+        max_time: float,
+        *,
+        min_time: float = 0.0,
+        speed: float = 0.05,
+        rms_window: float | None = None,
+    ) -> float:
+        """Let the cloth come to rest; returns the time run [s].
+
+        Runs in chunks of 25 steps for at least ``min_time`` and at most ``max_time`` [s]. With
+        ``rms_window=None`` it ends at the first check where every cloth vertex is slower than
+        ``speed`` [m/s] (a shirt lying on the table). With a window [s] it ends once the RMS
+        vertex speed has stayed below ``speed`` at every check for that long: a hanging,
+        swinging shirt is slow only briefly at the turning points of its swing, so an instant
+        criterion would end there.
+        """
         dt = self.config.timestep
         chunk = 25
         t = 0.0
+        calm = 0.0
+        vel = self.ids.vert_dof
         while t < max_time - 1e-12:
             self.run(chunk)
             t += chunk * dt
-            if t >= min_time and np.max(np.abs(self.data.qvel[self.ids.vert_dof])) < speed:
+            v = self.data.qvel[vel]
+            if rms_window is None:
+                if t >= min_time and np.max(np.abs(v)) < speed:
+                    break
+                continue
+            calm = calm + chunk * dt if np.sqrt(np.mean(np.sum(v * v, axis=-1))) < speed else 0.0
+            if t >= min_time and calm >= rms_window - 1e-12:
                 break
         return t
+
+    def settle_hanging(self) -> float:
+        """Settle the hanging shirt: :meth:`settle` with the ``SimConfig.hang_settle_*`` limits.
+
+        At least 0.2 s, at most ``hang_settle_time``; ends once the RMS vertex speed has been
+        below ``hang_settle_speed`` for 0.2 s.
+        """
+        cfg = self.config
+        return self.settle(
+            cfg.hang_settle_time, min_time=0.2, speed=cfg.hang_settle_speed, rms_window=0.2
+        )
 
     def guard(self, failure: Any, fn: Callable[..., Any], *args: Any) -> Any:
         """``fn(*args)``, or ``failure`` after a fault (now or before) or an unreachable motion."""

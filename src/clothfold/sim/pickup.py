@@ -174,4 +174,4 @@ class PickUp:
         if plan is None:
             raise Unreachable("unreachable")
         self.motion.execute({a: plan})
-        ph.settle(cfg.hang_settle_time, min_time=0.2, speed=0.1)
+        ph.settle_hanging()

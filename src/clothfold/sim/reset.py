@@ -13,7 +13,7 @@ import numpy as np
 
 from clothfold.errors import InvalidInputError
 from clothfold.interface import ARMS
-from clothfold.transforms import make_pose, rot_z
+from clothfold.transforms import make_pose, rot_z, rotation_between
 
 from .physics import Physics, SimFault
 
@@ -58,16 +58,7 @@ def crumple(physics: Physics) -> None:
     X = rest - rest[v0]
     down = rest.mean(axis=0) - rest[v0]
     # Rotate so that v0 is on top (its direction to the centroid points down), random yaw.
-    a = down / np.linalg.norm(down)
-    b = -_UP
-    v = np.cross(a, b)
-    s, c = np.linalg.norm(v), float(a @ b)
-    if s < 1e-9:
-        R0 = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    else:
-        K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / s
-        ang = np.arctan2(s, c)
-        R0 = np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+    R0 = rotation_between(down, -_UP)
     R = rot_z(float(rng.uniform(0, 2 * np.pi))) @ R0
     X = X @ R.T
     hang = float(-X[:, 2].min())

@@ -90,7 +90,7 @@ class Scan:
                 self.motion.move(a, scan_p, scan_rotation(ph, a), roll_symmetric=True)
             except Unreachable:
                 pass
-            ph.settle(cfg.hang_settle_time, min_time=0.2, speed=0.1)
+            ph.settle_hanging()
         centre = ph.gripper_pose(a)[:3, 3] - np.array([0.0, 0.0, cfg.scan_look_below])
         ph.look_at(centre)
         free = other_arm(cast(Arm, a))

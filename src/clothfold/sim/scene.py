@@ -301,6 +301,10 @@ def build_scene(config: SimConfig | None = None) -> Scene:
         digest.update(assets[name])
     model = mujoco.MjModel.from_xml_string(xml, assets=assets)
     ids = _resolve_ids(model, cfg, len(V))
+    if cfg.air_damping > 0:  # MJCF's flexcomp has no per-vertex damping: set it on the model
+        dofs = ids.vert_dof.ravel()
+        model.dof_damping[dofs] = cfg.air_damping * model.body_mass[model.dof_bodyid[dofs]]
+        digest.update(f"air_damping={float(cfg.air_damping):.9g}".encode())
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
     rest = np.array(data.flexvert_xpos, dtype=np.float64)

@@ -8,7 +8,12 @@ stage of the procedure (paper Fig. 1) from it:
   (:meth:`clothfold.procedure.FoldingProcedure.verify`), beside the truth: whether each gripper
   truly holds a different shoulder (:func:`clothfold.experiments.held_at_shoulders`);
 * ``"fold"`` — step 8, the open-loop fold, and the quality of the result
-  (:func:`clothfold.experiments.fold_quality`), beside whether the shoulders were truly held.
+  (:func:`clothfold.experiments.fold_quality`), beside whether the shoulders were truly held;
+* ``"scan"`` — steps 2-3 from a state where one gripper holds the shirt: the scan, the markers
+  decoded and the held-vertex estimate against the truly held vertices;
+* ``"regrasp"`` — steps 2-6 once (:meth:`clothfold.procedure.FoldingProcedure.regrasp`): the
+  scan and estimate as above, then the grasp of the best reachable point with the other
+  gripper, and where that gripper truly holds the shirt against the point it aimed at.
 
 Each state gives one row; the rows are what a benchmark of that stage needs (e.g. the
 verification's true- and false-positive rates over a library of labelled states).
@@ -35,7 +40,7 @@ from .state import SimState
 
 __all__ = ["STAGES", "run_stage"]
 
-STAGES = ("verify", "fold")
+STAGES = ("verify", "fold", "scan", "regrasp")
 """The stages :func:`run_stage` runs."""
 
 
@@ -51,7 +56,7 @@ def run_stage(
 
     Parameters
     ----------
-    stage : {"verify", "fold"}
+    stage : {"verify", "fold", "scan", "regrasp"}
         Which stage (module docstring).
     states : iterable of SimState or path-like
         Saved states (``.npz`` files or loaded :class:`SimState`).
@@ -70,7 +75,13 @@ def run_stage(
         ``state`` (its name), ``file`` (or ``None``), ``stage``, ``truly_at_shoulders`` (truth
         at the start), ``true_held`` (held vertices by arm), and for ``"verify"``: ``ok``,
         ``held``, ``at_shoulder``, ``n_views``, ``keep``; for ``"fold"``: ``ran``, ``fault``
-        and the :func:`~clothfold.experiments.fold_quality` figures (``iou``, ``on_table``, ...).
+        and the :func:`~clothfold.experiments.fold_quality` figures (``iou``, ``on_table``, ...);
+        for ``"scan"`` and ``"regrasp"``: ``arm`` (holding), ``n_markers``, ``vertex`` (the
+        estimate or ``None``), ``error_m`` (its geodesic distance to the nearest truly held
+        vertex), ``hit`` (error within ``shoulder_tolerance``), and for ``"regrasp"`` also
+        ``target`` (the vertex aimed at or ``None``), ``success``, ``grasped`` (the vertices the
+        other gripper truly holds), ``target_error_m`` and ``both_at_shoulders`` (truth after
+        the grasp). Every row has ``robot_time`` [s].
     """
     if stage not in STAGES:
         raise InvalidInputError(f"stage: expected one of {list(STAGES)}, got {stage!r}")
@@ -109,8 +120,12 @@ def run_stage(
             row.update({k: step.info.get(k) for k in ("ok", "held", "at_shoulder", "n_views")})
             row["keep"] = step.info.get("keep")
             row["robot_time"] = step.robot_time
+        elif stage in ("scan", "regrasp"):
+            row.update(_regrasp_row(proc, robot, held, D, shoulders, stage, shoulder_tolerance))
         else:
+            t0 = robot.time
             ran = bool(robot.fold())
+            row["robot_time"] = robot.time - t0
             row.update(ran=ran, fault=robot.fault)
             if ran:
                 row.update(
@@ -123,3 +138,54 @@ def run_stage(
                 )
         rows.append(row)
     return rows
+
+
+def _nearest(D: Any, vertex: int | None, vertices: Sequence[int]) -> float | None:
+    """Geodesic distance [m] from ``vertex`` to the nearest of ``vertices`` (None: no data)."""
+    if vertex is None or not len(vertices):
+        return None
+    return float(min(D[int(vertex), int(v)] for v in vertices))
+
+
+def _regrasp_row(
+    proc: Any,
+    robot: SimRobot,
+    held: dict[str, list[int]],
+    D: Any,
+    shoulders: list[int],
+    stage: str,
+    tolerance: float,
+) -> dict[str, Any]:
+    holding = [a for a, h in held.items() if h]
+    if len(holding) != 1:
+        raise InvalidInputError(
+            f"states: a {stage!r} stage needs one gripper holding the shirt, got {holding}"
+        )
+    arm = holding[0]
+    t0 = robot.time
+    steps = proc.regrasp(arm, grasp=stage == "regrasp", rng=0)
+    est: dict[str, Any] = next((st.info for st in steps if st.kind == "estimate"), {})
+    vertex = est.get("vertex")
+    error = _nearest(D, vertex, held[arm])
+    row: dict[str, Any] = {
+        "arm": arm,
+        "n_markers": est.get("n_markers", 0),
+        "vertex": vertex,
+        "error_m": error,
+        "hit": error is not None and error <= tolerance,
+    }
+    if stage == "regrasp":
+        g = next((st.info for st in steps if st.kind == "grasp"), None)
+        after = robot.truth(markers=False)["held_vertices"]
+        free = "right" if arm == "left" else "left"
+        grasped = list(after.get(free) or [])
+        target = None if g is None else g.get("vertex")
+        row.update(
+            target=target,
+            success=bool(g and g.get("success")),
+            grasped=grasped,
+            target_error_m=_nearest(D, target, grasped),
+            both_at_shoulders=held_at_shoulders(after, D, shoulders, tolerance),
+        )
+    row["robot_time"] = robot.time - t0
+    return row

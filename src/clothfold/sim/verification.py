@@ -69,7 +69,7 @@ class Verification:
         views = []
         try:
             mo.execute(mo.pair_plans(centre, width, 0.0, R))
-            ph.settle(cfg.hang_settle_time, min_time=0.2, speed=0.1)
+            ph.settle_hanging()
             ph.look_at(centre - np.array([0.0, 0.0, cfg.scan_look_below]))
             for ang in cfg.verify_angles:
                 mo.execute(mo.pair_plans(centre, width, float(ang), R))

@@ -1,0 +1,47 @@
+"""Build the labelled simulator state library shipped under ``data/states``.
+
+Runs :func:`clothfold.sim.scenarios.build_state_library` on the default scene and prints the
+index (one line per state: its kind, the holder, the held vertices' geodesic distances to the
+shoulders, the layers held) and the library's size. Rebuild it whenever the default scene
+changes (``tests/sim/test_scenarios.py`` compares the fingerprints):
+
+    OMP_NUM_THREADS=1 python benchmarks/build_state_library.py --out data/states
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from clothfold.sim import SimRobot
+from clothfold.sim.scenarios import build_state_library
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="data/states", help="library directory (index.json, *.npz)")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    entries = build_state_library(
+        args.out,
+        robot=SimRobot(),
+        progress=lambda name: print(f"[{time.perf_counter() - t0:6.1f} s] trying {name}"),
+    )
+    size = sum(f.stat().st_size for f in Path(args.out).glob("*.npz"))
+    for e in entries:
+        print(
+            json.dumps(
+                {k: e[k] for k in ("name", "kind", "holder", "shoulder_distance_m", "n_layers")}
+            )
+        )
+    print(json.dumps({"states": len(entries), "bytes": size, "wall_s": time.perf_counter() - t0}))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,127 @@
+"""Scripted scenarios and the shipped state library, against the simulator's truth."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.experiments import held_at_shoulders
+from clothfold.geodesic import mesh_geodesics
+from clothfold.sim import SimConfig, SimRobot, SimState
+from clothfold.sim.scenarios import (
+    LIBRARY_KINDS,
+    grasp_vertex,
+    hang_from_vertex,
+    library_index,
+    library_states,
+    truth_grasp_pose,
+)
+from clothfold.sim.scene import build_scene
+
+pytestmark = pytest.mark.sim
+
+
+@pytest.fixture(scope="module")
+def shoulders_held(sim_config, coarse_mesh):
+    """The coarse shirt hung from its left shoulder, then the right shoulder grasped."""
+    robot = SimRobot(sim_config)
+    left, right = coarse_mesh.shoulder_vertices
+    hung = hang_from_vertex(robot, left, "left")
+    after_hang = robot.truth(markers=False)
+    time_after_hang = robot.time
+    robot.step(1.0)
+    outcome = grasp_vertex(robot, "right", right)
+    return robot, hung, after_hang, time_after_hang, outcome
+
+
+def test_hang_from_vertex_holds_that_vertex(shoulders_held, coarse_mesh):
+    robot, hung, truth, t, _ = shoulders_held
+    left = coarse_mesh.shoulder_vertices[0]
+    assert hung and robot.fault == ""
+    assert left in truth["held_vertices"]["left"] and not truth["held_vertices"]["right"]
+    assert t == 0.0  # robot time starts again, as after a reset
+    # hanging: the held vertex is the top of the shirt, just below the gripper pointing up
+    X = truth["cloth_vertices"]
+    assert X[left, 2] > np.percentile(X[:, 2], 97)
+
+
+def test_grasp_vertex_gets_both_shoulders(shoulders_held, coarse_mesh):
+    robot, _, _, _, outcome = shoulders_held
+    assert outcome is not None and outcome.success
+    held = robot.truth(markers=False)["held_vertices"]
+    D = mesh_geodesics(coarse_mesh)
+    assert held_at_shoulders(held, D, coarse_mesh.shoulder_vertices)
+    assert min(D[coarse_mesh.shoulder_vertices[1], v] for v in held["right"]) == 0.0
+
+
+def test_scenario_inputs_are_checked(shoulders_held):
+    robot = shoulders_held[0]
+    n = robot.scene.mesh.vertices.shape[0]
+    with pytest.raises(InvalidInputError, match=r"vertex: expected a vertex index in \[0"):
+        hang_from_vertex(robot, n, "left")
+    with pytest.raises(InvalidInputError, match="vertex: expected"):
+        truth_grasp_pose(robot, "left", -1)
+    with pytest.raises(InvalidInputError, match="arm"):
+        truth_grasp_pose(robot, "middle", 0)
+    with pytest.raises(InvalidInputError, match="settle_time"):
+        hang_from_vertex(robot, 0, "left", settle_time=-1.0)
+
+
+# -- the shipped library (data/states): made for the default scene ---------------------------
+
+
+@pytest.fixture(scope="module")
+def library():
+    return library_index()
+
+
+def test_library_is_for_the_default_scene_and_covers_every_kind(library):
+    assert library["fingerprint"] == build_scene(SimConfig()).fingerprint, (
+        "the default scene changed: rebuild the library (benchmarks/build_state_library.py)"
+    )
+    kinds = [e["kind"] for e in library["states"]]
+    assert set(kinds) == set(LIBRARY_KINDS)
+    assert kinds.count("near_miss") >= 2 and kinds.count("hanging") >= 4
+    assert [p.name for p in library_states("both_held")] == [
+        e["file"] for e in library["states"] if e["kind"] == "both_held"
+    ]
+    with pytest.raises(InvalidInputError, match="kind: expected one of"):
+        library_states("folded")
+
+
+def test_library_labels_are_the_truth_of_its_states(library):
+    robot = SimRobot(SimConfig())
+    mesh = robot.scene.mesh
+    D = mesh_geodesics(mesh)
+    s = list(mesh.shoulder_vertices)
+    tol = library["tolerance"]
+    total = 0
+    paths = library_states(directory=library["directory"])
+    for entry, path in zip(library["states"], paths, strict=True):
+        total += path.stat().st_size
+        state = SimState.load(path)
+        assert state.name == entry["name"]
+        assert json.loads(json.dumps(state.info))["held"] == entry["held"]
+        robot.load_state(state)
+        held = robot.truth(markers=False)["held_vertices"]
+        assert {a: list(map(int, held[a] or [])) for a in held} == entry["held"]
+        holding = [a for a in ("left", "right") if robot.holding(a)]
+        truly = held_at_shoulders(held, D, s, tol)
+        assert truly == entry["truly_at_shoulders"]
+        if entry["kind"] == "hanging":
+            assert holding == [entry["holder"]]
+            continue
+        assert len(holding) == 2
+        free = "right" if entry["holder"] == "left" else "left"
+        d_free = [min(D[x, v] for v in held[free]) for x in s]
+        if entry["kind"] == "both_held":
+            assert truly
+        elif entry["kind"] == "near_miss":  # holder at a shoulder, the other 10-20 cm off the other
+            k = int(np.argmin([min(D[x, v] for v in held[entry["holder"]]) for x in s]))
+            assert not truly and 0.10 <= d_free[1 - k] <= 0.20
+        else:
+            assert entry["n_layers"][free] >= 2
+    assert total < 3_000_000  # a few MB at most
