@@ -305,3 +305,30 @@ def test_smallest_eigenvectors_rejects_bad_matrices():
         smallest_eigenvectors(np.zeros((4, 3)))
     with pytest.raises(InvalidInputError, match="matrices: expected symmetric"):
         smallest_eigenvectors(np.arange(9.0).reshape(1, 3, 3))
+
+
+# --- issue 18: uint16 depth in millimetres, tiny voxels ------------------------------------------
+
+
+def test_uint16_depth_is_millimetres():
+    mm = np.array([[2000, 0], [1500, 65535]], dtype=np.uint16)  # 0 = no measurement
+    Kc = np.array([[100.0, 0, 0.0], [0, 100.0, 0.0], [0, 0, 1]])
+    P = depth_to_points(mm, Kc)
+    np.testing.assert_allclose(P, depth_to_points(mm.astype(np.float64) / 1000.0, Kc))
+    np.testing.assert_allclose(P[0], [0.0, 0.0, -2.0])
+    np.testing.assert_array_equal(valid_depth(mm), [[True, False], [True, True]])
+    assert valid_depth(mm, max_range=3.0).tolist() == [[True, False], [True, False]]
+    # float depth stays metres
+    np.testing.assert_allclose(depth_to_points(np.full((1, 1), 2.0), Kc), [[0.0, 0.0, -2.0]])
+
+
+@pytest.mark.parametrize("voxel_size", [1e-17, 1e-300, 5e-324])
+def test_voxel_size_too_small_for_the_cloud_is_refused(voxel_size):
+    P = np.random.default_rng(0).random((50, 3)) + 1000.0
+    with pytest.raises(InvalidInputError, match=r"voxel_size: expected >= .* got"):
+        voxel_downsample(P, voxel_size)
+
+
+def test_tiny_voxels_near_the_origin_keep_every_point():
+    P = np.random.default_rng(0).random((50, 3))
+    assert len(voxel_downsample(P, 1e-15).points) == 50

@@ -274,3 +274,32 @@ def test_ray_filter_keeps_folds_running_from_the_gripper():
     assert len(near) == 1 and _errors(near[0], 90, 0)[0] < 3.0
     with pytest.raises(InvalidInputError, match="both or neither"):
         detect_fold_lines(s.image, ray_origin=gripper)
+
+
+# --- issue 18: (H, W, 1) images, image size guard ------------------------------------------------
+
+
+def test_single_channel_image_with_a_channel_axis_is_grey():
+    s = synthetic_cloth_image(folds=[(30, 20)], rng=0)
+    grey = s.image.mean(axis=2).round().astype(np.uint8)
+    a = detect_fold_lines(grey, mask=s.mask, marker_spacing=s.marker_spacing)
+    b = detect_fold_lines(grey[:, :, None], mask=s.mask, marker_spacing=s.marker_spacing)
+    assert len(a) >= 1 and len(b) == len(a)
+    np.testing.assert_allclose(b[0].p0, a[0].p0, atol=1e-3)
+    r1, n1 = fold_ridge_response(grey)
+    r2, n2 = fold_ridge_response(grey[:, :, None])
+    # not bit-identical: OpenCV's first filter call in a process can differ in the last float32 bit
+    np.testing.assert_allclose(r1, r2, atol=1e-4)
+    np.testing.assert_allclose(n1, n2, atol=1e-4)
+
+
+def test_detect_fold_lines_refuses_images_above_the_size_limit():
+    from clothfold.perception.folds import MAX_FOLD_IMAGE_PIXELS
+
+    huge = np.broadcast_to(np.uint8(128), (6000, 6000))  # no memory, and refused before any work
+    with pytest.raises(InvalidInputError, match=r"image: expected at most .* pixels.*6000 x 6000"):
+        detect_fold_lines(huge)
+    side = int(np.sqrt(MAX_FOLD_IMAGE_PIXELS))
+    with pytest.raises(InvalidInputError, match="image: expected at most"):
+        detect_fold_lines(np.broadcast_to(np.uint8(0), (side + 1, side)))
+    assert detect_fold_lines(np.zeros((side, side), np.uint8)) == []  # at the limit: accepted

@@ -230,3 +230,13 @@ def test_non_contiguous_and_flipped_images():
     np.testing.assert_array_equal(detect_markers(flipped).ids, detect_markers(flipped.copy()).ids)
     strided = np.repeat(np.repeat(s.image, 2, axis=0), 2, axis=1)[::2, ::2]
     np.testing.assert_array_equal(detect_markers(strided).ids, s.marker_ids)
+
+
+def test_single_channel_image_with_a_channel_axis_is_grey():
+    s = synthetic_cloth_image(rng=0)
+    grey = cv2.cvtColor(s.image, cv2.COLOR_RGB2GRAY)
+    a = detect_markers(grey)
+    b = detect_markers(grey[:, :, None])
+    assert len(a.ids) > 0
+    np.testing.assert_array_equal(a.ids, b.ids)
+    np.testing.assert_array_equal(a.corners, b.corners)

@@ -31,3 +31,53 @@ def test_as_int_returns_a_python_int_for_ints_and_numpy_integers():
 def test_as_int_rejects_bools_floats_and_out_of_range_values(value, kwargs, message):
     with pytest.raises(InvalidInputError, match=message):
         as_int(value, "n", **kwargs)
+
+
+# --- issue 18 -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("rng", "message"),
+    [
+        (-1, "rng: expected a seed >= 0, got -1"),
+        (np.int64(-7), "rng: expected a seed >= 0, got -7"),
+        (True, "rng: expected numpy.random.Generator, int or None, got bool"),
+        (1.5, "rng: expected numpy.random.Generator, int or None, got float"),
+    ],
+)
+def test_as_rng_rejects_negative_seeds_and_non_seeds(rng, message):
+    from clothfold._validation import as_rng
+
+    with pytest.raises(InvalidInputError, match=message):
+        as_rng(rng)
+
+
+def test_as_rng_accepts_seeds_generators_and_none():
+    from clothfold._validation import as_rng
+
+    g = np.random.default_rng(5)
+    assert as_rng(g) is g
+    assert as_rng(0).integers(1000) == np.random.default_rng(0).integers(1000)
+    assert as_rng(np.uint8(3)).integers(1000) == np.random.default_rng(3).integers(1000)
+    assert isinstance(as_rng(None), np.random.Generator)
+
+
+def test_a_public_function_reports_a_negative_seed():
+    from clothfold.estimation import simulate_hanging_markers
+
+    D = np.abs(np.subtract.outer(np.arange(5), np.arange(5))) * 0.1
+    with pytest.raises(InvalidInputError, match="rng: expected a seed >= 0, got -1"):
+        simulate_hanging_markers(D, 2, [0, 4], rng=-1)
+
+
+def test_as_image_squeezes_a_single_channel_axis():
+    from clothfold._validation import as_image
+
+    img = np.arange(12, dtype=np.uint8).reshape(3, 4, 1)
+    out = as_image(img, "image")
+    assert out.shape == (3, 4)
+    np.testing.assert_array_equal(out, img[:, :, 0])
+    with pytest.raises(
+        InvalidInputError, match=r"rgb: expected shape \(H, W, 3\), got \(3, 4, 1\)"
+    ):
+        as_image(img, "rgb", channels=(3,))

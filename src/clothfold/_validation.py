@@ -190,10 +190,15 @@ def as_transform(x: ArrayLike, name: str) -> NDArray[np.float64]:
 
 
 def as_image(x: ArrayLike, name: str, *, channels: Sequence[int] = (1, 3)) -> NDArray[np.uint8]:
-    """(H, W) grey or (H, W, 3) RGB uint8 image (given ``channels``)."""
+    """(H, W) grey or (H, W, 3) RGB uint8 image (given ``channels``).
+
+    Where a grey image is accepted, an (H, W, 1) image is one too and is returned as (H, W).
+    """
     img = np.asarray(x)
     if img.dtype != np.uint8:
         raise InvalidInputError(f"{name}: expected dtype uint8, got {img.dtype}")
+    if img.ndim == 3 and img.shape[2] == 1 and 1 in channels:
+        img = img[:, :, 0]
     ok = (img.ndim == 2 and 1 in channels) or (img.ndim == 3 and img.shape[2] in channels)
     if not ok:
         want = " or ".join("(H, W)" if c == 1 else f"(H, W, {c})" for c in channels)
@@ -213,12 +218,19 @@ def as_mask(x: ArrayLike, name: str, shape: Sequence[int] | None = None) -> NDAr
     return m
 
 
-def as_rng(rng: np.random.Generator | int | None) -> np.random.Generator:
-    """``np.random.default_rng(rng)`` with a clear error for anything else."""
-    if rng is not None and not isinstance(rng, np.random.Generator | int | np.integer):
+def as_rng(rng: np.random.Generator | int | None, name: str = "rng") -> np.random.Generator:
+    """``np.random.default_rng(rng)`` with a clear error for anything else.
+
+    A seed is an integer >= 0 (not a bool); a ``Generator`` is returned as it is.
+    """
+    if isinstance(rng, bool | np.bool_) or (
+        rng is not None and not isinstance(rng, np.random.Generator | int | np.integer)
+    ):
         raise InvalidInputError(
-            f"rng: expected numpy.random.Generator, int or None, got {type(rng).__name__}"
+            f"{name}: expected numpy.random.Generator, int or None, got {type(rng).__name__}"
         )
+    if isinstance(rng, int | np.integer) and rng < 0:
+        raise InvalidInputError(f"{name}: expected a seed >= 0, got {int(rng)}")
     return np.random.default_rng(rng)
 
 

@@ -94,7 +94,7 @@ class View:
     rgb: NDArray[np.uint8]
     """(H, W, 3) RGB image."""
     depth: NDArray[np.float32] | NDArray[np.float64]
-    """(H, W) metric depth along the optical axis [m]; ``nan`` or 0 where invalid."""
+    """(H, W) metric depth along the optical axis [m] (uint16: [mm]); ``nan`` or 0 where invalid."""
     mask: NDArray[np.bool_]
     """(H, W) cloth pixels."""
     intrinsics: NDArray[np.float64]

@@ -23,6 +23,7 @@ from clothfold.perception.cloud import (
     voxel_downsample,
 )
 from clothfold.perception.folds import (
+    MAX_FOLD_IMAGE_PIXELS,
     FoldLine2D,
     FoldLine3D,
     PlaneFit,
@@ -88,6 +89,7 @@ __all__ = [
     "remove_outliers",
     "estimate_normals",
     # fold lines (Sec. VI-A)
+    "MAX_FOLD_IMAGE_PIXELS",
     "FoldLine2D",
     "FoldLine3D",
     "PlaneFit",

@@ -15,8 +15,10 @@ are ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` in pixels, with pixel coordina
 
 ``camera_pose`` (4, 4) is ``T_world_camera``: it maps camera coordinates to world coordinates.
 Depth values that are 0, negative, NaN, infinite or beyond ``max_range`` are invalid and produce no
-point. The projection arithmetic is :func:`clothfold.transforms.project` /
-:func:`clothfold.transforms.back_project`; the functions here validate their inputs first.
+point. Depth images of dtype uint16 are millimetres (as RGB-D drivers write them) and are converted
+to metres; float depth is metres. The projection arithmetic is
+:func:`clothfold.transforms.project` / :func:`clothfold.transforms.back_project`; the functions
+here validate their inputs first.
 """
 
 from __future__ import annotations
@@ -74,7 +76,11 @@ def _as_intrinsics(K: ArrayLike, name: str = "intrinsics") -> NDArray[np.float64
 
 
 def _as_depth(depth: ArrayLike, name: str = "depth") -> NDArray[np.float64]:
-    """(H, W) float depth; NaN / inf allowed (they are invalid pixels)."""
+    """(H, W) float64 depth [m]; NaN / inf allowed (they are invalid pixels).
+
+    uint16 depth is millimetres (the format of RGB-D drivers, 0 = no measurement) and is
+    converted to metres; any other real dtype is metres already.
+    """
     d = np.asarray(depth)
     if d.dtype.kind not in "fiu" or d.dtype.kind == "b":
         raise InvalidInputError(f"{name}: expected a real-valued (H, W) array, got dtype {d.dtype}")
@@ -82,6 +88,8 @@ def _as_depth(depth: ArrayLike, name: str = "depth") -> NDArray[np.float64]:
         raise InvalidInputError(f"{name}: expected shape (H, W), got {tuple(d.shape)}")
     if d.size == 0:
         raise InvalidInputError(f"{name}: image is empty, shape {tuple(d.shape)}")
+    if d.dtype == np.uint16:
+        return d.astype(np.float64) / 1000.0
     return d.astype(np.float64, copy=False)
 
 
@@ -98,8 +106,9 @@ def valid_depth(
 
     Parameters
     ----------
-    depth : (H, W) array_like of float
-        Depth along the optical axis [m]; 0, NaN and inf mark missing measurements.
+    depth : (H, W) array_like of float or uint16
+        Depth along the optical axis [m], or [mm] when uint16; 0, NaN and inf mark missing
+        measurements.
     mask : (H, W) array_like of bool, optional
         Pixels to consider (e.g. the cloth pixels).
     max_range : float, optional
@@ -135,8 +144,9 @@ def depth_to_points(
 
     Parameters
     ----------
-    depth : (H, W) array_like of float
-        Depth along the optical axis [m]; 0, negative, NaN and inf are invalid.
+    depth : (H, W) array_like of float or uint16
+        Depth along the optical axis [m], or [mm] when uint16 (RGB-D drivers); 0, negative, NaN
+        and inf are invalid.
     intrinsics : (3, 3) array_like of float
         ``[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` [px] (module docstring for the convention).
     mask : (H, W) array_like of bool, optional
@@ -366,6 +376,10 @@ def register_views(
 # ----------------------------------------------------------------------------------------------
 
 
+_MAX_VOXEL_INDEX = 2.0**62
+"""Largest |integer voxel coordinate| of :func:`voxel_downsample` (int64 with room to spare)."""
+
+
 class VoxelDownsample(NamedTuple):
     """Result of :func:`voxel_downsample`."""
 
@@ -389,7 +403,8 @@ def voxel_downsample(
     points : (N, 3) array_like of float
         Points [m].
     voxel_size : float
-        Voxel edge length [m], > 0. Voxels are aligned with the origin.
+        Voxel edge length [m], > 0. Voxels are aligned with the origin, and their integer
+        coordinates must fit int64: ``voxel_size`` must exceed ``max|points| / 2**62``.
     extras : sequence of (N, ...) array_like of float
         Per-point values (colours, normals, ...) averaged per voxel the same way.
 
@@ -415,6 +430,12 @@ def voxel_downsample(
             tuple(np.zeros((0, *a.shape[1:])) for a in ex),
             np.zeros(0, np.int64),
             np.zeros(0, np.int64),
+        )
+    reach = float(np.abs(P).max())
+    if reach >= _MAX_VOXEL_INDEX * h:  # int64 voxel coordinates would overflow
+        raise InvalidInputError(
+            f"voxel_size: expected >= {reach / _MAX_VOXEL_INDEX:.3g} m for points up to "
+            f"{reach:.3g} m from the origin, got {voxel_size!r}"
         )
     keys = np.floor(P / h).astype(np.int64)
     keys -= keys.min(axis=0)

@@ -52,6 +52,7 @@ from clothfold.perception.cloud import _as_intrinsics, pixel_rays
 from clothfold.transforms import project
 
 __all__ = [
+    "MAX_FOLD_IMAGE_PIXELS",
     "FoldLine2D",
     "FoldLine3D",
     "PlaneFit",
@@ -61,6 +62,12 @@ __all__ = [
     "lift_fold_lines",
 ]
 
+
+MAX_FOLD_IMAGE_PIXELS = 2048 * 2048
+"""Largest image (H × W pixels) :func:`detect_fold_lines` accepts.
+
+The detector's time grows faster than the pixel count on large textured images; downscale larger
+ones (``cv2.resize`` with ``INTER_AREA``) and scale the pixel parameters with them."""
 
 # ----------------------------------------------------------------------------------------------
 # 2D lines
@@ -120,7 +127,7 @@ def fold_ridge_response(
     Parameters
     ----------
     image : (H, W) or (H, W, 3) array_like of uint8
-        Grey or RGB image.
+        Grey or RGB image; (H, W, 1) counts as grey.
     sigma : float
         Gaussian scale [px], about the half-width of the shadow lines.
     edge_weight : float
@@ -268,7 +275,8 @@ def detect_fold_lines(
     Parameters
     ----------
     image : (H, W) or (H, W, 3) array_like of uint8
-        Grey or RGB camera image (rendered with shadows).
+        Grey or RGB camera image (rendered with shadows; (H, W, 1) counts as grey), at most
+        :data:`MAX_FOLD_IMAGE_PIXELS` pixels.
     mask : (H, W) array_like of bool, optional
         Cloth pixels; eroded by ``mask_erosion`` so that the silhouette is not reported as a fold.
     marker_corners : (K, 4, 2) array_like of float, optional
@@ -313,6 +321,11 @@ def detect_fold_lines(
     """
     img = as_image(image, "image")
     h, w = img.shape[:2]
+    if h * w > MAX_FOLD_IMAGE_PIXELS:
+        raise InvalidInputError(
+            f"image: expected at most {MAX_FOLD_IMAGE_PIXELS} pixels (MAX_FOLD_IMAGE_PIXELS; "
+            f"downscale it), got {h} x {w} = {h * w}"
+        )
     s = check_positive(sigma, "sigma")
     thr = check_nonnegative(min_response, "min_response")
     min_len = check_positive(min_length, "min_length")

@@ -166,7 +166,7 @@ def detect_markers(
     Parameters
     ----------
     image : (H, W) or (H, W, 3) array_like of uint8
-        Grey or RGB image.
+        Grey or RGB image; (H, W, 1) counts as grey.
     dictionary : str
         Name of an OpenCV predefined dictionary (``cv2.aruco.DICT_*``), default ``"DICT_4X4_100"``.
     known_ids : iterable of int, optional
@@ -271,8 +271,8 @@ def marker_positions_3d(
     ----------
     detections : MarkerDetections or (K, 4, 2) array_like of float
         Detected markers (or just their corners [px]).
-    depth : (H, W) array_like of float
-        Depth along the optical axis [m].
+    depth : (H, W) array_like of float or uint16
+        Depth along the optical axis [m], or [mm] when uint16.
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float
