@@ -282,3 +282,68 @@ def test_inconsistent_winding_rejected_by_fmm_only():
         check_mesh(V, flipped, consistent_winding=True)
     heat = geodesic_distances(V, flipped, [0], method="heat")
     np.testing.assert_allclose(heat, geodesic_distances(V, F, [0], method="heat"), atol=1e-9)
+
+
+# --- issue 18: fast marching on tiny meshes, non-manifold vertices -------------------------------
+
+TRIANGLE = (np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]), np.array([[0, 1, 2]]))
+SQUARE = (
+    np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]]),
+    np.array([[0, 1, 2], [1, 3, 2]]),
+)
+
+
+@pytest.mark.parametrize("refine", [0, 1])  # finer, fast marching's own O(h) error shows
+@pytest.mark.parametrize("mesh", [TRIANGLE, SQUARE], ids=["triangle", "square"])
+@pytest.mark.parametrize("flip", [False, True])
+def test_fmm_is_exact_on_tiny_flat_meshes(mesh, refine, flip):
+    V, F = mesh
+    F = F[:, ::-1] if flip else F
+    exact = np.linalg.norm(V[:, None] - V[None], axis=2)  # flat and convex: straight lines
+    D = geodesic_distances(V, F, np.arange(len(V)), "fmm", refine=refine)
+    np.testing.assert_allclose(D, exact, atol=1e-9)
+
+
+def test_fmm_on_a_strip_along_its_boundary():
+    # a 1 x 0.1 strip of 10 squares: every vertex on the boundary
+    n = 11
+    x = np.linspace(0.0, 1.0, n)
+    V = np.concatenate([np.c_[x, np.zeros(n), np.zeros(n)], np.c_[x, np.full(n, 0.1), np.zeros(n)]])
+    i = np.arange(n - 1)
+    F = np.concatenate([np.c_[i, i + 1, i + n], np.c_[i + 1, i + n + 1, i + n]])
+    exact = np.linalg.norm(V - V[0], axis=1)
+    for refine in (0, 1):
+        D = geodesic_distances(V, F, [0], "fmm", refine=refine)[0]
+        np.testing.assert_allclose(D[:n], exact[:n], atol=1e-9)  # along the boundary edge
+        np.testing.assert_allclose(D, exact, rtol=0.1, atol=1e-9)  # across it: measured <= 8 %
+
+
+def test_bowtie_vertex_is_rejected_before_the_backends():
+    # two triangles that share only vertex 0: fast marching refuses it inside potpourri3d
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float)
+    F = np.array([[0, 1, 2], [0, 3, 4]])
+    with pytest.raises(InvalidInputError, match=r"faces: non-manifold vertex 0 .*2 separate fans"):
+        check_mesh(V, F)
+    for method in ("heat", "fmm"):
+        with pytest.raises(InvalidInputError, match="non-manifold vertex 0"):
+            GeodesicSolver(V, F, method)
+
+
+def test_two_cones_touching_at_a_vertex_are_rejected():
+    # two closed fans around vertex 0 (each a pyramid without base): edge counts look manifold
+    ring = np.array([[1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]], float)
+    up, down = ring + np.array([0, 0, 1]), ring - np.array([0, 0, 1])
+    V = np.concatenate([[[0.0, 0.0, 0.0]], up, down])
+    F = [[0, 1 + k, 1 + (k + 1) % 4] for k in range(4)]
+    F += [[0, 5 + (k + 1) % 4, 5 + k] for k in range(4)]
+    with pytest.raises(InvalidInputError, match="non-manifold vertex 0"):
+        check_mesh(V, np.array(F))
+
+
+def test_manifold_meshes_still_pass_the_vertex_check():
+    for V, F in (grid(5), sphere(1), TRIANGLE, SQUARE):
+        check_mesh(V, F)
+
+
+def test_default_tshirt_mesh_passes_the_vertex_check(tshirt):
+    check_mesh(tshirt.vertices, tshirt.faces, consistent_winding=True)

@@ -6,7 +6,8 @@ greedy choice of the next grasp point (Sec. III-B step 4). Two backends of potpo
 
 * ``method="fmm"`` — fast marching (:class:`potpourri3d.MeshFastMarchingDistanceSolver`), the
   paper's algorithm. Sensitive to jittered / obtuse flat triangulations; it rejects non-manifold
-  meshes.
+  meshes. It runs on the mesh glued to a mirrored copy of itself along its boundary, because
+  potpourri3d's version relaxes boundary edges from one end only (see ``_close_boundary``).
 * ``method="heat"`` (default) — the heat method (:class:`potpourri3d.MeshHeatMethodDistanceSolver`,
   intrinsic-Delaunay "robust" Laplacian). A deviation from the paper: it is faster per source, more
   forgiving of poor triangulations, and as accurate on meshes of a few hundred vertices or more
@@ -79,7 +80,9 @@ def check_mesh(
     The checks are the preconditions of the geodesic backends: finite coordinates, face indices in
     range, no face repeating a vertex, no zero-area face, no duplicate face, every vertex
     referenced by a face, every edge shared by at most two faces (manifold edges; boundaries are
-    allowed), and a single connected component.
+    allowed), the faces around each vertex forming a single fan (manifold vertices: no "bowtie"
+    where two fans touch at one vertex, which fast marching refuses), and a single connected
+    component.
 
     Parameters
     ----------
@@ -146,6 +149,13 @@ def check_mesh(
             f"faces: non-manifold edge {uniq[i].tolist()} is shared by {int(counts[i])} faces "
             "(expected at most 2)"
         )
+    fans = _fans_per_vertex(F, n)
+    if fans.max() > 1:
+        v = int(np.argmax(fans))
+        raise InvalidInputError(
+            f"faces: non-manifold vertex {v} (its faces form {int(fans[v])} separate fans that "
+            "meet only at the vertex; expected one)"
+        )
     if consistent_winding:
         directed = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
         if np.unique(directed, axis=0).shape[0] != directed.shape[0]:
@@ -160,6 +170,76 @@ def check_mesh(
             f"faces: expected one connected mesh, got {n_parts} disconnected parts"
         )
     return V, F
+
+
+def _fans_per_vertex(F: NDArray[np.int64], n: int) -> NDArray[np.int64]:
+    """(n,) number of fans (corner sets joined across shared edges) around each vertex.
+
+    Expects manifold edges (each shared by at most two faces). A manifold vertex has one fan.
+    """
+    nf = F.shape[0]
+    k = np.arange(3)
+    # half-edge (f, k) runs from corner 3f + k to corner 3f + (k + 1) % 3
+    start = (3 * np.arange(nf)[:, None] + k).ravel()
+    end = (3 * np.arange(nf)[:, None] + (k + 1) % 3).ravel()
+    a, b = F.ravel()[start], F.ravel()[end]
+    key = np.minimum(a, b) * n + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    pair = np.flatnonzero(ks[1:] == ks[:-1])  # interior edges: two half-edges with one key
+    h1, h2 = order[pair], order[pair + 1]
+    same = a[h1] == a[h2]  # inconsistently wound neighbours run the same way
+    # join the corners of the same vertex on either side of each interior edge
+    u = np.concatenate([start[h1], end[h1]])
+    w = np.concatenate([np.where(same, start[h2], end[h2]), np.where(same, end[h2], start[h2])])
+    graph = coo_matrix((np.ones(u.size), (u, w)), shape=(3 * nf, 3 * nf))
+    _, label = connected_components(graph, directed=False)
+    corner_vertex = F.ravel()
+    uniq = np.unique(corner_vertex.astype(np.int64) * (3 * nf) + label)
+    return np.bincount(uniq // (3 * nf), minlength=n).astype(np.int64)
+
+
+def _close_boundary(
+    vertices: NDArray[np.float64], faces: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The mesh glued along its boundary to a mirrored copy of itself (for fast marching).
+
+    potpourri3d's fast marching relaxes a boundary edge from one end only, so on a mesh with a
+    boundary it misses straight paths along it (a unit edge of a single triangle came out as
+    1 + √2). On the closed double cover every edge is relaxed from both ends; its geodesics
+    between original vertices are those of the original surface (a path through the copy has a
+    mirror image of the same length). Interior edges with both ends on the boundary are split at
+    their midpoints first (the surface is unchanged), else they would be shared by four faces.
+    The original vertices keep their indices.
+    """
+    V, F = vertices, faces
+    n = V.shape[0]
+    edges = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    boundary = np.zeros(n, dtype=bool)
+    boundary[uniq[counts == 1].ravel()] = True
+    if not boundary.any():
+        return V, F
+    chords = uniq[(counts == 2) & boundary[uniq[:, 0]] & boundary[uniq[:, 1]]]
+    new_vertices = [V]
+    for a, b in chords:
+        m = n + sum(len(x) for x in new_vertices[1:])
+        new_vertices.append(0.5 * (V[a] + V[b])[None])
+        parts = []
+        hit = np.zeros(len(F), dtype=bool)
+        for k in range(3):
+            p, q, r = F[:, k], F[:, (k + 1) % 3], F[:, (k + 2) % 3]
+            on = ((p == a) & (q == b)) | ((p == b) & (q == a))
+            hit |= on
+            mm = np.full(int(on.sum()), m)
+            parts += [np.stack([p[on], mm, r[on]], 1), np.stack([mm, q[on], r[on]], 1)]
+        F = np.concatenate([F[~hit], *parts])
+    V = np.concatenate(new_vertices)
+    n_all = V.shape[0]
+    mirror = np.arange(n_all)
+    inner = np.flatnonzero(~np.concatenate([boundary, np.zeros(n_all - n, dtype=bool)]))
+    mirror[inner] = n_all + np.arange(inner.size)
+    return np.concatenate([V, V[inner]]), np.concatenate([F, mirror[F][:, ::-1]])
 
 
 def _subdivide(
@@ -232,13 +312,14 @@ class GeodesicSolver:
         V, F = self.vertices, self.faces
         for _ in range(self.refine):
             V, F = _subdivide(V, F)
-        self._n_solver_vertices = V.shape[0]
         if method == "heat":
             self._solver: Any = pp3d.MeshHeatMethodDistanceSolver(
                 V, F, t_coef=self.t_coef, use_robust=True
             )
         else:
+            V, F = _close_boundary(V, F)
             self._solver = pp3d.MeshFastMarchingDistanceSolver(V, F)
+        self._n_solver_vertices = V.shape[0]
 
     @property
     def n_vertices(self) -> int:
