@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.tri import Triangulation
 
-from clothfold.estimation import estimate_grasped_vertex, simulate_hanging_markers
+from clothfold.estimation import MIN_MARKERS, estimate_grasped_vertex, simulate_hanging_markers
 from clothfold.garment import load_tshirt_mesh
 from clothfold.geodesic import mesh_geodesics
 
@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("clothfold_example_01"))
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--markers", type=int, default=8, help="number of markers seen (>= 1)")
+    parser.add_argument("--markers", type=int, default=8, help="number of markers seen (>= 3)")
     parser.add_argument("--held-vertex", type=int, default=None, help="default: random")
     parser.add_argument("--method", choices=["heat", "fmm"], default="heat")
     args = parser.parse_args(argv)
@@ -92,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     print(f"geodesic table ({args.method}): {D.shape[0]} x {D.shape[1]} in {t2 - t1:.2f} s")
 
     held = int(rng.integers(mesh.n_vertices)) if args.held_vertex is None else int(args.held_vertex)
-    n_seen = min(max(1, args.markers), len(mesh.marker_ids))
+    n_seen = min(max(MIN_MARKERS, args.markers), len(mesh.marker_ids))
     seen_ids = np.sort(rng.choice(mesh.marker_ids, n_seen, replace=False))
     seen_vertices = mesh.marker_vertex_array(seen_ids)
     obs = simulate_hanging_markers(D, held, seen_vertices, rng=rng)

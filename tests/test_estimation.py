@@ -5,6 +5,8 @@ from scipy.spatial.transform import Rotation
 from clothfold.errors import InvalidInputError
 from clothfold.estimation import (
     DEFAULT_SHRINK,
+    DEFAULT_SIGMA0,
+    DEFAULT_SIGMA_SLOPE,
     ShoulderGraspCheck,
     VertexEstimate,
     estimate_grasped_vertex,
@@ -41,19 +43,20 @@ def strip(n=5, step=0.1):
 
 def test_strip_known_answer_and_cost_formula():
     D = strip()
-    X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19]]
-    est = estimate_grasped_vertex(X, [0, 4], [0, 0, 0], D[[0, 4]], sigma0=0.01, sigma_slope=0.1)
+    X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19], [0.0, 0.0, -0.1]]
+    mv = [0, 4, 1]
+    est = estimate_grasped_vertex(X, mv, [0, 0, 0], D[mv], sigma0=0.01, sigma_slope=0.1)
     assert isinstance(est, VertexEstimate)
-    assert est.vertex == 2 and est.n_markers == 2
+    assert est.vertex == 2 and est.n_markers == 3
     e = np.linalg.norm(np.asarray(X), axis=1)
-    G = D[[0, 4]]
+    G = D[mv]
     r = (e[:, None] - (1 - DEFAULT_SHRINK) * G) / (0.01 + 0.1 * G)
     np.testing.assert_allclose(est.cost, 0.5 * (r**2).sum(0))
-    paper = estimate_grasped_vertex(X, [0, 4], [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0)
+    paper = estimate_grasped_vertex(X, mv, [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0)
     r0 = (e[:, None] - G) / (0.01 + 0.1 * G)
     np.testing.assert_allclose(paper.cost, 0.5 * (r0**2).sum(0))
     logged = estimate_grasped_vertex(
-        X, [0, 4], [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0, log_sigma_term=True
+        X, mv, [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0, log_sigma_term=True
     )
     np.testing.assert_allclose(logged.cost - paper.cost, np.log(0.01 + 0.1 * G).sum(0))
     with pytest.raises(ValueError):
@@ -131,9 +134,11 @@ def test_rigid_motion_and_permutation_invariance(grid_table):
 
 def test_estimate_errors():
     D = strip()
-    X = np.array([[0.0, 0.0, -0.2], [0.0, 0.0, -0.2]])
-    G = D[[0, 4]]
-    ok = dict(marker_positions=X, marker_vertices=[0, 4], gripper_position=[0, 0, 0], geodesics=G)
+    X = np.array([[0.0, 0.0, -0.2], [0.0, 0.0, -0.2], [0.0, 0.0, -0.1]])
+    G = D[[0, 4, 1]]
+    ok = dict(
+        marker_positions=X, marker_vertices=[0, 4, 1], gripper_position=[0, 0, 0], geodesics=G
+    )
 
     def call(**kw):
         return estimate_grasped_vertex(**{**ok, **kw})
@@ -150,14 +155,14 @@ def test_estimate_errors():
     with pytest.raises(InvalidInputError, match=r"gripper_position: expected shape \(3,\)"):
         call(gripper_position=[0, 0])
     with pytest.raises(InvalidInputError, match="mismatched lengths"):
-        call(marker_vertices=[0, 4, 1])
+        call(marker_vertices=[0, 4, 1, 2])
     with pytest.raises(InvalidInputError, match=r"marker_vertices: expected indices in \[0, 5\)"):
-        call(marker_vertices=[0, 5])
+        call(marker_vertices=[0, 5, 1])
     with pytest.raises(InvalidInputError, match="marker_vertices: expected indices >= 0"):
-        call(marker_vertices=[-1, 4])
+        call(marker_vertices=[-1, 4, 1])
     with pytest.raises(InvalidInputError, match="marker_positions: expected at least 1 row"):
         call(marker_positions=np.zeros((0, 3)), marker_vertices=[], geodesics=np.zeros((0, 5)))
-    with pytest.raises(InvalidInputError, match=r"geodesics: expected shape \(K, V\) with K = 2"):
+    with pytest.raises(InvalidInputError, match=r"geodesics: expected shape \(K, V\) with K = 3"):
         call(geodesics=D)
     with pytest.raises(InvalidInputError, match="geodesics: row 0 is not the distance field"):
         call(geodesics=G[::-1])
@@ -327,12 +332,14 @@ def test_prior_cost_and_grasp_target_prior():
     # one marker at vertex 4, 6 cm below: vertices 2 and 6 explain it equally well
     X = np.array([[0.0, 0.0, -0.06]])
     mv = np.array([4])
-    plain = estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], shrink=0.0)
+    with pytest.raises(InvalidInputError, match="marker_positions: expected at least 3 markers"):
+        estimate_grasped_vertex(X, mv, np.zeros(3), D[mv], shrink=0.0)  # no prior: ambiguous
     with_prior = estimate_grasped_vertex(
         X, mv, np.zeros(3), D[mv], shrink=0.0, prior_cost=grasp_target_prior(D[6])
     )
-    assert with_prior.vertex == 6 and plain.vertex in (2, 6)
-    np.testing.assert_allclose(with_prior.cost - plain.cost, grasp_target_prior(D[6]))
+    assert with_prior.vertex == 6
+    r = (0.06 - D[4]) / (DEFAULT_SIGMA0 + DEFAULT_SIGMA_SLOPE * D[4])
+    np.testing.assert_allclose(with_prior.cost - 0.5 * r**2, grasp_target_prior(D[6]))
     c = grasp_target_prior(D[0], sigma=0.03, miss_rate=0.2)
     assert c[0] == 0.0 and np.all(np.diff(c) > 0) and c.max() <= -np.log(0.2) + 1e-12
     with pytest.raises(InvalidInputError, match=r"prior_cost: expected shape \(9,\)"):
@@ -345,3 +352,32 @@ def test_prior_cost_and_grasp_target_prior():
         grasp_target_prior(D[0], miss_rate=1.5)
     with pytest.raises(InvalidInputError, match="geodesics_to_target"):
         grasp_target_prior(-D[0])
+
+
+# --- issue 18: too few markers, all-infinite costs -----------------------------------------------
+
+
+def test_fewer_than_min_markers_is_refused():
+    from clothfold.estimation import MIN_MARKERS
+
+    assert MIN_MARKERS == 3
+    D = strip()
+    X = np.array([[0.0, 0.0, -0.2], [0.0, 0.0, -0.1], [0.0, 0.0, -0.2]])
+    mv = np.array([0, 1, 4])
+    assert estimate_grasped_vertex(X, mv, [0, 0, 0], D[mv]).vertex == 2
+    for k in (1, 2):  # one distance leaves a ring of vertices, two a pair of mirror images
+        with pytest.raises(
+            InvalidInputError, match=f"marker_positions: expected at least 3 markers.*got {k}"
+        ):
+            estimate_grasped_vertex(X[:k], mv[:k], [0, 0, 0], D[mv[:k]])
+
+
+def test_all_infinite_costs_give_no_vertex():
+    D = strip()
+    X = np.array([[0.0, 0.0, -0.21], [0.0, 0.0, -0.13], [0.0, 0.0, -0.17]])
+    mv = np.array([0, 1, 4])
+    # sigma0 so small that every squared residual overflows: no vertex is more likely than another
+    with pytest.raises(InvalidInputError, match="every vertex has an infinite cost"):
+        estimate_grasped_vertex(X, mv, [0, 0, 0], D[mv], sigma0=1e-300, sigma_slope=0.0)
+    with pytest.raises(InvalidInputError, match="every vertex has an infinite cost"):
+        estimate_grasped_vertex(X * 1e160, mv, [0, 0, 0], D[mv])

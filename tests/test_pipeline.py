@@ -300,7 +300,7 @@ def test_estimator_none_below_min_markers_and_ignores_unknown_ids(mesh, geodesic
     e = MarkerEstimator(mesh, geodesics, **NOISE, min_markers=4)(foreign)
     assert e is not None and e.n_markers == 4
     empty = Observation(np.zeros(0, np.int64), np.zeros((0, 3)), np.eye(4))
-    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=1)(empty) is None
+    assert MarkerEstimator(mesh, geodesics, **NOISE, min_markers=3)(empty) is None
 
 
 def test_rejection_of_a_wrong_marker(mesh, geodesics):
@@ -498,3 +498,27 @@ def test_fold_detector_options_are_the_detectors_keywords():
     assert ScanPerceiver([1, 2]).fold_options == CLOTH_FOLD_OPTIONS
     with pytest.raises(InvalidInputError, match="fold_options: expected keywords among"):
         ScanPerceiver([1, 2], fold_options={"sigmaa": 2.5})
+
+
+def test_estimator_needs_min_markers_of_at_least_three(mesh, geodesics):
+    ids = mesh.marker_ids[:5]
+    obs = _hanging_obs(mesh, geodesics, 40, ids, rng=0)
+    for m in (1, 2):
+        with pytest.raises(InvalidInputError, match=r"min_markers: expected an integer >= 3"):
+            MarkerEstimator(mesh, geodesics, **NOISE, min_markers=m)
+    one = Observation(obs.marker_ids[:1], obs.marker_positions[:1], np.eye(4))
+    two = Observation(obs.marker_ids[:2], obs.marker_positions[:2], np.eye(4))
+    three = Observation(obs.marker_ids[:3], obs.marker_positions[:3], np.eye(4))
+    est = MarkerEstimator(mesh, geodesics, **NOISE, min_markers=3)
+    assert est(one) is None and est(two) is None
+    assert est(three) is not None
+    assert MarkerEstimator(mesh, geodesics, **NOISE)(one) is None  # the default, 4
+
+
+def test_estimator_gives_no_estimate_when_every_cost_is_infinite(mesh, geodesics):
+    ids = mesh.marker_ids[::9][:6]
+    obs = _hanging_obs(mesh, geodesics, 40, ids, rng=0)
+    assert MarkerEstimator(mesh, geodesics, **NOISE)(obs) is not None
+    # sigma0 so small that every squared residual overflows
+    tiny = {**NOISE, "sigma0": 1e-300, "sigma_slope": 0.0}
+    assert MarkerEstimator(mesh, geodesics, **tiny)(obs) is None

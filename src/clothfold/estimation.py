@@ -60,6 +60,7 @@ if TYPE_CHECKING:
     from .perception.scan import Observation
 
 __all__ = [
+    "MIN_MARKERS",
     "DEFAULT_SIGMA0",
     "DEFAULT_SIGMA_SLOPE",
     "DEFAULT_SHRINK",
@@ -75,6 +76,11 @@ __all__ = [
     "simulate_hanging_markers",
     "MarkerEstimator",
 ]
+
+MIN_MARKERS = 3
+"""Fewest markers a maximum-likelihood estimate accepts (:func:`estimate_grasped_vertex` without a
+prior, :class:`MarkerEstimator`'s ``min_markers``): on a surface one distance leaves a ring of
+equally likely vertices and two leave a pair of mirror images; three fix a point."""
 
 DEFAULT_SIGMA0 = 0.005
 """Default ``sigma0`` [m]: the standard deviation of a marker at geodesic distance 0.
@@ -181,6 +187,7 @@ def estimate_grasped_vertex(
     ----------
     marker_positions : (K, 3) array_like of float
         Observed marker positions ``x_i`` [m], any frame (the same as ``gripper_position``).
+        At least :data:`MIN_MARKERS` of them, or one with a ``prior_cost``.
     marker_vertices : (K,) array_like of int
         Mesh vertex ``v_i`` of each observed marker (``TshirtMesh.marker_vertex_array(ids)``).
         Repeated vertices are allowed.
@@ -218,16 +225,19 @@ def estimate_grasped_vertex(
     Raises
     ------
     InvalidInputError
-        On NaN / infinite values, wrong shapes, mismatched lengths, no markers, marker vertices
-        outside ``[0, V)``, negative distances, misaligned rows or non-positive ``sigma0``.
+        On NaN / infinite values, wrong shapes, mismatched lengths, fewer than
+        :data:`MIN_MARKERS` markers without a prior (none with one), marker vertices outside
+        ``[0, V)``, negative distances, misaligned rows, non-positive ``sigma0``, or a cost that
+        is infinite at every vertex (overflow: no vertex is more likely than another).
 
     Examples
     --------
     A straight strip of vertices 0.1 m apart, held at vertex 2; markers at vertices 0 and 4 hang
-    0.2 m below the gripper:
+    0.2 m below the gripper, the one at vertex 1 0.1 m:
 
     >>> D = np.abs(np.subtract.outer(np.arange(5), np.arange(5))) * 0.1
-    >>> est = estimate_grasped_vertex([[0, 0, -0.2], [0, 0, -0.2]], [0, 4], [0, 0, 0], D[[0, 4]])
+    >>> X = [[0, 0, -0.2], [0, 0, -0.1], [0, 0, -0.2]]
+    >>> est = estimate_grasped_vertex(X, [0, 1, 4], [0, 0, 0], D[[0, 1, 4]])
     >>> est.vertex
     2
     """
@@ -238,6 +248,11 @@ def estimate_grasped_vertex(
     xg = as_vector(gripper_position, "gripper_position")
     check_same_length(marker_positions=X, marker_vertices=mv)
     k = X.shape[0]
+    if k < MIN_MARKERS and prior_cost is None:
+        raise InvalidInputError(
+            f"marker_positions: expected at least {MIN_MARKERS} markers without a prior_cost "
+            f"(fewer distances leave a ring or a mirror pair of equally likely vertices), got {k}"
+        )
     if G.shape[0] != k:
         raise InvalidInputError(
             f"geodesics: expected shape (K, V) with K = {k} rows, one per observed marker "
@@ -262,19 +277,45 @@ def estimate_grasped_vertex(
     if c >= 1.0:
         raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
 
-    d_eukl = np.linalg.norm(X - xg, axis=1)
-    sigma = s0 + s1 * G
-    r = (d_eukl[:, None] - (1.0 - c) * G) / sigma
-    cost = 0.5 * np.einsum("kv,kv->v", r, r)
-    if log_sigma_term:
-        cost += np.log(sigma).sum(axis=0)
+    prior = None
     if prior_cost is not None:
         prior = as_array(prior_cost, "prior_cost", (n_vertices,))
         if prior.min() < 0:
             raise InvalidInputError(f"prior_cost: expected values >= 0, got {float(prior.min())}")
-        cost = cost + prior
+    cost = _cost(X, xg, G, s0, s1, c, log_sigma_term, prior)
+    if not np.isfinite(cost).any():
+        with np.errstate(over="ignore"):
+            reach = float(np.abs(X - xg).max())
+        raise InvalidInputError(
+            "marker_positions: every vertex has an infinite cost (the squared residuals "
+            f"overflow: sigma0 = {s0!r} too small for marker distances up to {reach:.3g} m?), "
+            "so no vertex is more likely than another"
+        )
     cost.setflags(write=False)
     return VertexEstimate(vertex=int(np.argmin(cost)), cost=cost, n_markers=k)
+
+
+def _cost(
+    X: NDArray[np.float64],
+    xg: NDArray[np.float64],
+    G: NDArray[np.float64],
+    s0: float,
+    s1: float,
+    c: float,
+    log_sigma_term: bool,
+    prior: NDArray[np.float64] | None,
+) -> NDArray[np.float64]:
+    """The (V,) cost of :func:`estimate_grasped_vertex` on checked inputs (inf on overflow)."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        d_eukl = np.linalg.norm(X - xg, axis=1)
+        sigma = s0 + s1 * G
+        r = (d_eukl[:, None] - (1.0 - c) * G) / sigma
+        cost = 0.5 * np.einsum("kv,kv->v", r, r)
+        if log_sigma_term:
+            cost += np.log(sigma).sum(axis=0)
+        if prior is not None:
+            cost = cost + prior
+    return np.where(np.isnan(cost), np.inf, cost)
 
 
 def grasp_target_prior(
@@ -514,7 +555,9 @@ class MarkerEstimator:
     geodesics : (V, V) array
         Geodesic table of ``mesh`` [m].
     min_markers : int
-        Fewer markers than this give no estimate (the paper's tests use at least 4).
+        Fewer markers than this give no estimate (None), >= :data:`MIN_MARKERS` (the paper's
+        tests use at least 4). An observation whose cost is infinite at every vertex (overflow)
+        gives none either.
     sigma0, sigma_slope, shrink : float
         Noise model of :func:`estimate_grasped_vertex` ([m], [m/m], -); default
         :data:`DEFAULT_SIGMA0`, :data:`DEFAULT_SIGMA_SLOPE`, :data:`DEFAULT_SHRINK` (the
@@ -554,8 +597,11 @@ class MarkerEstimator:
                 f"geodesics: expected shape ({n}, {n}) (the mesh's table), got {D.shape}"
             )
         m = self.min_markers
-        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < 1:
-            raise InvalidInputError(f"min_markers: expected an integer >= 1, got {m!r}")
+        if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < MIN_MARKERS:
+            raise InvalidInputError(
+                f"min_markers: expected an integer >= {MIN_MARKERS} (fewer markers cannot "
+                f"identify a vertex), got {m!r}"
+            )
         check_positive(self.sigma0, "sigma0")
         check_nonnegative(self.sigma_slope, "sigma_slope")
         if not 0.0 <= float(self.shrink) < 1.0:
@@ -615,7 +661,7 @@ class MarkerEstimator:
         -------
         VertexEstimate or None
             ``n_markers`` counts the markers kept after the rejection; None with fewer than
-            ``min_markers`` markers.
+            ``min_markers`` markers, or when the cost is infinite at every vertex.
         """
         prior = None
         if target_vertex is not None and self.target_sigma is not None:
@@ -639,6 +685,18 @@ class MarkerEstimator:
         limit = int(np.floor(self.max_rejected * len(ids))) - int((~keep).sum())
         d_eukl = np.linalg.norm(X, axis=1)
         while True:
+            cost = _cost(
+                X[keep],
+                np.zeros(3),
+                np.asarray(D[keep], dtype=np.float64),
+                float(self.sigma0),
+                float(self.sigma_slope),
+                float(self.shrink),
+                False,
+                prior,
+            )
+            if not np.isfinite(cost).any():
+                return None  # overflow: no vertex is more likely than another
             est = estimate_grasped_vertex(
                 X[keep],
                 verts[keep],
