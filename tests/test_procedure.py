@@ -567,3 +567,43 @@ def test_step_records_book_robot_time_per_step():
     assert by_kind["estimate"] == {0.0} and by_kind["plan"] == {0.0}  # computation only
     assert sum(s.robot_time for s in rec.steps) == pytest.approx(rec.robot_time)
     assert all(s.wall_time >= 0 for s in rec.steps)
+
+
+@pytest.mark.parametrize(
+    ("field_name", "value", "message"),
+    [
+        ("n_views", 2.5, "n_views: expected an integer >= 1, got 2.5"),
+        ("n_views", 0, "n_views: expected an integer >= 1, got 0"),
+        ("n_views", True, "n_views: expected an integer >= 1, got True"),
+        ("max_grasps", "3", "max_grasps: expected an integer >= 1, got '3'"),
+        ("max_candidates", 0, "max_candidates: expected an integer >= 1"),
+        ("max_pickups", -1, "max_pickups: expected an integer >= 1"),
+        ("max_verifications", -1, "max_verifications: expected an integer >= 1, got -1"),
+        ("max_verifications", 0, "max_verifications: expected an integer >= 1, got 0"),
+        ("max_failed_scans", 0, "max_failed_scans: expected an integer >= 1"),
+        ("max_idle_cycles", 1.0, "max_idle_cycles: expected an integer >= 1, got 1.0"),
+        ("max_reach_checks", 0, "max_reach_checks: expected an integer >= 1"),
+        ("fresh_min_points", np.float64(3), "fresh_min_points: expected an integer >= 1"),
+        ("max_robot_time", 0.0, "max_robot_time: expected a finite value > 0"),
+        ("max_wall_time", np.inf, "max_wall_time: expected a finite value > 0"),
+        ("shoulder_tolerance", np.nan, "shoulder_tolerance: expected a finite value > 0"),
+        ("fresh_radius", -0.1, "fresh_radius: expected a finite value > 0"),
+        ("target_tolerance", "0.1", "target_tolerance: expected a finite value > 0"),
+        ("face_min_angle", -0.1, "face_min_angle: expected a finite value >= 0"),
+        ("face_min_angle", np.nan, "face_min_angle: expected a finite value >= 0"),
+        ("turn_angles", (np.pi, np.nan), "turn_angles: contains 1 NaN"),
+        ("turn_angles", ((1.0, 2.0),), r"turn_angles: expected shape \(N,\)"),
+        ("turn_angles", 1.5, r"turn_angles: expected shape \(N,\)"),
+        ("reobserve", 1, "reobserve: expected a bool, got 1"),
+        ("keep_shoulder", "no", "keep_shoulder: expected a bool, got 'no'"),
+    ],
+)
+def test_config_rejects_each_bad_field(field_name, value, message):
+    with pytest.raises(InvalidInputError, match=message):
+        ProcedureConfig(**{field_name: value})
+
+
+def test_config_accepts_numpy_scalars_and_no_turns():
+    cfg = ProcedureConfig(n_views=np.int64(4), max_robot_time=np.float32(10.0), turn_angles=())
+    assert cfg.n_views == 4 and cfg.turn_angles == ()
+    assert ProcedureConfig(reobserve=np.bool_(False)).reobserve == np.False_

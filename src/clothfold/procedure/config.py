@@ -2,15 +2,75 @@
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass
+from numbers import Real
+from typing import Any
 
 import numpy as np
 
-from clothfold._validation import check_positive
+from clothfold._validation import as_array, check_int
 from clothfold.errors import InvalidInputError
 from clothfold.estimation import DEFAULT_SHOULDER_TOLERANCE
 
 __all__ = ["ProcedureConfig"]
+
+
+def _count(v: Any, name: str) -> None:
+    check_int(v, name, 1)
+
+
+def _real(v: Any, name: str, want: str) -> float:
+    if isinstance(v, bool | np.bool_) or not isinstance(v, Real):
+        raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+    return float(v)
+
+
+def _positive(v: Any, name: str) -> None:
+    want = "a finite value > 0"
+    x = _real(v, name, want)
+    if not (np.isfinite(x) and x > 0):
+        raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+
+
+def _nonnegative(v: Any, name: str) -> None:
+    want = "a finite value >= 0"
+    x = _real(v, name, want)
+    if not (np.isfinite(x) and x >= 0):
+        raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+
+
+def _flag(v: Any, name: str) -> None:
+    if not isinstance(v, bool | np.bool_):
+        raise InvalidInputError(f"{name}: expected a bool, got {v!r}")
+
+
+def _angles(v: Any, name: str) -> None:
+    as_array(v, name, (None,))  # finite, one dimension; may be empty (no turns)
+
+
+_RULES: dict[str, Callable[[Any, str], None]] = {
+    "n_views": _count,
+    "max_grasps": _count,
+    "max_robot_time": _positive,
+    "max_wall_time": _positive,
+    "max_candidates": _count,
+    "max_pickups": _count,
+    "max_verifications": _count,
+    "max_failed_scans": _count,
+    "max_idle_cycles": _count,
+    "shoulder_tolerance": _positive,
+    "turn_angles": _angles,
+    "max_reach_checks": _count,
+    "reobserve": _flag,
+    "fresh_radius": _positive,
+    "fresh_min_points": _count,
+    "face_min_angle": _nonnegative,
+    "keep_shoulder": _flag,
+    "target_tolerance": _positive,
+}
+"""One check per field of :class:`ProcedureConfig` (as :mod:`clothfold.sim.config`)."""
 
 
 @dataclass(frozen=True)
@@ -20,6 +80,10 @@ class ProcedureConfig:
     The limits (grasp budget, time limits, attempt counts) are extensions: the paper ran until
     the shirt was folded. ``reobserve``, ``keep_shoulder`` and ``target_tolerance`` are
     extensions of the paper's loop, on by default; ``docs/procedure.md`` says why.
+
+    Every field is checked on construction (counts are integers >= 1, not bools; times,
+    distances and tolerances finite and > 0, ``face_min_angle`` >= 0; flags bools;
+    ``turn_angles`` finite), raising :class:`~clothfold.errors.InvalidInputError` naming it.
     """
 
     n_views: int = 8
@@ -75,23 +139,9 @@ class ProcedureConfig:
     so the aim alone says too little; the paper's test is the aim at the shoulder)."""
 
     def __post_init__(self) -> None:
-        for name in (
-            "n_views",
-            "max_grasps",
-            "max_candidates",
-            "max_pickups",
-            "fresh_min_points",
-            "max_reach_checks",
-        ):
-            if int(getattr(self, name)) < 1:
-                raise InvalidInputError(
-                    f"{name}: expected an integer >= 1, got {getattr(self, name)}"
-                )
-        for name in (
-            "max_robot_time",
-            "max_wall_time",
-            "shoulder_tolerance",
-            "fresh_radius",
-            "target_tolerance",
-        ):
-            check_positive(getattr(self, name), name)
+        for f in dataclasses.fields(self):
+            _RULES[f.name](getattr(self, f.name), f.name)
+
+
+if {f.name for f in dataclasses.fields(ProcedureConfig)} != set(_RULES):  # pragma: no cover
+    raise RuntimeError("ProcedureConfig fields and _RULES differ")
