@@ -248,3 +248,27 @@ def test_shipped_data_reaches_the_papers_f_measure():
     # Measured 0.64. The F-measure is helped by how often simulated grasps succeed (69 % here,
     # 56 % on the paper's robot); at the paper's share the ROC gives F 0.72 (docs/grasp-scorer.md).
     assert r.auc >= 0.6
+
+
+def test_csv_with_a_utf8_bom_is_read(tmp_path, separable):
+    X, y = separable
+    path = tmp_path / "train.csv"
+    save_training_csv(path, X, y)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes(b"\xef\xbb\xbf" + path.read_bytes())  # as Excel saves "CSV UTF-8"
+    data = load_training_csv(bom)
+    np.testing.assert_array_equal(data.X, X)
+    np.testing.assert_array_equal(data.y, y)
+    assert data.extra == {}
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", b"space_points,label\n1,\x000\n", b"\xff\xfe\x00a"],
+    ids=["png", "nul", "utf16"],
+)
+def test_binary_or_undecodable_csv_names_the_file(tmp_path, content):
+    path = tmp_path / "grasps.csv"
+    path.write_bytes(content)
+    with pytest.raises(InvalidInputError, match=r"path: .*grasps\.csv.* is not a UTF-8 text CSV"):
+        load_training_csv(path)

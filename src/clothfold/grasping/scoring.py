@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import functools
+import io
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -538,12 +539,24 @@ def save_training_csv(
 
 
 def load_training_csv(path: str | os.PathLike[str]) -> TrainingData:
-    """Read a CSV written by :func:`save_training_csv` (any column order; extras kept)."""
+    """Read a CSV written by :func:`save_training_csv` (any column order; extras kept).
+
+    The file is UTF-8 text; a leading byte-order mark (as spreadsheet programs write) is
+    skipped. Binary or otherwise undecodable content raises
+    :class:`~clothfold.errors.InvalidInputError` naming the file.
+    """
     try:
-        with open(path, newline="") as fh:
-            rows = list(csv.reader(fh))
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            text = fh.read()
+        if "\x00" in text:
+            raise ValueError("it contains NUL bytes")
+        rows = list(csv.reader(io.StringIO(text, newline="")))
     except OSError as exc:
         raise InvalidInputError(f"path: cannot read {os.fspath(path)!r} ({exc})") from None
+    except (ValueError, csv.Error) as exc:  # UnicodeDecodeError is a ValueError
+        raise InvalidInputError(
+            f"path: {os.fspath(path)!r} is not a UTF-8 text CSV ({exc})"
+        ) from None
     if not rows:
         raise InvalidInputError(f"path: {os.fspath(path)!r} is empty, expected a header row")
     header = rows[0]
