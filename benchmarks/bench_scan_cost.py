@@ -1,14 +1,14 @@
 """Cost of the simulator per variant, against a plain flex sheet measured in the same run.
 
-Prints one JSON object. For each physics variant (timestep, CG tolerance; the same table as
-``bench_physics_ab.py``) and each seed: the wall time of the pick-up plus one 8-stop scan, its
-robot (simulated) time, and the simulated seconds per wall second of the hanging shirt (the
-gripper still). The reference is 1,000 steps of a plain 23 x 23-vertex flex sheet with
-self-collision falling on a plane (2 ms, CG 1e-6; about the shirt's vertex count), timed in the
-same process before and after, so that the ratio "pick-up + scan / 1,000 reference steps" does not
-depend on the machine's speed or load.
+Prints one JSON object. For each variant (``before``: main's settings before the speed work;
+``default``: ``SimConfig()``; physics variants as in ``bench_physics_ab.py``) and each seed: the
+wall time of the pick-up plus one 8-stop scan, its robot (simulated) time, and the simulated
+seconds per wall second of the hanging shirt (the gripper still). The reference is 1,000 steps of
+a plain 23 x 23-vertex flex sheet with self-collision falling on a plane (2 ms, CG 1e-6; about
+the shirt's vertex count), timed in the same process before and after, so that the ratio
+"pick-up + scan / 1,000 reference steps" does not depend on the machine's speed or load.
 
-    OMP_NUM_THREADS=1 python benchmarks/bench_scan_cost.py --seeds 20 21 --views 8
+    OMP_NUM_THREADS=1 python benchmarks/bench_scan_cost.py --seeds 20 21 --variants before default
 """
 
 from __future__ import annotations
@@ -27,9 +27,19 @@ import mujoco
 from clothfold.sim import SimConfig, SimRobot
 
 VARIANTS: dict[str, dict[str, float]] = {
+    # main before issue 14: 2 ms, turns at 1 rad/s, hanging settles always to their 1 s limit
+    "before": {
+        "timestep": 0.002,
+        "solver_tolerance": 1e-6,
+        "scan_rate": 1.0,
+        "hang_settle_speed": 1e-9,
+        "air_damping": 0.0,
+    },
+    "default": {},  # SimConfig() as it is now
     "2ms_tol1e-6": {"timestep": 0.002, "solver_tolerance": 1e-6},
     "4ms_tol1e-5": {"timestep": 0.004, "solver_tolerance": 1e-5},
     "5ms_tol1e-5": {"timestep": 0.005, "solver_tolerance": 1e-5},
+    "5ms_tol1e-5_air1": {"timestep": 0.005, "solver_tolerance": 1e-5, "air_damping": 1.0},
 }
 
 SHEET = """
@@ -70,7 +80,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[20, 21])
     ap.add_argument("--views", type=int, default=8, help="scan stops")
-    ap.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--variants", nargs="+", default=["before", "default"], choices=list(VARIANTS))
     args = ap.parse_args()
 
     ref = [reference_sheet_seconds()]

@@ -206,3 +206,73 @@ def test_fold_steps_prints_each_step(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err.splitlines()
     assert err[0].startswith("seed 3: pickup") and '"arm": "left"' in err[0]
     assert err[1].startswith("seed 3: scan") and "robot    9.0 s" in err[1]
+
+
+def _help_text(capsys, *argv):
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--help"])
+    assert exc.value.code == 0
+    return capsys.readouterr().out
+
+
+def test_every_option_has_help_and_shows_its_default(capsys):
+    import re
+
+    for command in ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh"):
+        text = _help_text(capsys, command)
+        options = text.split("options:", 1)[1]
+        # every "--flag METAVAR" line is followed by words on the same or the next line
+        entries = re.split(r"\n  (?=-)", options)
+        for entry in entries[1:]:
+            flag, _, rest = entry.partition("  ")
+            words = " ".join(rest.split())
+            assert words, f"{command} {flag.split()[0]}: no help"
+    text = " ".join(_help_text(capsys, "fold").split())
+    assert "--max-grasps MAX_GRASPS grasp budget per episode (default: 20)" in text
+    assert "--seed SEED first seed; episode i uses seed + i (default: 0)" in text
+    assert "(default: None)" not in text and "(default: False)" not in text
+
+
+def test_version(capsys):
+    from clothfold import __version__
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"clothfold {__version__}"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["fold", "--episodes", "0"], "--episodes: expected an integer >= 1, got 0"),
+        (["fold", "--seed", "-1"], "--seed: expected an integer >= 0, got -1"),
+        (["fold", "--jobs", "0"], "--jobs: expected an integer >= 1, got 0"),
+        (["fold", "--max-grasps", "0"], "--max-grasps: expected an integer >= 1, got 0"),
+        (["fold", "--scorer-versions", "2"], "--scorer-versions: needs --scorer-csv"),
+        (["fold", "--no-scorer", "--scorer-csv", "x.csv"], "--no-scorer: cannot be combined"),
+        (["fold", "--edge-length", "0"], "edge_length: expected a finite value > 0, got 0.0"),
+        (["collect-grasps", "--n", "0"], "--n: expected an integer >= 1, got 0"),
+        (["collect-grasps", "--n", "5", "--scan-rate", "0"], "scan_rate: expected a finite"),
+        (["collect-grasps", "--n", "5", "--image-size", "big"], "--image-size: expected WIDTH"),
+        (["collect-grasps", "--n", "5", "--scorer-versions", "1"], "needs --scorer-csv"),
+        (["train-scorer", "--csv", "x.csv", "--folds", "1"], "--folds: expected an integer >= 2"),
+        (["build-mesh", "--out", "m", "--edge-length", "0"], "edge_length: expected"),
+        (["stage", "verify", "--edge-length", "0"], "states: expected saved states"),
+    ],
+)
+def test_out_of_range_flags_are_refused_with_a_message(
+    tmp_path, capsys, monkeypatch, argv, message
+):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "runs").exists()  # nothing was written
+
+
+def test_unwritable_out_is_a_message_not_a_traceback(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    assert main(["fold", "--out", str(blocker / "run"), "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "clothfold fold: error:" in err and str(blocker) in err

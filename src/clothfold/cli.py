@@ -89,7 +89,9 @@ def _fold(args: argparse.Namespace) -> int:
     from .sim import SimConfig
     from .sim.scene import resolve_mesh
 
-    sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
+    sim_config = (
+        SimConfig(edge_length=args.edge_length) if args.edge_length is not None else SimConfig()
+    )
     config = ProcedureConfig(
         max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=not args.paper_release
     )
@@ -150,17 +152,17 @@ def _collect_grasps(args: argparse.Namespace) -> int:
     from .sim.collect import collect_grasps
 
     options = {}
-    if args.edge_length:
+    if args.edge_length is not None:
         options["edge_length"] = args.edge_length
     if args.image_size:
         try:
             w, h = (int(v) for v in args.image_size.lower().split("x"))
         except ValueError:
-            raise SystemExit(
+            raise InvalidInputError(
                 f"--image-size: expected WIDTHxHEIGHT (e.g. 320x240), got {args.image_size!r}"
             ) from None
         options.update(image_width=w, image_height=h)
-    if args.scan_rate:
+    if args.scan_rate is not None:
         options["scan_rate"] = args.scan_rate
     from .grasping import GraspScorer
 
@@ -235,7 +237,9 @@ def _stage(args: argparse.Namespace) -> int:
         states += library_states(None if args.library == "all" else args.library)
     if not states:
         raise InvalidInputError("states: expected saved states (files, a directory or --library)")
-    sim_config = SimConfig(edge_length=args.edge_length) if args.edge_length else SimConfig()
+    sim_config = (
+        SimConfig(edge_length=args.edge_length) if args.edge_length is not None else SimConfig()
+    )
     rows = run_stage(args.stage, states, sim_config=sim_config)
     for row in rows:
         print(json.dumps(row, default=str))
@@ -256,6 +260,41 @@ def _stage(args: argparse.Namespace) -> int:
     return 0
 
 
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows an option's default unless its help already says it, or it is None / False."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default is None or action.default is False:
+            return text
+        return str(super()._get_help_string(action))
+
+
+_MINIMA = {  # integer options and their least value
+    "episodes": 1,
+    "seed": 0,
+    "jobs": 1,
+    "views": 1,
+    "max_grasps": 1,
+    "n": 1,
+    "per_episode": 1,
+    "folds": 2,
+}
+
+
+def _check_args(args: argparse.Namespace) -> None:
+    """Refuse out-of-range integers and flags that need another flag (InvalidInputError)."""
+    for name, least in _MINIMA.items():
+        value = getattr(args, name, None)
+        if value is not None and value < least:
+            flag = "--" + name.replace("_", "-")
+            raise InvalidInputError(f"{flag}: expected an integer >= {least}, got {value}")
+    if getattr(args, "scorer_versions", None) and not getattr(args, "scorer_csv", None):
+        raise InvalidInputError("--scorer-versions: needs --scorer-csv (the CSV to select from)")
+    if getattr(args, "no_scorer", False) and getattr(args, "scorer_csv", None):
+        raise InvalidInputError("--no-scorer: cannot be combined with --scorer-csv")
+
+
 def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
     """A flag selecting CSV rows by collection protocol version (the column ``version``)."""
     p.add_argument(
@@ -269,11 +308,23 @@ def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``clothfold`` command."""
-    parser = argparse.ArgumentParser(prog="clothfold", description=__doc__.split("\n")[0])
+    from . import __version__
+
+    fmt = _HelpFormatter
+    parser = argparse.ArgumentParser(
+        prog="clothfold", description=__doc__.split("\n")[0], formatter_class=fmt
+    )
+    parser.add_argument("--version", action="version", version=f"clothfold {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
+    _add_parser = sub.add_parser
+
+    def add_parser(name: str, **kw: Any) -> argparse.ArgumentParser:
+        return _add_parser(name, formatter_class=fmt, **kw)
+
+    sub.add_parser = add_parser  # type: ignore[method-assign]
 
     p = sub.add_parser("fold", help="run folding episodes in the simulator, write the report")
-    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--episodes", type=int, default=1, help="episodes (seeds) to run")
     p.add_argument("--seed", type=int, default=0, help="first seed; episode i uses seed + i")
     p.add_argument("--jobs", type=int, default=1, help="parallel processes")
     p.add_argument(
@@ -283,7 +334,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--views", type=int, default=8, help="views per 360° scan")
     p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
-    p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
+    p.add_argument(
+        "--edge-length",
+        type=float,
+        default=None,
+        help="shirt mesh edge [m] (default: the packaged mesh)",
+    )
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
@@ -305,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         help="save the simulator state after every step as OUT/states/seed_<seed>/<k>_<kind>.npz "
         "(SimRobot.load_state continues from it)",
     )
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or report on stderr")
     p.set_defaults(func=_fold)
 
     p = sub.add_parser(
@@ -320,9 +376,21 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--views", type=int, default=4, help="random turn before each view: one of VIEWS stops"
     )
-    p.add_argument("--edge-length", type=float, default=None, help="shirt mesh edge [m]")
-    p.add_argument("--image-size", default=None, help="camera images, WIDTHxHEIGHT")
-    p.add_argument("--scan-rate", type=float, default=None, help="slowest scan turn [rad/s]")
+    p.add_argument(
+        "--edge-length",
+        type=float,
+        default=None,
+        help="shirt mesh edge [m] (default: the packaged mesh)",
+    )
+    p.add_argument(
+        "--image-size", default=None, help="camera images, WIDTHxHEIGHT (default: SimConfig's)"
+    )
+    p.add_argument(
+        "--scan-rate",
+        type=float,
+        default=None,
+        help="fastest mean scan turn rate [rad/s] (default: SimConfig's, the wrist's limit)",
+    )
     p.add_argument("--scorer-csv", default=None, help="fit a scorer on this CSV (decision column)")
     _add_versions(p, "--scorer-versions", "fit on the rows of these versions only (--scorer-csv)")
     p.add_argument(
@@ -331,7 +399,7 @@ def main(argv: list[str] | None = None) -> int:
         default="random",
         help="try valid poses in random order (training) or best-scored first (needs a scorer)",
     )
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or report on stderr")
     p.set_defaults(func=_collect_grasps)
 
     p = sub.add_parser(
@@ -361,10 +429,10 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_stage)
 
     p = sub.add_parser("train-scorer", help="the paper's SVM protocol on a grasp CSV")
-    p.add_argument("--csv", required=True)
-    p.add_argument("--out", default="runs/scorer")
-    p.add_argument("--folds", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--csv", required=True, help="grasp attempts CSV (from collect-grasps)")
+    p.add_argument("--out", default="runs/scorer", help="directory for roc.png, scorer_report.json")
+    p.add_argument("--folds", type=int, default=10, help="cross-validation folds")
+    p.add_argument("--seed", type=int, default=0, help="seed of the folds and the SVM")
     _add_versions(p, "--versions", "only the rows of these versions")
     p.set_defaults(func=_train_scorer)
 
@@ -390,21 +458,24 @@ def main(argv: list[str] | None = None) -> int:
         "--size",
         default=DEFAULT_SIZE,
         choices=TSHIRT_SIZES,
-        help="T-shirt size from the size chart (default: %(default)s)",
+        help="T-shirt size from the size chart",
     )
     p.add_argument(
         "--edge-length",
         type=float,
         default=DEFAULT_EDGE_LENGTH,
-        help=f"target triangle edge length [m], in [{MIN_EDGE_LENGTH}, {MAX_EDGE_LENGTH}] "
-        "(default: %(default)s)",
+        help=f"target triangle edge length [m], in [{MIN_EDGE_LENGTH}, {MAX_EDGE_LENGTH}]",
     )
     p.set_defaults(func=_build_mesh)
 
     args = parser.parse_args(argv)
     try:
+        _check_args(args)
         return int(args.func(args))
     except InvalidInputError as exc:  # bad input: a message, not a traceback
+        print(f"clothfold {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # unwritable --out, a missing file, a full disk: say which
         print(f"clothfold {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
