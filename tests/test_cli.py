@@ -103,8 +103,8 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
     assert info["median_attempt_wall_s"] == 30.0
     assert info["sim_config"] == {"edge_length": 0.07, "image_width": 160, "image_height": 120}
     assert load_training_csv(out).X[:, 0].tolist() == [20.0, 21.0, 20.0]
-    with pytest.raises(SystemExit, match="--image-size: expected WIDTHxHEIGHT"):
-        main([*argv, "--image-size", "big"])
+    assert main([*argv, "--image-size", "big"]) == 2
+    assert "--image-size: expected WIDTHxHEIGHT" in capsys.readouterr().err
     # Best-scored selection with a scorer fitted from a training CSV.
     X, y = synthetic_feature_table(60, rng=1)
     train = tmp_path / "train.csv"
@@ -276,3 +276,71 @@ def test_unwritable_out_is_a_message_not_a_traceback(tmp_path, capsys):
     assert main(["fold", "--out", str(blocker / "run"), "--episodes", "1"]) == 2
     err = capsys.readouterr().err
     assert "clothfold fold: error:" in err and str(blocker) in err
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_fold_keeps_the_finished_episodes_when_one_fails(tmp_path, capsys, monkeypatch, jobs):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord
+
+    broken = {"seed": 1}
+
+    def fake_run_episode(seed, *, video=None, **kw):
+        if seed == broken["seed"]:
+            raise RuntimeError("the simulator blew up")
+        return EpisodeRecord(success=True, reason="folded", grasps=seed + 1, seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    out = tmp_path / "fold"
+    argv = ["fold", "--episodes", "3", "--out", str(out), "--quiet", "--jobs", jobs]
+    assert main(argv) == 1
+    err = capsys.readouterr().err
+    assert "1 episode(s) failed (seeds 1); 2 finished and were kept" in err
+    assert "RuntimeError: the simulator blew up" in err and "Traceback" not in err
+    assert "the simulator blew up" in (out / "errors" / "seed_1.txt").read_text()
+    assert sorted(p.name for p in (out / "episodes").iterdir()) == ["seed_0.json", "seed_2.json"]
+    assert not (out / "report.json").exists()
+    broken["seed"] = None  # fixed: the rerun runs seed 1 only and writes the report
+    assert main(argv) == 0
+    episodes = json.loads((out / "report.json").read_text())["episodes"]
+    assert [e["grasps"] for e in episodes] == [1, 2, 3]
+
+
+def test_fold_resume_refuses_another_configuration_and_reruns_bad_records(
+    tmp_path, capsys, monkeypatch
+):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord
+
+    calls = []
+
+    def fake_run_episode(seed, *, video=None, config=None, **kw):
+        calls.append(seed)
+        return EpisodeRecord(reason="grasp budget exhausted", grasps=config.max_grasps, seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    out = tmp_path / "fold"
+    argv = ["fold", "--episodes", "3", "--out", str(out), "--quiet", "--max-grasps", "3"]
+    assert main(argv) == 0
+    saved = json.loads((out / "episodes" / "seed_0.json").read_text())
+    assert (
+        saved["config"]["procedure"]["max_grasps"] == 3 and saved["config"]["scorer"] == "default"
+    )
+    capsys.readouterr()
+    # another grasp budget: refused, naming the file, nothing run or changed
+    assert main([*argv[:-1], "4"]) == 2
+    err = capsys.readouterr().err
+    assert "seed_0.json: expected an episode record made with this run's configuration" in err
+    assert "'procedure'" in err and calls == [0, 1, 2]
+    assert main([*argv, "--no-scorer"]) == 2
+    assert "'scorer'" in capsys.readouterr().err
+    # malformed or misplaced records are set aside and run again
+    (out / "episodes" / "seed_1.json").write_text("{}")
+    seven = {**saved, "seed": 7}
+    (out / "episodes" / "seed_2.json").write_text(json.dumps(seven))
+    assert main(argv) == 0
+    assert calls == [0, 1, 2, 1, 2]
+    assert (out / "episodes" / "seed_1.json.invalid").read_text() == "{}"
+    assert "seed_2.json: not a record of seed 2" in capsys.readouterr().err
+    summary = json.loads((out / "report.json").read_text())["summary"]
+    assert summary["episodes"] == 3

@@ -143,6 +143,59 @@ def test_run_episodes_keeps_seed_order(jobs):
         run_episodes(fake_episode, [0], jobs=0)
 
 
+def flaky_episode(seed):
+    if seed == 2:
+        raise RuntimeError("the simulator blew up")
+    return fake_episode(seed)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_episode_keeps_the_others(jobs):
+    from clothfold.errors import EpisodesFailed
+
+    got = {}
+    with pytest.raises(
+        EpisodesFailed, match=r"1 episode\(s\) failed \(seeds 2\); 3 finished"
+    ) as exc:
+        run_episodes(
+            flaky_episode, [3, 2, 0, 1], jobs=jobs, progress=False, on_result=got.__setitem__
+        )
+    assert sorted(got) == [0, 1, 3] and all(got[s].seed == s for s in got)
+    assert list(exc.value.errors) == [2] and "the simulator blew up" in exc.value.errors[2]
+    assert "Traceback" in exc.value.errors[2] and exc.value.finished == 3
+
+
+def test_saved_episode_is_checked_before_it_is_reused(tmp_path):
+    from clothfold.experiments import load_saved_episode
+
+    good = {**_record(True, 3, 0, 400.0, seed=1).to_dict(), "config": {"max_grasps": 3}}
+    f = tmp_path / "seed_1.json"
+    f.write_text(json.dumps(good))
+    assert load_saved_episode(f, 1, {"max_grasps": 3}) == good
+    with pytest.raises(InvalidInputError, match=r"seed_1.json: .* differs in \['max_grasps'\]"):
+        load_saved_episode(f, 1, {"max_grasps": 4})
+    no_config = {k: v for k, v in good.items() if k != "config"}
+    f.write_text(json.dumps(no_config))
+    with pytest.raises(InvalidInputError, match="without a stored configuration"):
+        load_saved_episode(f, 1, {"max_grasps": 3})
+    # not a record of this seed: set aside (kept) and to be run again
+    for text in (
+        "{}",
+        "null",
+        "[]",
+        '{"seed": 1, "gras',
+        json.dumps({**good, "seed": 7}),
+        json.dumps({**good, "grasps": "3"}),
+        "\x00\xff",
+    ):
+        f.write_text(text, encoding="latin-1")
+        assert load_saved_episode(f, 1, {"max_grasps": 3}) is None
+        assert (
+            not f.exists()
+            and (tmp_path / "seed_1.json.invalid").read_text(encoding="latin-1") == text
+        )
+
+
 def test_summary_of_nothing():
     s = summarise_episodes([])
     assert s["episodes"] == 0 and s["success_rate"] is None

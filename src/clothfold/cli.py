@@ -82,7 +82,15 @@ def _fold_episode(
 
 
 def _fold(args: argparse.Namespace) -> int:
-    from .experiments import format_report_markdown, run_episodes, summarise_episodes, write_report
+    from ._atomic import write_text_atomic
+    from .errors import EpisodesFailed
+    from .experiments import (
+        format_report_markdown,
+        load_saved_episode,
+        run_episodes,
+        summarise_episodes,
+        write_report,
+    )
     from .geodesic import mesh_geodesics
     from .grasping import GraspScorer
     from .procedure import ProcedureConfig
@@ -114,27 +122,44 @@ def _fold(args: argparse.Namespace) -> int:
         states_dir=str(Path(args.out) / "states") if args.save_states else None,
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
+    run_config = _run_config(args, sim_config, config)
     saved = Path(args.out) / "episodes"  # one JSON per finished episode: a rerun resumes
     saved.mkdir(parents=True, exist_ok=True)
     done: dict[int, Any] = {}
     for s in seeds:
         f = saved / f"seed_{s}.json"
         if f.is_file():
-            try:
-                done[s] = json.loads(f.read_text())
-            except json.JSONDecodeError:  # cut short while written: run it again
-                f.unlink()
+            record = load_saved_episode(f, s, run_config)  # refuses another configuration's
+            if record is None:
+                print(
+                    f"{f}: not a record of seed {s}; moved to {f.name}.invalid, running it again",
+                    file=sys.stderr,
+                )
+            else:
+                done[s] = record
     if done and not args.quiet:
         print(f"resuming: {len(done)} of {len(seeds)} episodes already in {saved}", file=sys.stderr)
 
     def save(seed: int, record: Any) -> None:
-        tmp = saved / f".seed_{seed}.json.tmp"
-        tmp.write_text(json.dumps(record.to_dict()))
-        tmp.replace(saved / f"seed_{seed}.json")
+        write_text_atomic(
+            saved / f"seed_{seed}.json", json.dumps({**record.to_dict(), "config": run_config})
+        )
+        done[seed] = record
 
     todo = [s for s in seeds if s not in done]
-    new = run_episodes(episode, todo, jobs=args.jobs, progress=not args.quiet, on_result=save)
-    done.update(zip(todo, new, strict=True))
+    try:
+        run_episodes(episode, todo, jobs=args.jobs, progress=not args.quiet, on_result=save)
+    except EpisodesFailed as exc:
+        errors = Path(args.out) / "errors"
+        errors.mkdir(exist_ok=True)
+        for s, text in exc.errors.items():
+            write_text_atomic(errors / f"seed_{s}.txt", text)
+        print(
+            f"clothfold fold: error: {exc}\ntracebacks in {errors}; the finished episodes are "
+            f"saved in {saved}: run the same command again to retry the failed ones",
+            file=sys.stderr,
+        )
+        return 1
     records = [done[s] for s in seeds]
     mesh = resolve_mesh(sim_config)
     summary = summarise_episodes(
@@ -145,6 +170,34 @@ def _fold(args: argparse.Namespace) -> int:
         print(format_report_markdown(summary), file=sys.stderr)
     print(json.dumps({"report": {k: str(v) for k, v in paths.items()}, "summary": summary}))
     return 0 if records else 1
+
+
+def _run_config(args: argparse.Namespace, sim_config: Any, config: Any) -> dict[str, Any]:
+    """What a ``clothfold fold`` record depends on (stored in it; a resume must match it)."""
+    import dataclasses
+
+    from . import __version__
+    from .procedure.records import jsonable
+
+    sim = {}
+    for part in ("scene", "cameras", "skills"):
+        fields = dataclasses.asdict(getattr(sim_config, part))
+        if part == "scene":
+            fields["mesh"] = None if sim_config.mesh is None else "custom"
+        sim[part] = fields
+    if args.no_scorer:
+        scorer: Any = None
+    elif args.scorer_csv:
+        scorer = {"csv": str(Path(args.scorer_csv).resolve()), "versions": args.scorer_versions}
+    else:
+        scorer = "default"
+    out = {
+        "clothfold": __version__,
+        "scorer": scorer,
+        "procedure": dataclasses.asdict(config),
+        "sim": sim,
+    }
+    return dict(json.loads(json.dumps(jsonable(out), default=str)))
 
 
 def _collect_grasps(args: argparse.Namespace) -> int:

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._atomic import write_text_atomic
 from ._validation import as_array, as_indices, as_int, check_nonnegative
 from .errors import InvalidInputError
 from .procedure import EpisodeRecord
@@ -31,6 +32,8 @@ __all__ = [
     "format_report_markdown",
     "write_report",
     "run_episodes",
+    "load_saved_episode",
+    "RECORD_FIELDS",
     "fold_quality",
     "held_at_shoulders",
 ]
@@ -429,8 +432,8 @@ def write_report(
     out.mkdir(parents=True, exist_ok=True)
     recs = [_as_record(r) for r in records]
     paths = {"json": out / "report.json", "markdown": out / "report.md"}
-    paths["json"].write_text(json.dumps({"summary": summary, "episodes": recs}, indent=1))
-    paths["markdown"].write_text(format_report_markdown(summary, title=title))
+    write_text_atomic(paths["json"], json.dumps({"summary": summary, "episodes": recs}, indent=1))
+    write_text_atomic(paths["markdown"], format_report_markdown(summary, title=title))
     return paths
 
 
@@ -448,8 +451,16 @@ def run_episodes(
     when ``jobs > 1``. Results come back in the order of ``seeds``; ``on_result(seed, record)``
     is called in this process as soon as each episode ends (e.g. to save it, so that a long run
     that is interrupted keeps the episodes already done: ``clothfold fold`` does).
+
+    An episode that raises does not stop the others: every other episode runs, and is handed to
+    ``on_result``, and then :class:`~clothfold.errors.EpisodesFailed` names the failed seeds
+    (with each traceback in ``errors``). ``KeyboardInterrupt`` stops the run at once.
     """
+    import traceback
+
     from tqdm.auto import tqdm
+
+    from .errors import EpisodesFailed
 
     seeds = [int(s) for s in seeds]
     jobs = as_int(jobs, "jobs", min=1)
@@ -464,19 +475,107 @@ def run_episodes(
             on_result(seed, record)
         bar.update()
 
+    def failed(seed: int, exc: BaseException) -> None:
+        errors[seed] = "".join(traceback.format_exception(exc))
+        bar.update()
+
     bar = tqdm(total=len(seeds), desc="episodes", unit="ep", disable=not progress)
     results: dict[int, EpisodeRecord] = {}
+    errors: dict[int, str] = {}
     try:
         if jobs == 1:
             for s in seeds:
-                done(s, episode(s))
+                try:
+                    record = episode(s)
+                except Exception as exc:  # reported with its seed below
+                    failed(s, exc)
+                    continue
+                done(s, record)
         else:
             from concurrent.futures import ProcessPoolExecutor, as_completed
 
             with ProcessPoolExecutor(max_workers=jobs) as pool:
                 futures = {pool.submit(episode, s): s for s in seeds}
                 for fut in as_completed(futures):
-                    done(futures[fut], fut.result())
+                    try:
+                        record = fut.result()
+                    except Exception as exc:  # reported with its seed below
+                        failed(futures[fut], exc)
+                        continue
+                    done(futures[fut], record)
     finally:
         bar.close()
+    if errors:
+        raise EpisodesFailed(errors, finished=len(results))
     return [results[s] for s in seeds]
+
+
+RECORD_FIELDS: dict[str, type | tuple[type, ...]] = {
+    "success": bool,
+    "reason": str,
+    "steps": list,
+    "grasps": int,
+    "failed_grasps": int,
+    "robot_time": (int, float),
+    "wall_time": (int, float),
+    "seed": int,
+}
+"""The fields (and their JSON types) a saved episode record must have to be reused."""
+
+
+def load_saved_episode(
+    path: str | Path, seed: int, config: Mapping[str, Any] | None = None
+) -> dict[str, Any] | None:
+    """A saved episode record (``clothfold fold``'s ``OUT/episodes/seed_<s>.json``), checked.
+
+    Parameters
+    ----------
+    path : path-like
+        The record's file.
+    seed : int
+        The seed the file is for; a record of another seed is not reused.
+    config : mapping, optional
+        The run's configuration; the record must have been made with the same one (its
+        ``"config"`` entry, JSON-normalised), else the run is refused.
+
+    Returns
+    -------
+    dict or None
+        The record; ``None`` when the file is not a well-formed record of ``seed`` (it is then
+        renamed to ``<name>.invalid``, kept for inspection, and the episode is to be run again).
+
+    Raises
+    ------
+    InvalidInputError
+        If the record was made with another configuration (naming the file and the fields that
+        differ): rerunning would mix configurations in one report.
+    """
+    p = Path(path)
+    try:
+        record = json.loads(p.read_text(encoding="utf-8"))
+        ok = isinstance(record, dict) and all(
+            isinstance(record.get(k), t) and not (t is int and isinstance(record.get(k), bool))
+            for k, t in RECORD_FIELDS.items()
+        )
+        ok = ok and record["seed"] == seed
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        ok = False
+    if not ok:
+        p.replace(p.with_name(p.name + ".invalid"))
+        return None
+    if config is not None:
+        want = json.loads(json.dumps(dict(config), default=str))
+        have = record.get("config")
+        if have != want:
+            if not isinstance(have, dict):
+                raise InvalidInputError(
+                    f"{p}: expected an episode record made with this run's configuration, got "
+                    "one without a stored configuration; use another --out or remove the file"
+                )
+            diff = sorted(k for k in set(want) | set(have) if want.get(k) != have.get(k))
+            raise InvalidInputError(
+                f"{p}: expected an episode record made with this run's configuration, got one "
+                f"that differs in {diff} ({ {k: have.get(k) for k in diff} } vs "
+                f"{ {k: want.get(k) for k in diff} }); use another --out or remove the file"
+            )
+    return dict(record)
