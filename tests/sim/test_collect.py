@@ -153,6 +153,30 @@ def test_refuses_other_csvs(tmp_path):
     short.write_text(",".join(CSV_COLUMNS) + "\n1,2\n")
     with pytest.raises(InvalidInputError, match="row 2 has 2 fields"):
         collect_grasps(2, short, progress=False)
+    # a file of another kind without a final newline is refused unchanged (it was cut before)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("my notes\nline two\nno newline at the end")
+    before = notes.read_bytes()
+    with pytest.raises(InvalidInputError, match="not a collection CSV"):
+        collect_grasps(2, notes, progress=False)
+    assert notes.read_bytes() == before and not (tmp_path / "notes.txt.cut").exists()
+
+
+def test_a_complete_last_row_without_newline_is_kept_and_a_cut_one_set_aside(tmp_path, monkeypatch):
+    calls = []
+    monkeypatch.setattr(collect, "grasp_attempts", _fake_attempts(calls))
+    out = tmp_path / "g.csv"
+    collect_grasps(2, out, seed=10, attempts_per_episode=3, progress=False)
+    full = out.read_bytes()
+    out.write_bytes(full[:-1])  # the last row complete, its newline missing (an editor, a copy)
+    s = collect_grasps(3, out, seed=10, attempts_per_episode=3, progress=False)
+    assert s["rows"] == 3 and s["added"] == 1 and out.read_bytes().startswith(full)
+    assert [(int(r["seed"]), int(r["attempt"])) for r in _rows(out)] == [(10, 0), (10, 1), (11, 0)]
+    cut = out.read_bytes() + b"1.0,2.0,3"  # a write cut short: too few fields
+    out.write_bytes(cut)
+    s = collect_grasps(3, out, seed=10, progress=False)
+    assert s["rows"] == 3 and s["added"] == 0
+    assert (tmp_path / "g.csv.cut").read_text() == "1.0,2.0,3\n"  # kept, not lost
 
 
 @pytest.mark.parametrize(

@@ -366,12 +366,14 @@ def _append(path: Path, row: dict[str, Any]) -> None:
 def _prepare(path: Path) -> tuple[int, set[int]]:
     """Check (or create) the collection CSV at ``path``; return its row count and seeds.
 
-    A missing or empty file gets the header. A last line cut short by an interrupted write (no
-    final newline) is dropped; any other malformed row, or a header other than
-    :data:`CSV_COLUMNS`, is refused with :class:`InvalidInputError`.
+    A missing or empty file gets the header. A file whose header is not :data:`CSV_COLUMNS`, or
+    with a malformed row, is refused with :class:`InvalidInputError` and left unchanged. Only
+    then is the end repaired: a complete last row without a final newline gets one; a last row
+    cut short by an interrupted write (too few fields, no final newline) is moved to
+    ``<path>.cut`` (appended there, never lost) and removed from the CSV.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+", newline="") as fh:
+    with open(path, "a+", newline="", encoding="utf-8") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             fh.seek(0)
@@ -380,27 +382,34 @@ def _prepare(path: Path) -> tuple[int, set[int]]:
                 csv.writer(fh).writerow(CSV_COLUMNS)
                 fh.flush()
                 return 0, set()
-            if not text.endswith("\n"):
+            complete = text.endswith("\n")
+            rows = list(csv.reader(text.splitlines()))
+            header = tuple(rows[0]) if rows else ()
+            if header != CSV_COLUMNS:
+                raise InvalidInputError(
+                    f"out: {path} is not a collection CSV of version {COLLECTION_VERSION}: "
+                    f"expected the columns {list(CSV_COLUMNS)}, got {list(header)}"
+                )
+            body = rows[1:]
+            partial = not complete and len(body) > 0 and len(body[-1]) < len(CSV_COLUMNS)
+            checked = body[:-1] if partial else body
+            for i, r in enumerate(checked):
+                if r and len(r) != len(CSV_COLUMNS):
+                    raise InvalidInputError(
+                        f"out: {path} row {i + 2} has {len(r)} fields, expected {len(CSV_COLUMNS)}"
+                    )
+            if partial:
                 cut = text.rfind("\n") + 1
-                if cut == 0:
-                    raise InvalidInputError(f"out: {path} has no complete header line")
+                with open(path.with_name(path.name + ".cut"), "a", encoding="utf-8") as keep:
+                    keep.write(text[cut:] + "\n")
                 fh.truncate(cut)
-                text = text[:cut]
+            elif not complete:
+                fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
-    rows = list(csv.reader(text.splitlines()))
-    header = tuple(rows[0])
-    if header != CSV_COLUMNS:
-        raise InvalidInputError(
-            f"out: {path} is not a collection CSV of version {COLLECTION_VERSION}: expected the "
-            f"columns {list(CSV_COLUMNS)}, got {list(header)}"
-        )
-    body = [r for r in rows[1:] if r]
-    for i, r in enumerate(body):
-        if len(r) != len(CSV_COLUMNS):
-            raise InvalidInputError(
-                f"out: {path} row {i + 2} has {len(r)} fields, expected {len(CSV_COLUMNS)}"
-            )
+    body = [r for r in checked if r]
     i_seed = CSV_COLUMNS.index("seed")
     return len(body), {int(r[i_seed]) for r in body}
 
