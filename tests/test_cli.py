@@ -171,8 +171,8 @@ def test_fold_saves_each_episode_and_a_rerun_resumes(tmp_path, capsys, monkeypat
     monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
     out = tmp_path / "fold"
     argv = ["fold", "--episodes", "4", "--seed", "0", "--out", str(out), "--quiet"]
-    with pytest.raises(KeyboardInterrupt):
-        main(argv)
+    assert main(argv) == 130
+    assert "interrupted; the finished work is saved" in capsys.readouterr().err
     assert sorted(p.name for p in (out / "episodes").iterdir()) == ["seed_0.json", "seed_1.json"]
     assert not (out / "report.json").exists()
     (out / "episodes" / "seed_1.json").write_text('{"seed": 1, "gras')  # cut short: run again

@@ -522,15 +522,33 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_build_mesh)
 
     args = parser.parse_args(argv)
+    import signal
+    import threading
+
+    def _terminated(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt  # the same path as Ctrl-C: workers stopped, finished work kept
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminated) if main_thread else None
     try:
         _check_args(args)
         return int(args.func(args))
+    except KeyboardInterrupt:
+        print(
+            f"clothfold {args.command}: interrupted; the finished work is saved: run the same "
+            "command again to resume",
+            file=sys.stderr,
+        )
+        return 130
     except InvalidInputError as exc:  # bad input: a message, not a traceback
         print(f"clothfold {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # unwritable --out, a missing file, a full disk: say which
         print(f"clothfold {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

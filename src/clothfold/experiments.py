@@ -492,9 +492,11 @@ def run_episodes(
                     continue
                 done(s, record)
         else:
-            from concurrent.futures import ProcessPoolExecutor, as_completed
+            from concurrent.futures import as_completed
 
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
+            from ._pool import process_pool
+
+            with process_pool(jobs) as pool:
                 futures = {pool.submit(episode, s): s for s in seeds}
                 for fut in as_completed(futures):
                     try:

@@ -414,10 +414,19 @@ def _prepare(path: Path) -> tuple[int, set[int]]:
     return len(body), {int(r[i_seed]) for r in body}
 
 
-def _episode(seed: int, path: str, n_attempts: int, options: dict[str, Any]) -> tuple[int, int]:
-    """Run one episode, appending each row as soon as it exists; ``(seed, rows written)``."""
+def _episode(
+    seed: int, path: str, n_attempts: int, options: dict[str, Any], parent: int | None = None
+) -> tuple[int, int]:
+    """Run one episode, appending each row as soon as it exists; ``(seed, rows written)``.
+
+    In a worker process (``parent``: the collecting process's pid) it stops before appending
+    once the parent is gone (killed): a rerun of the collection redoes this episode, and rows of
+    an orphaned worker would be doubled.
+    """
     n = 0
     for row in grasp_attempts(seed, n_attempts, **options):
+        if parent is not None and os.getppid() != parent:
+            break
         _append(Path(path), row)
         n += 1
     return seed, n
@@ -534,17 +543,19 @@ def _collect_parallel(
     options: dict[str, Any],
     bar: Any,
 ) -> tuple[int, int]:
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, wait
+
+    from clothfold._pool import process_pool
 
     episodes, empty = 0, 0
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with process_pool(jobs) as pool:
         running: dict[Any, int] = {}  # future -> attempts asked of it
         while True:
             while len(running) < jobs and empty < 5 * jobs:
                 ask = min(per, n - rows - sum(running.values()))
                 if ask < 1:
                     break
-                fut = pool.submit(_episode, next_seed, str(path), ask, options)
+                fut = pool.submit(_episode, next_seed, str(path), ask, options, os.getpid())
                 running[fut] = ask
                 next_seed += 1
             if not running:
