@@ -16,7 +16,7 @@ def test_defaults_are_the_parts_defaults():
     assert cfg.scene == SceneConfig() and cfg.cameras == CameraConfig()
     assert cfg.skills == SkillConfig()
     assert cfg == SimConfig()
-    assert cfg.timestep == 0.002 and cfg.image_width == 640 and cfg.pickup_attempts == 2
+    assert cfg.timestep == 0.005 and cfg.image_width == 640 and cfg.pickup_attempts == 2
     assert cfg.table_top == pytest.approx(0.55) and cfg.layer_thickness == pytest.approx(0.008)
 
 

@@ -27,7 +27,11 @@ def test_shirt_flex_keeps_the_mesh(scene, coarse_mesh):
     assert m.flex_condim[0] == 1
     assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
     assert m.opt.solver == mujoco.mjtSolver.mjSOL_CG
-    assert m.opt.timestep == pytest.approx(0.002)
+    assert m.opt.timestep == pytest.approx(0.005) and m.opt.tolerance == pytest.approx(1e-5)
+    # air drag: each cloth vertex dof is damped by air_damping x its mass, nothing else is
+    dofs = scene.ids.vert_dof.ravel()
+    mass = m.body_mass[m.dof_bodyid[dofs]]
+    assert np.allclose(m.dof_damping[dofs], SimConfig().air_damping * mass) and np.all(mass > 0)
     assert m.flex_radius[0] == pytest.approx(0.004)
     # the marker texture is on the shirt, with the OBJ texture coordinates
     assert m.ntex >= 2 and m.nflextexcoord > 0
@@ -48,7 +52,8 @@ def test_compiles_and_falls_without_nan(scene):
     assert np.allclose(X, scene.rest_vertices + d.qpos[scene.ids.vert_qpos], atol=1e-9)
     # free fall under gravity: every vertex went down by about g t^2 / 2
     drop = z0 - X[:, 2]
-    assert np.median(drop) == pytest.approx(0.5 * 9.81 * (25 * 0.002) ** 2, rel=0.2)
+    t = 25 * m.opt.timestep
+    assert np.median(drop) == pytest.approx(0.5 * 9.81 * t**2, rel=0.2)
 
 
 def test_grippers_are_built_from_the_gripper_model(scene):

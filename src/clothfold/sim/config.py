@@ -287,9 +287,9 @@ class SceneConfig:
     radius: float = 0.004
     friction: float = 0.8
     self_collision: bool = True
-    timestep: float = 0.002
-    solver_tolerance: float = 1e-6
-    air_damping: float = 0.0
+    timestep: float = 0.005
+    solver_tolerance: float = 1e-5
+    air_damping: float = 1.0
     n_grasp_slots: int = 16
     table_center: tuple[float, float, float] = (0.75, 0.0, 0.275)
     table_half_extents: tuple[float, float, float] = (0.5, 0.65, 0.275)

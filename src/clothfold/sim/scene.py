@@ -1,10 +1,11 @@
 """The MuJoCo scene: flex T-shirt, table, two mocap grippers, cameras and lights.
 
 The shirt is one ``flexcomp type="mesh" dim="2"`` built from the T-shirt OBJ (with per-corner
-texture coordinates, so the marker texture of paper Sec. IV-A shows), with
-``<elasticity elastic2d="both">`` under the ``discrete`` integrator, the CG solver, a 2 ms step
-and self-collision (``selfcollide="auto"``, cloth ``condim="1"``). Each gripper of the PR2-like
-robot is a mocap body whose pose is the tool centre point (TCP, frame of
+texture coordinates, so the marker texture of paper Sec. IV-A shows), with ``<elasticity
+elastic2d="both">`` under the ``discrete`` integrator, the CG solver (tolerance 1e-5), a 5 ms step,
+a linear air drag on every vertex (``SimConfig.air_damping``; chosen by an episode-level A/B,
+``docs/simulator.md``) and self-collision (``selfcollide="auto"``, cloth ``condim="1"``). Each
+gripper of the PR2-like robot is a mocap body whose pose is the tool centre point (TCP, frame of
 :mod:`clothfold.interface`); its two fingers are separate mocap bodies placed from the TCP pose and
 the current opening, so the fingers and the palm collide with the cloth and push it away on the
 approach, as on the real robot (paper Sec. VI-B). Each gripper carries ``n_grasp_slots``

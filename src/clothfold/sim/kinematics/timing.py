@@ -245,7 +245,7 @@ class MotionPlanner:
         via : (K, 7) array_like of float, optional
             Intermediate configurations [rad], visited in order (the arm stops at each).
         dt : float, optional
-            Sampling step of :attr:`MotionPlan.times` [s]; default the simulator's 2 ms.
+            Sampling step of :attr:`MotionPlan.times` [s] (the simulator passes its own step).
 
         Returns
         -------
