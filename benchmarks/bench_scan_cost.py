@@ -76,6 +76,20 @@ def hanging_real_time_factor(robot: SimRobot, seconds: float = 1.0) -> float:
     return seconds / (time.perf_counter() - t)
 
 
+def _log_hanging_settles(robot: SimRobot) -> list[float]:
+    """Record how long each settle of the hanging shirt runs (its limit: ``hang_settle_time``)."""
+    log: list[float] = []
+    settle = robot.physics.settle_hanging
+
+    def logged() -> float:
+        t = settle()
+        log.append(t)
+        return t
+
+    robot.physics.settle_hanging = logged  # type: ignore[method-assign]
+    return log
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seeds", type=int, nargs="+", default=[20, 21])
@@ -88,6 +102,7 @@ def main() -> None:
     for name in args.variants:
         for seed in args.seeds:
             robot = SimRobot(SimConfig(**VARIANTS[name]), seed=seed)
+            settles = _log_hanging_settles(robot)
             t0, r0 = time.perf_counter(), robot.time
             arm = robot.pick_up_highest_point()
             views = robot.scan(arm, args.views) if arm is not None else []
@@ -104,6 +119,7 @@ def main() -> None:
                     "pickup_scan_robot_s": round(sim, 2),
                     "wall_per_robot_s": round(wall / sim, 2) if sim > 0 else None,
                     "hanging_real_time_factor": None if rtf is None else round(rtf, 3),
+                    "hanging_settles_s": [round(t, 3) for t in settles],
                 }
             )
             ref.append(reference_sheet_seconds())
@@ -119,6 +135,17 @@ def main() -> None:
             if walls
             else None,
             "hanging_real_time_factor_median": statistics.median(rtfs) if rtfs else None,
+            "pickup_scan_robot_s_median": statistics.median(
+                [r["pickup_scan_robot_s"] for r in mine]
+            )
+            if mine
+            else None,
+            "hanging_settles_ended_early": sum(
+                t < SimConfig(**VARIANTS[name]).hang_settle_time - 1e-9
+                for r in mine
+                for t in r["hanging_settles_s"]
+            ),
+            "hanging_settles": sum(len(r["hanging_settles_s"]) for r in mine),
         }
     print(
         json.dumps(

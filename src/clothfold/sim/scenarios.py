@@ -207,18 +207,22 @@ def _library_specs(robot: SimRobot, D: NDArray[np.float64]) -> list[list[_Spec]]
     hem = np.asarray(mesh.openings["hem"])
     sleeve = np.asarray(mesh.openings["left_sleeve"])
     neck = np.asarray(mesh.openings["neck"])
-    boundary = np.unique(np.concatenate([np.asarray(o) for o in mesh.openings.values()]))
-    ring = [  # 10-20 cm from the right shoulder and nearer to it than to the left one
-        int(b) for b in boundary if 0.10 <= D[s_right, b] <= 0.20 and D[s_left, b] > D[s_right, b]
+    # Vertices aimed at for near misses (the boundary near a shoulder is too sparse): 12-24 cm
+    # from the right shoulder and nearer to it than to the held one; the held patch reaches a
+    # few cm towards the shoulder, and the truth decides (10-20 cm).
+    ring = [
+        v
+        for v in range(D.shape[0])
+        if 0.12 <= D[s_right, v] <= 0.24 and D[s_left, v] > D[s_right, v] + 0.05
     ]
-    ring.sort(key=lambda b: D[s_right, b])
-    close, far = ring[: len(ring) // 2], ring[len(ring) // 2 :][::-1]
+    ring.sort(key=lambda v: (D[s_right, v], v))
+    close, far = ring[::3], ring[::-3]
 
     def one(name: str, kind: str, holder: Arm, hang: int | None, **kw: Any) -> list[_Spec]:
         return [_Spec(name, kind, holder, hang, **kw)]
 
     def near(name: str, vertices: list[int]) -> list[_Spec]:
-        return [_Spec(name, "near_miss", "left", s_left, v) for v in vertices[:6]]
+        return [_Spec(name, "near_miss", "left", s_left, v) for v in vertices[:8]]
 
     hem_points = [int(hem[round(f * len(hem))]) for f in (0.25, 0.3, 0.2, 0.35, 0.15)]
     return [
@@ -287,12 +291,12 @@ def build_state_library(
     The states (kinds in :data:`LIBRARY_KINDS`): ``hanging`` — the shirt hanging from a
     shoulder, a hem corner, a sleeve and the neck's back, and after a real pick-up;
     ``both_held`` — both shoulders held (either arm first); ``near_miss`` — one gripper at a
-    shoulder, the other on a boundary vertex 10-20 cm from the other shoulder and nearer to it
-    (one close to 10 cm, one close to 20 cm); ``two_layers`` — one gripper at a shoulder, the
-    other pinching the hem's two layers. A state is kept only when its truth is what its kind
-    promises (the first of a few candidates that is). Each index entry has the truth labels:
-    held vertices per arm, their geodesic distances to the two shoulders, the layers in each
-    gripper and whether the shoulders are truly held.
+    shoulder, the other holding the shirt 10-20 cm (its nearest held vertex, geodesic) from the
+    other shoulder (one aimed from each end of the range); ``two_layers`` — one gripper at a
+    shoulder, the other pinching the hem's two layers. A state is kept only when its truth is
+    what its kind promises (the first of a few candidates that is). Each index entry has the
+    truth labels: held vertices per arm, their geodesic distances to the two shoulders, the
+    layers in each gripper and whether the shoulders are truly held.
 
     Parameters
     ----------
