@@ -32,6 +32,9 @@ __all__ = [
     "as_mask",
     "as_rng",
     "check_int",
+    "check_bool",
+    "check_real",
+    "check_finite",
     "check_positive",
     "check_nonnegative",
     "check_same_length",
@@ -99,6 +102,15 @@ def as_array(
             if raw.size and (not np.all(np.isfinite(raw)) or np.any(raw != np.round(raw))):
                 raise InvalidInputError(
                     f"{name}: expected integer indices, got non-integral values"
+                )
+        if raw.size and raw.dtype.kind in "uf":  # values that the cast would wrap or garble
+            info = np.iinfo(target)
+            big = float(np.max(raw)) >= 2.0**63 if raw.dtype.kind == "u" else False
+            if raw.dtype.kind == "f":
+                big = float(np.max(np.abs(raw))) >= min(float(info.max), 2.0**63)
+            if big:
+                raise InvalidInputError(
+                    f"{name}: expected integer indices, got values outside the {target} range"
                 )
         arr = raw.astype(target)
     elif target.kind == "f":
@@ -244,17 +256,56 @@ def check_int(value: Any, name: str, minimum: int | None = None) -> int:
     return int(value)
 
 
+def check_bool(value: Any, name: str) -> bool:
+    """A ``bool`` or ``numpy.bool_`` (not an int, a string or an array), as a Python ``bool``."""
+    if not isinstance(value, bool | np.bool_):
+        raise InvalidInputError(f"{name}: expected True or False, got {_short_repr(value)}")
+    return bool(value)
+
+
+def _short_repr(value: Any, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def check_real(value: Any, name: str, want: str = "a real number") -> float:
+    """A real number (int, float, numpy integer or floating scalar, or a 0-d array of one).
+
+    Booleans, strings, complex numbers, ``None`` and arrays with more than one element are
+    rejected; NaN and infinity are not (see :func:`check_finite`). An integer too large for a
+    float becomes ``inf``.
+    """
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value[()]
+    if isinstance(value, bool | np.bool_) or not isinstance(
+        value, int | float | np.integer | np.floating
+    ):
+        raise InvalidInputError(f"{name}: expected {want}, got {_short_repr(value)}")
+    try:
+        return float(value)
+    except OverflowError:  # a Python int beyond the float range
+        return float(np.inf) if value > 0 else float(-np.inf)
+
+
+def check_finite(value: Any, name: str) -> float:
+    """A finite real number (see :func:`check_real` for what counts as one)."""
+    v = check_real(value, name, "a finite real number")
+    if not np.isfinite(v):
+        raise InvalidInputError(f"{name}: expected a finite real number, got {value!r}")
+    return v
+
+
 def check_positive(value: float, name: str) -> float:
-    """A finite number > 0."""
-    v = float(value)
+    """A finite number > 0 (see :func:`check_real` for what counts as a number)."""
+    v = check_real(value, name, "a finite value > 0")
     if not np.isfinite(v) or v <= 0:
         raise InvalidInputError(f"{name}: expected a finite value > 0, got {value!r}")
     return v
 
 
 def check_nonnegative(value: float, name: str) -> float:
-    """A finite number >= 0."""
-    v = float(value)
+    """A finite number >= 0 (see :func:`check_real` for what counts as a number)."""
+    v = check_real(value, name, "a finite value >= 0")
     if not np.isfinite(v) or v < 0:
         raise InvalidInputError(f"{name}: expected a finite value >= 0, got {value!r}")
     return v
@@ -270,7 +321,16 @@ def check_same_length(**arrays: Any) -> int:
 
 
 def check_choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
-    """``value`` is one of ``choices``."""
-    if value not in choices:
-        raise InvalidInputError(f"{name}: expected one of {list(choices)}, got {value!r}")
+    """``value`` is one of ``choices`` (an array or other unhashable value never is)."""
+    try:
+        found = not isinstance(value, np.ndarray) and any(
+            value is c or ((type(value) is type(c) or isinstance(value, type(c))) and value == c)
+            for c in choices
+        )
+    except Exception:  # comparisons that fail or return something without a truth value
+        found = False
+    if not found:
+        raise InvalidInputError(
+            f"{name}: expected one of {list(choices)}, got {_short_repr(value)}"
+        )
     return value

@@ -48,8 +48,10 @@ from ._validation import (
     as_points,
     as_rng,
     as_vector,
+    check_bool,
     check_nonnegative,
     check_positive,
+    check_real,
     check_same_length,
 )
 from .errors import InvalidInputError
@@ -274,6 +276,7 @@ def estimate_grasped_vertex(
     s0 = check_positive(sigma0, "sigma0")
     s1 = check_nonnegative(sigma_slope, "sigma_slope")
     c = check_nonnegative(shrink, "shrink")
+    log_sigma_term = check_bool(log_sigma_term, "log_sigma_term")
     if c >= 1.0:
         raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
 
@@ -287,7 +290,8 @@ def estimate_grasped_vertex(
         with np.errstate(over="ignore"):
             reach = float(np.abs(X - xg).max())
         raise InvalidInputError(
-            "marker_positions: every vertex has an infinite cost (the squared residuals "
+            "marker_positions, gripper_position: every vertex has an infinite cost (the squared "
+            "residuals "
             f"overflow: sigma0 = {s0!r} too small for marker distances up to {reach:.3g} m?), "
             "so no vertex is more likely than another"
         )
@@ -363,7 +367,8 @@ def grasp_target_prior(
     eps = check_positive(miss_rate, "miss_rate")
     if eps > 1.0:
         raise InvalidInputError(f"miss_rate: expected a value in (0, 1], got {miss_rate!r}")
-    return 0.0 - np.log((1.0 - eps) * np.exp(-0.5 * (d / s) ** 2) + eps)
+    with np.errstate(over="ignore"):  # (d / s)² = inf far from the target: exp(-inf) = 0
+        return 0.0 - np.log((1.0 - eps) * np.exp(-0.5 * (d / s) ** 2) + eps)
 
 
 @dataclass(frozen=True)
@@ -591,11 +596,14 @@ class MarkerEstimator:
         if not isinstance(self.mesh, TshirtMesh):
             raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(self.mesh).__name__}")
         n = len(self.mesh.vertices)
-        D = np.asarray(self.geodesics)
+        D = as_array(self.geodesics, "geodesics")
         if D.shape != (n, n):
             raise InvalidInputError(
                 f"geodesics: expected shape ({n}, {n}) (the mesh's table), got {D.shape}"
             )
+        if D.min() < 0:
+            raise InvalidInputError(f"geodesics: expected distances >= 0, got {float(D.min())}")
+        self.geodesics = D
         m = self.min_markers
         if isinstance(m, bool) or not isinstance(m, int | np.integer) or m < MIN_MARKERS:
             raise InvalidInputError(
@@ -604,7 +612,7 @@ class MarkerEstimator:
             )
         check_positive(self.sigma0, "sigma0")
         check_nonnegative(self.sigma_slope, "sigma_slope")
-        if not 0.0 <= float(self.shrink) < 1.0:
+        if not 0.0 <= check_real(self.shrink, "shrink") < 1.0:
             raise InvalidInputError(f"shrink: expected a value in [0, 1), got {self.shrink!r}")
         if self.max_residual is not None:
             check_positive(self.max_residual, "max_residual")
@@ -612,7 +620,7 @@ class MarkerEstimator:
             check_nonnegative(self.stretch_tolerance, "stretch_tolerance")
         if self.target_sigma is not None:
             check_positive(self.target_sigma, "target_sigma")
-        if not 0.0 <= float(self.max_rejected) < 1.0:
+        if not 0.0 <= check_real(self.max_rejected, "max_rejected") < 1.0:
             raise InvalidInputError(
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
             )
@@ -633,10 +641,14 @@ class MarkerEstimator:
         vertices : (K,) ndarray of int
             Their mesh vertices.
         """
+        positions = as_points(positions, "positions", min_len=0)
+        vertices = as_indices(vertices, "vertices", len(self.mesh.vertices))
+        check_same_length(positions=positions, vertices=vertices)
         keep = np.ones(len(vertices), bool)
         if self.stretch_tolerance is None or len(vertices) < 3:
             return keep
-        E = np.linalg.norm(positions[:, None] - positions[None], axis=2)
+        with np.errstate(over="ignore"):  # farther than any geodesic: inconsistent anyway
+            E = np.linalg.norm(positions[:, None] - positions[None], axis=2)
         bad = E > self.geodesics[np.ix_(vertices, vertices)] + self.stretch_tolerance
         for _ in range(int(np.floor(self.max_rejected * len(vertices)))):
             counts = (bad & keep[None]).sum(axis=1) * keep
@@ -667,12 +679,18 @@ class MarkerEstimator:
         if target_vertex is not None and self.target_sigma is not None:
             v = as_index(target_vertex, "target_vertex", len(self.mesh.vertices))
             prior = grasp_target_prior(self.geodesics[v], self.target_sigma)
-        ids = np.asarray(obs.marker_ids, dtype=np.int64).reshape(-1)
-        X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
-        if len(X) != len(ids):
+        for attr in ("marker_ids", "marker_positions"):
+            if not hasattr(obs, attr):
+                raise InvalidInputError(
+                    f"obs: expected an Observation with {attr!r}, got {type(obs).__name__}"
+                )
+        ids = as_array(obs.marker_ids, "obs.marker_ids", dtype=np.int64).reshape(-1)
+        X = as_array(obs.marker_positions, "obs.marker_positions")
+        if X.size != 3 * len(ids):
             raise InvalidInputError(
                 f"obs.marker_positions: expected shape ({len(ids)}, 3), got {X.shape}"
             )
+        X = X.reshape(-1, 3)
         known = np.isin(ids, np.asarray(self.mesh.marker_ids))
         ids, X = ids[known], X[known]
         if len(ids) < self.min_markers:

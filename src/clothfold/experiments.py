@@ -21,7 +21,16 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._atomic import write_text_atomic
-from ._validation import as_array, as_indices, as_int, check_nonnegative
+from ._validation import (
+    as_array,
+    as_index,
+    as_indices,
+    as_int,
+    check_finite,
+    check_nonnegative,
+    check_positive,
+    check_real,
+)
 from .errors import InvalidInputError
 from .procedure import EpisodeRecord
 
@@ -69,10 +78,11 @@ def wilson_interval(successes: int, n: int, *, confidence: float = 0.95) -> tupl
     >>> [round(x, 3) for x in wilson_interval(18, 20)]
     [0.699, 0.972]
     """
-    successes, n = int(successes), int(n)
-    if n < 0 or not 0 <= successes <= max(n, 0):
+    n = as_int(n, "n", min=0)
+    successes = as_int(successes, "successes", min=0)
+    if successes > n:
         raise InvalidInputError(f"successes: expected 0 <= successes <= n, got {successes}/{n}")
-    if not 0.0 < confidence < 1.0:
+    if not 0.0 < check_real(confidence, "confidence", "a value in (0, 1)") < 1.0:
         raise InvalidInputError(f"confidence: expected a value in (0, 1), got {confidence}")
     if n == 0:
         return 0.0, 1.0
@@ -84,6 +94,10 @@ def wilson_interval(successes: int, n: int, *, confidence: float = 0.95) -> tupl
     centre = (p + z * z / (2 * n)) / denom
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
     return max(0.0, centre - half), min(1.0, centre + half)
+
+
+_MAX_QUALITY_PIXELS = 2.0**24
+"""Largest mask :func:`fold_quality` draws (a cloth of metres at millimetre pixels)."""
 
 
 def fold_quality(
@@ -125,12 +139,16 @@ def fold_quality(
     """
     import cv2
 
-    from ._validation import as_array, as_indices, as_points, check_positive
+    from ._validation import as_points
 
     V = as_points(vertices, "vertices")
     F = as_array(faces, "faces", (None, 3), dtype=np.int64)
     as_indices(F.ravel(), "faces", len(V))
-    w, h = (check_positive(x, "outline_size") for x in outline_size)
+    table_height = check_finite(table_height, "table_height")
+    w, h = as_array(outline_size, "outline_size", (2,))
+    if not (w > 0 and h > 0):
+        raise InvalidInputError(f"outline_size: expected two values > 0, got {[w, h]}")
+    max_height = check_nonnegative(max_height, "max_height")
     res = check_positive(resolution, "resolution")
     on = (V[:, 2] >= table_height - 0.02) & (V[:, 2] <= table_height + max_height)
     tri = F[on[F].all(axis=1)]
@@ -139,7 +157,15 @@ def fold_quality(
         return empty
     xy = V[:, :2]
     lo = xy[on].min(axis=0) - max(w, h)
-    size = np.ceil((xy[on].max(axis=0) + max(w, h) - lo) / res).astype(int) + 1
+    extent = (xy[on].max(axis=0) + max(w, h) - lo) / res
+    if not float(extent[0]) * float(extent[1]) <= _MAX_QUALITY_PIXELS:
+        raise InvalidInputError(
+            f"resolution: {res!r} m is too fine for the mask (cloth on the table spanning "
+            f"{(extent * res).tolist()} m with the outline_size margin would need "
+            f"{float(extent[0]) * float(extent[1]):.3g} pixels, at most "
+            f"{_MAX_QUALITY_PIXELS:.3g}); check vertices and outline_size"
+        )
+    size = np.ceil(extent).astype(int) + 1
     mask = np.zeros((size[1], size[0]), np.uint8)
     pix = np.round((xy - lo) / res).astype(np.int32)
     cv2.fillPoly(mask, list(pix[tri]), 1)
@@ -173,6 +199,33 @@ def _stats(values: Sequence[float]) -> dict[str, float | None]:
         "min": float(v.min()),
         "max": float(v.max()),
     }
+
+
+_RECORD_NUMBERS = ("grasps", "failed_grasps", "robot_time", "wall_time")
+
+
+def _check_record(r: dict[str, Any], name: str) -> None:
+    """The fields :func:`summarise_episodes` reads are there and have the right types."""
+    missing = [k for k in ("success", "reason", "steps", *_RECORD_NUMBERS) if k not in r]
+    if missing:
+        raise InvalidInputError(f"{name}: missing field(s) {missing}")
+    for k in _RECORD_NUMBERS:
+        v = r[k]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not np.isfinite(v) or v < 0:
+            raise InvalidInputError(f"{name}.{k}: expected a number >= 0, got {v!r}")
+    if not isinstance(r["steps"], list | tuple) or not all(
+        isinstance(s, Mapping) and "kind" in s for s in r["steps"]
+    ):
+        raise InvalidInputError(f"{name}.steps: expected a list of dicts with a 'kind'")
+    for j, s in enumerate(r["steps"]):
+        if s["kind"] == "scan":
+            t = s.get("robot_time")
+            if isinstance(t, bool) or not isinstance(t, int | float) or not np.isfinite(t):
+                raise InvalidInputError(
+                    f"{name}.steps[{j}].robot_time: expected a finite number, got {t!r}"
+                )
+        if s["kind"] == "verify" and not isinstance(s.get("info"), Mapping):
+            raise InvalidInputError(f"{name}.steps[{j}].info: expected a dict")
 
 
 def _as_record(r: EpisodeRecord | Mapping[str, Any]) -> dict[str, Any]:
@@ -216,8 +269,27 @@ def summarise_episodes(
         ``robot_time_per_run_s``, ``wall_time_per_run_s``, ``scan_time_per_scan_s``,
         ``failure_reasons``, ``estimation``, ``verification``, ``fold_quality``.
     """
-    recs = [_as_record(r) for r in records]
+    if isinstance(records, str | bytes | Mapping) or not isinstance(records, Iterable):
+        raise InvalidInputError(
+            f"records: expected an iterable of EpisodeRecord or dict, got {type(records).__name__}"
+        )
+    try:
+        items = list(records)
+    except TypeError:  # a 0-d array, say
+        raise InvalidInputError(
+            f"records: expected an iterable of EpisodeRecord or dict, got {type(records).__name__}"
+        ) from None
+    recs = [_as_record(r) for r in items]
+    for i, r in enumerate(recs):
+        _check_record(r, f"records[{i}]")
     check_nonnegative(hit_tolerance, "hit_tolerance")
+    if geodesics is not None:
+        geodesics = as_array(geodesics, "geodesics", (None, None), min_len=1)
+        if geodesics.shape[0] != geodesics.shape[1] or geodesics.min() < 0:
+            raise InvalidInputError(
+                f"geodesics: expected a square (V, V) table of distances >= 0, got shape "
+                f"{geodesics.shape}"
+            )
     n = len(recs)
     succ = sum(bool(r["success"]) for r in recs)
     grasps = [int(r["grasps"]) for r in recs]
@@ -242,12 +314,17 @@ def summarise_episodes(
     }
     errors = []
     if geodesics is not None:
-        G = np.asarray(geodesics)
-        for r in recs:
-            for e in r.get("estimates", []):
+        G = geodesics
+        for i, r in enumerate(recs):
+            for j, e in enumerate(r.get("estimates") or []):
+                where = f"records[{i}].estimates[{j}]"
+                if not isinstance(e, Mapping):
+                    raise InvalidInputError(f"{where}: expected a dict, got {type(e).__name__}")
                 true = e.get("true_vertices")
-                if true:
-                    errors.append(float(np.min(G[int(e["vertex"]), np.asarray(true, dtype=int)])))
+                if true is not None and len(as_indices(true, f"{where}.true_vertices", len(G))):
+                    v = as_index(e.get("vertex"), f"{where}.vertex", len(G))
+                    t = as_indices(true, f"{where}.true_vertices", len(G))
+                    errors.append(float(np.min(G[v, t])))
     out["estimation"] = {
         "n": len(errors),
         "geodesic_error_m": _stats(errors),
@@ -267,7 +344,10 @@ def _at_different_shoulders(
     near = []
     for arm in ("left", "right"):
         v = held.get(arm)
-        d = to_shoulders[:, np.asarray(v, dtype=int)].min(axis=1) if v else np.full(2, np.inf)
+        if v is not None and len(v):
+            d = to_shoulders[:, np.asarray(v, dtype=int)].min(axis=1)
+        else:
+            d = np.full(2, np.inf)
         near.append(d <= tol)
     return bool((near[0][0] and near[1][1]) or (near[0][1] and near[1][0]))
 
@@ -296,12 +376,24 @@ def held_at_shoulders(
     sh = as_indices(shoulders, "shoulders", G.shape[0])
     if sh.size != 2:
         raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
-    check_nonnegative(tolerance, "tolerance")
+    tol = check_nonnegative(tolerance, "tolerance")
+    held = _as_held(held, "held", G.shape[1])
+    return _at_different_shoulders(held, G[sh], tol)
+
+
+def _as_held(held: Any, name: str, n_vertices: int) -> dict[str, Any]:
+    """``held`` as a dict of arm to an int64 array of vertices (or None), checked."""
+    if not isinstance(held, Mapping):
+        raise InvalidInputError(
+            f"{name}: expected a mapping of arm to vertex ids, got {type(held).__name__}"
+        )
+    out: dict[str, Any] = {}
     for arm in ("left", "right"):
         v = held.get(arm)
-        if v:
-            as_indices(v, f"held[{arm!r}]", G.shape[1])
-    return _at_different_shoulders(held, G[sh], float(tolerance))
+        out[arm] = None if v is None else as_indices(v, f"{name}[{arm!r}]", n_vertices)
+        if out[arm] is not None and out[arm].size == 0:
+            out[arm] = None
+    return out
 
 
 def _verification_figures(
@@ -324,7 +416,7 @@ def _verification_figures(
         if not held:
             continue
         scored += 1
-        ok_truth = _at_different_shoulders(held, G[sh], tol)
+        ok_truth = _at_different_shoulders(_as_held(held, "true_held", len(G)), G[sh], tol)
         ok = bool(s["info"].get("ok"))
         truly += ok_truth
         passed_truly += ok and ok_truth

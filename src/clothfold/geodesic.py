@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from ._validation import as_array, as_indices, as_int, check_choice, check_positive
+from ._validation import as_array, as_indices, as_int, check_bool, check_choice, check_positive
 from .errors import InvalidInputError
 
 __all__ = [
@@ -107,6 +107,7 @@ def check_mesh(
     InvalidInputError
         Naming the argument and the first problem found.
     """
+    consistent_winding = check_bool(consistent_winding, "consistent_winding")
     V = np.ascontiguousarray(as_array(vertices, "vertices", (None, 3), min_len=3))
     F = np.ascontiguousarray(as_array(faces, "faces", (None, 3), dtype=np.int64, min_len=1))
     n = V.shape[0]
@@ -119,10 +120,16 @@ def check_mesh(
         raise InvalidInputError(
             f"faces: expected three distinct vertices per face, face {i} is {F[i].tolist()}"
         )
-    e1 = V[F[:, 1]] - V[F[:, 0]]
-    e2 = V[F[:, 2]] - V[F[:, 0]]
-    area2 = np.linalg.norm(np.cross(e1, e2), axis=1)
-    scale = max(float(np.mean(np.sum(e1 * e1, axis=1))), np.finfo(float).tiny)
+    with np.errstate(over="ignore", invalid="ignore"):
+        e1 = V[F[:, 1]] - V[F[:, 0]]
+        e2 = V[F[:, 2]] - V[F[:, 0]]
+        area2 = np.linalg.norm(np.cross(e1, e2), axis=1)
+        scale = max(float(np.mean(np.sum(e1 * e1, axis=1))), np.finfo(float).tiny)
+    if not (np.isfinite(scale) and np.all(np.isfinite(area2))):
+        raise InvalidInputError(
+            "vertices: coordinates too large (the face areas overflow), "
+            f"max |coordinate| = {float(np.abs(V).max()):.3g}"
+        )
     degenerate = area2 <= _DEGENERATE_REL_AREA * scale
     if degenerate.any():
         i = int(np.flatnonzero(degenerate)[0])
@@ -344,7 +351,8 @@ class GeodesicSolver:
         InvalidInputError
             If a source is out of range, or the backend returns a malformed field.
         """
-        src = as_indices(np.atleast_1d(sources), "sources", self.n_vertices, min_len=1)
+        src = as_array(sources, "sources", dtype=np.int64)
+        src = as_indices(np.atleast_1d(src), "sources", self.n_vertices, min_len=1)
         out = np.zeros((src.size, self.n_vertices), dtype=np.float64)
         for row, s in enumerate(src):
             if self.method == "heat":
@@ -461,7 +469,10 @@ def mesh_geodesics(
             f"mesh: expected an object with 'vertices' and 'faces', got {type(mesh).__name__}"
         )
     check_choice(method, "method", METHODS)
-    key = (id(mesh), method, float(t_coef), refine, bool(symmetric))
+    t_coef = check_positive(t_coef, "t_coef")
+    refine = as_int(refine, "refine", min=0, max=3)
+    symmetric = check_bool(symmetric, "symmetric")
+    key = (id(mesh), method, t_coef, refine, symmetric)
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is mesh:
         _CACHE.move_to_end(key)
