@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -140,3 +141,25 @@ def finite_array(shape: tuple[int | None, ...] | None = None) -> Callable[[Any],
         assert np.all(np.isfinite(out)), out
 
     return _check
+
+
+@dataclass
+class Case:
+    """A public function, a valid baseline call, and how to judge perturbed calls."""
+
+    fn: Any
+    kwargs: dict[str, Any]
+    check: Any = None
+    related: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per argument, the other argument names an error may name instead."""
+    integer: tuple[str, ...] = ()
+    """Arguments whose shape-like perturbations are integer arrays."""
+    skip: tuple[str, ...] = ()
+    """Arguments not perturbed."""
+
+
+def run_case(case: Case, arg: str, data: Any) -> None:
+    """Draw a perturbation of ``arg`` and check the call (the body of each property test)."""
+    value = data.draw(perturbations(case.kwargs[arg], integer=arg in case.integer), label=arg)
+    kwargs = {**case.kwargs, arg: value}
+    check_call(case.fn, kwargs=kwargs, names=(arg, *case.related.get(arg, ())), check=case.check)

@@ -9,7 +9,6 @@ return a documented result or raise InvalidInputError naming the argument
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Any
 
@@ -23,7 +22,7 @@ from clothfold import estimation, experiments, geodesic, policy
 from clothfold import transforms as tf
 from clothfold.garment import TshirtMesh
 from clothfold.perception import Observation
-from property_helpers import check_call, finite_array, garbage, perturbations, scalars
+from property_helpers import Case, check_call, finite_array, garbage, run_case, scalars
 
 
 def _grid_mesh(n: int = 4, h: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
@@ -46,20 +45,6 @@ SHIRT_D = clothfold.mesh_geodesics(SHIRT)
 T = tf.make_pose(tf.rot_z(0.3), [0.1, -0.2, 0.5])
 K = np.array([[300.0, 0.0, 80.0], [0.0, 300.0, 60.0], [0.0, 0.0, 1.0]])
 PTS = np.array([[0.0, 0.0, -1.0], [0.1, 0.2, -2.0], [0.3, -0.1, 1.0]])
-
-
-@dataclass
-class Case:
-    """A public function, a valid baseline call, and how to judge perturbed calls."""
-
-    fn: Any
-    kwargs: dict[str, Any]
-    check: Any = None
-    related: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    """Per argument, the other argument names an error may name instead (checked together)."""
-    integer: tuple[str, ...] = ()
-    """Arguments whose shape-like perturbations are integer arrays."""
-    skip: tuple[str, ...] = ()
 
 
 def _is_pose_batch(out: Any) -> None:
@@ -395,10 +380,7 @@ def test_baseline_call_returns_a_documented_result(name):
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_one_perturbed_argument_returns_or_names_it(name, arg, data):
-    case = CASES[name]
-    value = data.draw(perturbations(case.kwargs[arg], integer=arg in case.integer), label=arg)
-    kwargs = {**case.kwargs, arg: value}
-    check_call(case.fn, kwargs=kwargs, names=(arg, *case.related.get(arg, ())), check=case.check)
+    run_case(CASES[name], arg, data)
 
 
 @settings(max_examples=60, deadline=None)
