@@ -308,7 +308,7 @@ def check_nonnegative(value: float, name: str) -> float:
     v = check_real(value, name, "a finite value >= 0")
     if not np.isfinite(v) or v < 0:
         raise InvalidInputError(f"{name}: expected a finite value >= 0, got {value!r}")
-    return v
+    return v + 0.0  # -0.0 becomes 0.0 (numpy refuses a scale of -0.0)
 
 
 def check_same_length(**arrays: Any) -> int:

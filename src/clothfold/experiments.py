@@ -129,7 +129,7 @@ def fold_quality(
     max_height : float
         Cloth higher than this above the table is not on it [m].
     resolution : float
-        Pixel size of the masks [m].
+        Pixel size of the masks [m], at most the smaller side of ``outline_size``.
 
     Returns
     -------
@@ -150,6 +150,11 @@ def fold_quality(
         raise InvalidInputError(f"outline_size: expected two values > 0, got {[w, h]}")
     max_height = check_nonnegative(max_height, "max_height")
     res = check_positive(resolution, "resolution")
+    if res > min(w, h):
+        raise InvalidInputError(
+            f"resolution: expected a pixel size <= the smaller side of outline_size "
+            f"({min(w, h)!r} m), got {resolution!r}"
+        )
     on = (V[:, 2] >= table_height - 0.02) & (V[:, 2] <= table_height + max_height)
     tri = F[on[F].all(axis=1)]
     empty = {"iou": 0.0, "coverage": 0.0, "area": 0.0, "on_table": float(on.mean())}
