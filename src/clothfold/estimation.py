@@ -513,7 +513,7 @@ def simulate_hanging_markers(
     v = as_index(held_vertex, "held_vertex", n)
     mv = as_indices(marker_vertices, "marker_vertices", n, min_len=1)
     xg = as_vector(gripper_position, "gripper_position")
-    sl = as_array(slack, "slack", (2,))
+    sl = as_array(slack, "slack", (2,)) + 0.0  # -0.0 -> 0.0 (rng.uniform refuses -0.0 - 0.0)
     if not (0.0 <= sl[0] <= sl[1] < 1.0):
         raise InvalidInputError(f"slack: expected 0 <= lo <= hi < 1, got {sl.tolist()}")
     sd = check_nonnegative(noise, "noise")
