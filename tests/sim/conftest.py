@@ -26,7 +26,7 @@ from clothfold.sim.grasp import cloth_in_closing_region
 from clothfold.sim.stages import run_stage
 from clothfold.transforms import frame_from_axes
 
-SEED = 7
+SEED = 2
 EDGE = 0.06
 
 

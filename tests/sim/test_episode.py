@@ -12,6 +12,9 @@ from clothfold.sim.episode import ideal_fold_outline, run_episode
 
 pytestmark = pytest.mark.sim
 
+SHORT_SEED = 3
+"""The short episode's seed: it picks up, scans, estimates and grasps twice (checked below)."""
+
 
 @pytest.fixture(scope="module")
 def states_dir(tmp_path_factory):
@@ -21,7 +24,7 @@ def states_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def short_episode(sim_config, states_dir):
     cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=60.0, max_failed_scans=2)
-    return run_episode(7, sim_config=sim_config, config=cfg, save_states=states_dir)
+    return run_episode(SHORT_SEED, sim_config=sim_config, config=cfg, save_states=states_dir)
 
 
 def test_saved_states_are_the_ends_of_the_steps(short_episode, sim_config, states_dir):
@@ -33,7 +36,7 @@ def test_saved_states_are_the_ends_of_the_steps(short_episode, sim_config, state
     for k, (f, s) in enumerate(zip(files, steps, strict=True)):
         state = SimState.load(f)
         assert state.name == f"after {s.kind}" and state.info["step"] == k
-        assert state.info["seed"] == 7 and state.info["kind"] == s.kind
+        assert state.info["seed"] == SHORT_SEED and state.info["kind"] == s.kind
         times.append(state.time)
     assert times == sorted(times) and times[-1] == pytest.approx(short_episode.robot_time, abs=1.0)
     robot.load_state(files[0])  # after the pick-up: the shirt hangs from the arm that took it
@@ -44,7 +47,7 @@ def test_short_episode_records_every_step(short_episode, sim_config):
     rec = short_episode
     kinds = [s.kind for s in rec.steps]
     assert kinds[0] == "pickup"
-    assert rec.seed == 7 and rec.reason
+    assert rec.seed == SHORT_SEED and rec.reason and rec.estimates
     assert rec.grasps <= 2 and 0 <= rec.failed_grasps <= rec.grasps
     assert kinds.count("grasp") == rec.grasps
     # every scan is followed by its estimate; robot time adds up
@@ -64,7 +67,7 @@ def test_short_episode_report_is_well_formed(short_episode, sim_config, tmp_path
     paths = write_report(summary, [short_episode], tmp_path)
     data = json.loads(paths["json"].read_text())
     assert data["summary"]["episodes"] == 1
-    assert data["episodes"][0]["seed"] == 7
+    assert data["episodes"][0]["seed"] == SHORT_SEED
     assert summary["estimation"]["n"] == len(short_episode.estimates)
     md = paths["markdown"].read_text()
     assert "Table I" in md and "| Total number of grasps per run |" in md
