@@ -97,9 +97,7 @@ def _fold(args: argparse.Namespace) -> int:
     from .sim import SimConfig
     from .sim.scene import resolve_mesh
 
-    sim_config = (
-        SimConfig(edge_length=args.edge_length) if args.edge_length is not None else SimConfig()
-    )
+    sim_config = SimConfig(edge_length=args.edge_length)  # None: the packaged mesh
     config = ProcedureConfig(
         max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=not args.paper_release
     )
@@ -290,9 +288,7 @@ def _stage(args: argparse.Namespace) -> int:
         states += library_states(None if args.library == "all" else args.library)
     if not states:
         raise InvalidInputError("states: expected saved states (files, a directory or --library)")
-    sim_config = (
-        SimConfig(edge_length=args.edge_length) if args.edge_length is not None else SimConfig()
-    )
+    sim_config = SimConfig(edge_length=args.edge_length)  # None: the packaged mesh
     rows = run_stage(args.stage, states, sim_config=sim_config)
     for row in rows:
         print(json.dumps(row, default=str))
@@ -348,6 +344,11 @@ def _check_args(args: argparse.Namespace) -> None:
         raise InvalidInputError("--no-scorer: cannot be combined with --scorer-csv")
 
 
+def _add_edge_length(p: argparse.ArgumentParser, text: str) -> None:
+    """The ``--edge-length`` option (``SimConfig.edge_length``; None: the packaged mesh)."""
+    p.add_argument("--edge-length", type=float, default=None, help=text)
+
+
 def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
     """A flag selecting CSV rows by collection protocol version (the column ``version``)."""
     p.add_argument(
@@ -387,12 +388,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--views", type=int, default=8, help="views per 360° scan")
     p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
-    p.add_argument(
-        "--edge-length",
-        type=float,
-        default=None,
-        help="shirt mesh edge [m] (default: the packaged mesh)",
-    )
+    _add_edge_length(p, "shirt mesh edge [m] (default: the packaged mesh)")
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
@@ -429,12 +425,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--views", type=int, default=4, help="random turn before each view: one of VIEWS stops"
     )
-    p.add_argument(
-        "--edge-length",
-        type=float,
-        default=None,
-        help="shirt mesh edge [m] (default: the packaged mesh)",
-    )
+    _add_edge_length(p, "shirt mesh edge [m] (default: the packaged mesh)")
     p.add_argument(
         "--image-size", default=None, help="camera images, WIDTHxHEIGHT (default: SimConfig's)"
     )
@@ -473,11 +464,8 @@ def main(argv: list[str] | None = None) -> int:
         choices=("all", *LIBRARY_KINDS),
         help="also the shipped state library (data/states), all or one kind",
     )
-    p.add_argument(
-        "--edge-length",
-        type=float,
-        default=None,
-        help="shirt mesh edge [m] of the run that saved them (default: the packaged mesh)",
+    _add_edge_length(
+        p, "shirt mesh edge [m] of the run that saved them (default: the packaged mesh)"
     )
     p.set_defaults(func=_stage)
 

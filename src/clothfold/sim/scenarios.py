@@ -152,10 +152,10 @@ def truth_grasp_pose(
     faces = robot.scene.mesh.faces
     p = X[v]
     near = X[np.linalg.norm(X - p, axis=1) < 0.05]
-    near = near - near.mean(axis=0)
-    _, vec = np.linalg.eigh(near.T @ near)
+    centre = near.mean(axis=0)
+    _, vec = np.linalg.eigh((near - centre).T @ (near - centre))
     normal = vec[:, 0]
-    outward = p - (X[np.linalg.norm(X - p, axis=1) < 0.05]).mean(axis=0)
+    outward = p - centre
     candidates = [-outward, _UP, np.cross(normal, _UP), -np.cross(normal, _UP)]
     for approach in candidates:
         approach = approach - normal * (normal @ approach)
