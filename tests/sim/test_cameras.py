@@ -73,9 +73,17 @@ def test_invalid_intrinsics_arguments():
         project_points(np.zeros((2, 3)), np.eye(3), np.ones((4, 4)))
 
 
-def test_render_flat_shirt_depth_mask_and_pose(coarse_mesh):
-    # the flat shirt, laid on the table, seen from straight above
-    cfg = SimConfig(mesh=coarse_mesh, image_width=160, image_height=120, head_fovy=60.0)
+@pytest.mark.parametrize("levels", [0, 2])
+def test_render_flat_shirt_depth_mask_and_pose(coarse_mesh, levels):
+    # the flat shirt, laid on the table, seen from straight above; rendered as the flex itself
+    # (levels 0) or as the smooth surface bound to it (the default)
+    cfg = SimConfig(
+        mesh=coarse_mesh,
+        image_width=160,
+        image_height=120,
+        head_fovy=60.0,
+        render_subdivision=levels,
+    )
     scene = build_scene(cfg)
     m = scene.model
     d = mujoco.MjData(m)
@@ -86,7 +94,7 @@ def test_render_flat_shirt_depth_mask_and_pose(coarse_mesh):
     d.mocap_pos[scene.ids.head_mocap] = [flat[:, 0].mean(), 0.0, cfg.table_top + 1.2]
     d.mocap_quat[scene.ids.head_mocap] = [1, 0, 0, 0]  # looking straight down (-z)
     mujoco.mj_forward(m, d)
-    rig = CameraRig(m, 160, 120, scene.ids.flex)
+    rig = CameraRig(m, 160, 120, scene.ids.cloth_render)
     try:
         fr = rig.render(d, scene.ids.cameras["head"], shadowed_rgb=True)
     finally:
@@ -95,9 +103,11 @@ def test_render_flat_shirt_depth_mask_and_pose(coarse_mesh):
     assert np.allclose(fr.camera_pose, camera_pose(d, scene.ids.cameras["head"]))
     assert np.allclose(fr.intrinsics, intrinsics_from_fovy(160, 120, 60.0))
     assert 0.1 < fr.mask.mean() < 0.9
-    # cloth depth: camera height above the cloth skin (flex radius above the mid-surface)
+    # cloth depth: camera height above the rendered cloth: the flex is drawn its radius above
+    # the mid-surface, the smooth surface is the mid-surface
     cloth_z = np.median(fr.depth[fr.mask])
-    assert cloth_z == pytest.approx(1.2 - 0.018 - cfg.radius, abs=0.01)
+    offset = cfg.radius if levels == 0 else 0.0
+    assert cloth_z == pytest.approx(1.2 - 0.018 - offset, abs=0.003)
     # the mask matches the projected shirt vertices
     uv, _ = project_points(flat, fr.intrinsics, fr.camera_pose)
     inside = np.round(uv).astype(int)

@@ -146,3 +146,52 @@ def test_build_scene_rejects_other_things():
         build_scene({"young": 1.0})
     with pytest.raises(InvalidInputError, match="mesh"):
         build_scene(SimConfig(mesh=object()))
+
+
+def test_render_surface_is_a_skin_bound_exactly_to_the_flex(coarse_mesh):
+    from dataclasses import replace
+
+    cfg = SimConfig(mesh=coarse_mesh, image_width=64, image_height=48)
+    scene = build_scene(cfg)
+    m = scene.model
+    assert cfg.render_subdivision == 2 and scene.surface is not None and m.nskin == 1
+    assert scene.ids.cloth_render == (int(mujoco.mjtObj.mjOBJ_SKIN), 0)
+    assert m.flex_group[scene.ids.flex] > 2  # the flex itself is not drawn by default
+    assert m.skin_vertnum[0] == len(scene.surface.uv) and m.skin_bonenum[0] == len(
+        coarse_mesh.vertices
+    )
+    # the skin MuJoCo draws is the subdivision surface of the deformed flex, to float32 rounding
+    d = mujoco.MjData(m)
+    d.qpos[scene.ids.vert_qpos[:, 2]] = 1.0
+    rng = np.random.default_rng(0)
+    d.qpos[scene.ids.vert_qpos] += 0.01 * rng.standard_normal(scene.ids.vert_qpos.shape)
+    for _ in range(20):
+        mujoco.mj_step(m, d)
+    mujoco.mj_fwdPosition(m, d)
+    scn = mujoco.MjvScene(m, maxgeom=1000)
+    mujoco.mjv_updateScene(
+        m, d, mujoco.MjvOption(), None, mujoco.MjvCamera(), mujoco.mjtCatBit.mjCAT_ALL, scn
+    )
+    skin = np.asarray(scn.skinvert).reshape(-1, 3)[: scn.skinvertnum[0]]
+    expected = scene.surface.positions(np.asarray(d.flexvert_xpos))
+    assert np.abs(skin - expected).max() < 1e-5
+    # no surface: the flex is drawn, as before
+    flat = build_scene(replace(cfg, render_subdivision=0))
+    assert flat.surface is None and flat.model.nskin == 0
+    assert flat.ids.cloth_render == (int(mujoco.mjtObj.mjOBJ_FLEX), flat.ids.flex)
+    assert flat.model.flex_group[flat.ids.flex] == 0
+
+
+def test_fingerprint_covers_the_physics_not_the_cameras(coarse_mesh):
+    from dataclasses import replace
+
+    cfg = SimConfig(mesh=coarse_mesh, image_width=64, image_height=48)
+    fp = build_scene(cfg).fingerprint
+    for change in ({"render_subdivision": 0}, {"image_width": 32}, {"head_fovy": 50.0}):
+        assert build_scene(replace(cfg, **change)).fingerprint == fp, change
+    for change in ({"timestep": 0.004}, {"air_damping": 0.5}, {"young": 4e5}):
+        assert build_scene(replace(cfg, **change)).fingerprint != fp, change
+    with pytest.raises(InvalidInputError, match="render_subdivision"):
+        SimConfig(render_subdivision=5)
+    with pytest.raises(InvalidInputError, match="render_subdivision"):
+        SimConfig(render_subdivision=-1)

@@ -61,3 +61,41 @@ def test_recorder_pairs_each_view_with_its_truth(quick_config):
     np.testing.assert_array_equal(a.rgb, c.rgb)  # observing changed nothing
     recorder.clear()
     assert len(recorder) == 0
+
+
+def test_marker_truth_on_the_flat_shirt_seen_from_above(sim_config):
+    # the flat shirt on the table, back panel up, the head camera straight above it: the back
+    # markers face the camera and are whole in view, the front ones face the table, hidden
+    import mujoco
+
+    from clothfold.perception import default_perceiver
+
+    cfg = replace(sim_config, image_width=640, image_height=480, head_fovy=60.0)
+    robot = SimRobot(cfg, seed=1)
+    m, d, ids = robot.model, robot.data, robot.scene.ids
+    V = robot.scene.rest_vertices
+    flat = np.stack([V[:, 2] + 0.3, V[:, 0], cfg.table_top + 0.01 + 0 * V[:, 0]], 1)
+    flat[:, 2] += np.where(V[:, 1] > 0, 0.008, 0.0)
+    d.qpos[ids.vert_qpos] = flat - V
+    d.qvel[:] = 0
+    d.mocap_pos[ids.head_mocap] = [flat[:, 0].mean(), 0.0, cfg.table_top + 0.8]
+    d.mocap_quat[ids.head_mocap] = [1, 0, 0, 0]
+    mujoco.mj_forward(m, d)
+    recorder = TruthRecorder()
+    robot.add_truth_observer(recorder)
+    view = robot.render_view("head")
+    t = recorder[view]
+    back = robot.scene.mesh.marker_sides == 1
+    # (cosines to the camera centre: about 0.9 at the image border)
+    assert np.all(t["marker_facing"][back] > 0.85) and np.all(t["marker_facing"][~back] < -0.85)
+    assert not t["marker_visible"][~back].any()
+    assert t["marker_visible"][back].all() and t["marker_whole_visible"][back].all()
+    assert np.all(t["marker_whole_visible"] <= t["marker_visible"])
+    # the detector finds (nearly) every back marker, where the truth puts its centre
+    det = default_perceiver(robot.scene.mesh).detect(view)
+    where = {int(i): k for k, i in enumerate(t["marker_ids"])}
+    found = {int(i): c for i, c in zip(det.ids, det.centres, strict=True)}
+    assert set(found) <= {int(i) for i in t["marker_ids"][back]}
+    assert len(found) >= back.sum() - 2
+    err = [np.linalg.norm(c - t["marker_pixels"][where[i]]) for i, c in found.items()]
+    assert max(err) < 2.0

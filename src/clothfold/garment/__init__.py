@@ -12,7 +12,8 @@ Modules:
 - :mod:`~clothfold.garment.markers`: the marker layout and the texture atlas;
 - :mod:`~clothfold.garment.mesh`: the :class:`TshirtMesh` type;
 - :mod:`~clothfold.garment.build`: :func:`build_tshirt_mesh`, the sewn mesh;
-- :mod:`~clothfold.garment.io`: OBJ / PNG / JSON reading and writing, the packaged default.
+- :mod:`~clothfold.garment.io`: OBJ / PNG / JSON reading and writing, the packaged default;
+- :mod:`~clothfold.garment.subdivision`: the smooth render surface (Loop subdivision weights).
 
 Frames, file formats and the properties of the packaged default are described in
 ``docs/garment.md`` and ``docs/conventions.md``. Regenerate the packaged default
@@ -61,6 +62,7 @@ from .shape import (
     TshirtDimensions,
     tshirt_dimensions,
 )
+from .subdivision import MAX_SUBDIVISION_LEVELS, SubdivisionSurface, loop_subdivision
 
 __all__ = [
     "SIZE_CHART",
@@ -96,4 +98,7 @@ __all__ = [
     "tshirt_mesh_path",
     "load_tshirt_mesh",
     "build_mesh_files",
+    "MAX_SUBDIVISION_LEVELS",
+    "SubdivisionSurface",
+    "loop_subdivision",
 ]

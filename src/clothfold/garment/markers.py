@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from clothfold._validation import as_array, as_points
 from clothfold.errors import ClothfoldError, InvalidInputError
 
-from .mesh import readonly
+from .mesh import TshirtMesh, readonly
 from .shape import outline_corners, panel_outline, shoulder_points, tshirt_dimensions
 
 __all__ = [
@@ -41,6 +41,7 @@ __all__ = [
     "marker_corner_pixels",
     "render_texture",
     "locate_in_faces",
+    "marker_square_points",
 ]
 
 MARKER_DICTIONARY = "DICT_4X4_250"
@@ -384,3 +385,39 @@ def locate_in_faces(
     if np.any(score[rows, j] < -1e-9):
         raise ClothfoldError("a marker point lies outside its panel (internal error)")
     return j.astype(np.int64), bary[rows, j]
+
+
+def marker_square_points(mesh: TshirtMesh) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Nine points of every printed marker square as (face, barycentric) on ``mesh``.
+
+    Per marker, in the order of :attr:`TshirtMesh.marker_ids`: the corners, the edge midpoints
+    and the centre of its black square (row by row, ``z`` then ``x`` ascending in the flat panel),
+    each located among the faces of the marker's side. The squares are axis-aligned in the
+    panels' x–z plane, :data:`MARKER_SIZE` wide.
+
+    Returns
+    -------
+    faces : (9 K,) int64
+        Face of each point.
+    barycentric : (9 K, 3) float64
+        Its barycentric coordinates.
+    """
+    if not isinstance(mesh, TshirtMesh):
+        raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(mesh).__name__}")
+    h = 0.5 * float(mesh.marker_size)
+    offs = np.array([(dx, dz) for dz in (-h, 0.0, h) for dx in (-h, 0.0, h)])  # (9, 2)
+    V = np.asarray(mesh.vertices)[:, [0, 2]]
+    F = np.asarray(mesh.faces)
+    side_of_face = np.asarray(mesh.face_side)
+    centres = np.asarray(mesh.marker_positions)[:, [0, 2]]
+    sides = side_of_face[np.asarray(mesh.marker_faces)]
+    faces = np.empty(len(centres) * 9, dtype=np.int64)
+    bary = np.empty((len(centres) * 9, 3))
+    for side in np.unique(sides):
+        cand = np.flatnonzero(side_of_face == side)
+        rows = np.flatnonzero(sides == side)
+        pts = (centres[rows, None, :] + offs[None]).reshape(-1, 2)
+        j, b = locate_in_faces(pts, V, F[cand])
+        out = (rows[:, None] * 9 + np.arange(9)).ravel()
+        faces[out], bary[out] = cand[j], b
+    return faces, bary

@@ -129,18 +129,24 @@ def markers_nearer_to_holder(obs: Observation, other_gripper_pose: ArrayLike) ->
 
 
 CLOTH_MARKER_PARAMETERS: dict[str, float] = {
-    "minMarkerDistanceRate": 0.01,
+    "minMarkerDistanceRate": 0.0,
+    "minMarkerPerimeterRate": 0.05,
     "errorCorrectionRate": 1.0,
     "perspectiveRemovePixelPerCell": 8,
     "perspectiveRemoveIgnoredMarginPerCell": 0.2,
 }
 """ArUco detector overrides for markers printed close together on curved cloth (Sec. IV-A).
 
-OpenCV's default ``minMarkerDistanceRate`` (0.125 of the perimeter) discards neighbouring
-candidates of the shirt's dense marker grid; the full ``errorCorrectionRate`` recovers bits
-blurred by the cloth's curvature; a finer, narrower bit sampling (8 px per cell, 20 % margin)
-reads bent markers. The price is an occasional wrong decode, which the estimator's consistency
-checks absorb (:class:`clothfold.estimation.MarkerEstimator`). An extension of the paper."""
+OpenCV keeps only one of candidate quads closer than ``minMarkerDistanceRate`` of the perimeter,
+before decoding: on the shirt's dense grid with quiet zones the contours of one marker at several
+thresholds (and of its neighbours) compete, and when the kept one fails to decode the marker is
+lost. Every candidate is decoded instead (rate 0) and :func:`unique_detections` keeps one per id.
+Quads with a perimeter under 5 % of the image size (5 px sides at 640 px) are too small to
+decode and only add wrong decodes. The full ``errorCorrectionRate`` recovers bits blurred by the
+cloth's curvature; a finer, narrower bit sampling (8 px per cell, 20 % margin) reads bent markers.
+The price is an occasional wrong decode, which the estimator's consistency checks absorb
+(:class:`clothfold.estimation.MarkerEstimator`). An extension of the paper; the measurement is in
+``docs/perception.md``."""
 
 
 @dataclass(frozen=True)

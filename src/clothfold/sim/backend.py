@@ -96,7 +96,7 @@ class SimRobot:
         kin = PR2Kinematics() if kinematics is None else kinematics
         self.physics = ph = Physics(cfg, kin)
         ph.owner = self
-        rig = CameraRig(ph.model, cfg.image_width, cfg.image_height, ph.ids.flex)
+        rig = CameraRig(ph.model, cfg.image_width, cfg.image_height, ph.ids.cloth_render)
         self.ground_truth = GroundTruth(ph, rig)
         self.cameras = Cameras(ph, rig, self.ground_truth)
         self.motion = Motion(ph)

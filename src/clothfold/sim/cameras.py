@@ -4,9 +4,9 @@ Paper Sec. IV-B: while the held shirt turns, the head's stereo pair records poin
 mono cameras of the head and of the forearms detect the fiducial markers; images for fold
 detection come from distinct positions. Here every camera is a MuJoCo camera rendered through
 :class:`mujoco.Renderer` (EGL): RGB, depth from the depth buffer (metric, along the optical axis)
-and the cloth mask from segmentation (``objtype == mjOBJ_FLEX``). Fold detection needs cast
-shadows, so RGB can be rendered with them; without them rendering is several times faster on a
-software renderer (``docs/simulator.md``).
+and the cloth mask from segmentation (the shirt's render object: its smooth skin, or the flex).
+Fold detection needs cast shadows, so RGB can be rendered with them; without them rendering is
+several times faster on a software renderer (``docs/simulator.md``).
 
 Conventions (:mod:`clothfold.interface`): the camera looks along its ``-z``, ``y`` up, ``x``
 right; ``camera_pose`` is camera-to-world (4, 4). The pinhole ``K`` maps a camera-frame point
@@ -174,11 +174,14 @@ class CameraRig:
         The compiled scene.
     width, height : int
         Image size [px] (at most the model's offscreen buffer).
-    flex_id : int
-        Id of the cloth flex (its pixels form the mask).
+    cloth : int or (int, int)
+        What the mask shows: ``(object type, id)`` of the cloth's render object
+        (``Scene.ids.cloth_render``: the skin or the flex), or a flex id.
     """
 
-    def __init__(self, model: mujoco.MjModel, width: int, height: int, flex_id: int) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, width: int, height: int, cloth: int | tuple[int, int]
+    ) -> None:
         if width > model.vis.global_.offwidth or height > model.vis.global_.offheight:
             raise InvalidInputError(
                 f"width, height: expected at most the offscreen buffer "
@@ -187,7 +190,10 @@ class CameraRig:
             )
         self._m = model
         self._w, self._h = int(width), int(height)
-        self._flex = int(flex_id)
+        if isinstance(cloth, tuple):
+            self._cloth = (int(cloth[0]), int(cloth[1]))
+        else:  # a flex id
+            self._cloth = (int(mujoco.mjtObj.mjOBJ_FLEX), int(cloth))
         self._renderer: mujoco.Renderer | None = None
         self._far = float(model.vis.map.zfar * model.stat.extent)
 
@@ -266,7 +272,7 @@ class CameraRig:
             seg = r.render()
         finally:
             r.disable_segmentation_rendering()
-        mask = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_FLEX)) & (seg[..., 0] == self._flex)
+        mask = (seg[..., 1] == self._cloth[0]) & (seg[..., 0] == self._cloth[1])
         dep[(seg[..., 0] < 0) | (dep >= 0.99 * self._far)] = np.nan
         if depth_noise is not None:
             dep = depth_noise.apply(dep, rng)

@@ -34,6 +34,7 @@ from clothfold._validation import (
     check_positive,
 )
 from clothfold.errors import InvalidInputError
+from clothfold.garment.subdivision import MAX_SUBDIVISION_LEVELS
 from clothfold.grasping.gripper import GripperModel
 
 from .cameras import DepthNoise
@@ -93,6 +94,12 @@ def _positive_or_none(v: Any, name: str) -> None:
 
 def _count(v: Any, name: str) -> None:
     check_int(v, name, 1)
+
+
+def _subdivision(v: Any, name: str) -> None:
+    check_int(v, name, 0)
+    if v > MAX_SUBDIVISION_LEVELS:
+        raise InvalidInputError(f"{name}: expected 0 .. {MAX_SUBDIVISION_LEVELS}, got {v}")
 
 
 def _flag(v: Any, name: str) -> None:
@@ -178,6 +185,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "head_fovy": _degrees,
     "forearm_fovy": _degrees,
     "shadow_size": _count,
+    "render_subdivision": _subdivision,
     "head_camera": _head_camera,
     "depth_noise": _depth_noise,
     # skills
@@ -324,6 +332,13 @@ class CameraConfig:
         scan distance (~0.65 m); a deviation standing in for the PR2's wide-angle stereo pair.
     shadow_size : int
         Shadow map size [px].
+    render_subdivision : int
+        Loop subdivision levels of the rendered shirt surface (0 .. 4). The cameras see a smooth
+        surface whose vertices are fixed combinations of the physics vertices
+        (:func:`clothfold.garment.loop_subdivision`, bound as a MuJoCo skin), so printed markers
+        bend with the cloth instead of kinking along the coarse physics triangles; RGB, depth and
+        the cloth mask all come from it. 0 renders the physics triangles themselves. Physics is
+        the same at every level.
     head_camera : {"head_rgbd", "head_stereo_left", "head_stereo_right"}
         Which camera of the kinematic model the scene's head camera follows.
     depth_noise : DepthNoise or None
@@ -335,6 +350,7 @@ class CameraConfig:
     head_fovy: float = 70.0
     forearm_fovy: float = 70.0
     shadow_size: int = 2048
+    render_subdivision: int = 2
     head_camera: str = "head_stereo_left"
     depth_noise: DepthNoise | None = None
 

@@ -37,7 +37,12 @@ from numpy.typing import NDArray
 
 from clothfold._validation import as_array
 from clothfold.errors import InvalidInputError
-from clothfold.garment import check_triangle_quality, export_obj
+from clothfold.garment import (
+    SubdivisionSurface,
+    check_triangle_quality,
+    export_obj,
+    loop_subdivision,
+)
 from clothfold.interface import ARMS
 
 from .config import CameraConfig, GripperGeometry, SceneConfig, SimConfig, SkillConfig
@@ -56,6 +61,12 @@ __all__ = [
 
 SHIRT = "shirt"
 """Name of the shirt flex (its vertex bodies are ``shirt_<i>``)."""
+
+SHIRT_SKIN = "shirt_surface"
+"""Name of the skin that renders the shirt smoothly (``CameraConfig.render_subdivision``)."""
+
+_HIDDEN_GROUP = 5
+"""Visual group of the flex when the skin renders the shirt (hidden: the renderers show 0-2)."""
 
 
 @dataclass(frozen=True)
@@ -90,6 +101,9 @@ class SceneIds:
     """Camera name (``"head"``, ``"left_forearm"``, ``"right_forearm"``) -> camera id."""
     table_geom: int
     """Table-top geom id."""
+    cloth_render: tuple[int, int] = (int(mujoco.mjtObj.mjOBJ_FLEX), 0)
+    """(object type, id) the cameras see as cloth: the shirt's skin (the smooth render surface,
+    ``CameraConfig.render_subdivision > 0``) or the flex itself."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,7 +117,11 @@ class Scene:
     rest_vertices: NDArray[np.float64]
     """(V, 3) vertex positions at compile time (flat shirt, world) [m]."""
     fingerprint: str = ""
-    """SHA-256 of the scene's MJCF text and assets: equal fingerprints compile the same model."""
+    """SHA-256 of the scene's physics: its MJCF with the default cameras and no render surface,
+    the assets and the air drag. Equal fingerprints simulate the same; the cameras and the render
+    surface (:class:`CameraConfig`) may differ."""
+    surface: SubdivisionSurface | None = None
+    """The smooth render surface bound to the flex vertices (None: the flex is rendered)."""
 
 
 def resolve_mesh(config: SimConfig) -> Any:
@@ -204,7 +222,46 @@ def _find(parent: ET.Element, path: str) -> ET.Element:
     return el
 
 
-def _scene_xml(cfg: SimConfig) -> str:
+def _add_skin(
+    deformable: ET.Element, surface: SubdivisionSurface, rest: NDArray[np.float64]
+) -> None:
+    """Bind ``surface`` to the vertex bodies as a skin.
+
+    A vertex body only translates (three slide joints), so with identity bind rotations MuJoCo's
+    skinning ``sum_b w_b (v0 + x_b - bind_b)`` is ``sum_b w_b x_b`` when the bind-pose vertex
+    ``v0`` is ``sum_b w_b bind_b`` (the weights sum to 1): exactly the subdivision weights.
+    """
+    W = surface.weights.tocsc()
+    v0 = surface.positions(rest)
+    uv = surface.uv.copy()
+    uv[:, 1] = 1.0 - uv[:, 1]  # OBJ's v grows upwards; a skin's texcoord row 0 is the top
+    skin = ET.SubElement(
+        deformable,
+        "skin",
+        name=SHIRT_SKIN,
+        material="shirt",
+        vertex=_fmt(v0),
+        texcoord=_fmt(uv),
+        face=" ".join(str(int(i)) for i in surface.faces.ravel()),
+    )
+    for b in range(W.shape[1]):
+        lo, hi = W.indptr[b], W.indptr[b + 1]
+        ET.SubElement(
+            skin,
+            "bone",
+            body=f"{SHIRT}_{b}",
+            bindpos=_fmt(rest[b]),
+            bindquat="1 0 0 0",
+            vertid=" ".join(str(int(i)) for i in W.indices[lo:hi]),
+            vertweight=_fmt(W.data[lo:hi]),
+        )
+
+
+def _scene_xml(
+    cfg: SimConfig,
+    surface: SubdivisionSurface | None = None,
+    rest: NDArray[np.float64] | None = None,
+) -> str:
     text = (importlib.resources.files("clothfold.sim") / "assets" / "scene.xml").read_text()
     root = ET.fromstring(text)
     opt = _find(root, "option")
@@ -235,6 +292,8 @@ def _scene_xml(cfg: SimConfig) -> str:
         mass=f"{float(cfg.mass):.9g}",
         material="shirt",
     )
+    if surface is not None:
+        flex.set("group", str(_HIDDEN_GROUP))
     ET.SubElement(
         flex,
         "contact",
@@ -255,6 +314,13 @@ def _scene_xml(cfg: SimConfig) -> str:
     eq = ET.SubElement(root, "equality")
     for arm in ARMS:
         _add_gripper(world, eq, arm, cfg)
+    if surface is not None:
+        if rest is None:  # pragma: no cover - build_scene passes both
+            raise InvalidInputError("rest: expected the flex vertices with a surface")
+        deformable = root.find("deformable")
+        if deformable is None:
+            deformable = ET.SubElement(root, "deformable")
+        _add_skin(deformable, surface, rest)
     return ET.tostring(root, encoding="unicode")
 
 
@@ -295,8 +361,15 @@ def build_scene(config: SimConfig | None = None) -> Scene:
         "shirt.obj": export_obj(V, F, mesh.uv, mesh.face_uv, digits=9).encode(),
         "shirt_texture.png": png.tobytes(),
     }
-    xml = _scene_xml(cfg)
-    digest = hashlib.sha256(xml.encode())
+    surface = None
+    if cfg.render_subdivision > 0:
+        surface = loop_subdivision(
+            F, len(V), mesh.face_uv, mesh.uv, levels=int(cfg.render_subdivision)
+        )
+    xml = _scene_xml(cfg, surface, V)
+    # the fingerprint covers what the physics depends on: the same MJCF with the default cameras
+    # and no render surface (a state saved at one resolution or surface loads at another)
+    digest = hashlib.sha256(_scene_xml(SimConfig(scene=cfg.scene, skills=cfg.skills)).encode())
     for name in sorted(assets):
         digest.update(name.encode())
         digest.update(assets[name])
@@ -318,6 +391,7 @@ def build_scene(config: SimConfig | None = None) -> Scene:
         mesh=mesh,
         rest_vertices=rest,
         fingerprint=digest.hexdigest(),
+        surface=surface,
     )
 
 
@@ -368,4 +442,9 @@ def _resolve_ids(m: mujoco.MjModel, cfg: SimConfig, n_vert: int) -> SceneIds:
             "right_forearm": obj(C, "right_forearm"),
         },
         table_geom=obj(G, "table_top"),
+        cloth_render=(
+            (int(mujoco.mjtObj.mjOBJ_SKIN), obj(mujoco.mjtObj.mjOBJ_SKIN, SHIRT_SKIN))
+            if m.nskin
+            else (int(mujoco.mjtObj.mjOBJ_FLEX), flex)
+        ),
     )

@@ -18,8 +18,11 @@ from typing import Any
 
 import mujoco
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import NDArray
 
+from clothfold.garment import TshirtMesh
+from clothfold.garment.markers import marker_square_points
 from clothfold.interface import ARMS, View
 
 from .cameras import CameraRig, Frame, project_points
@@ -43,24 +46,63 @@ class GroundTruth:
         self.p = physics
         self._rig = rig
         self._markers = self._marker_table()
+        # depth test: a point is seen when the depth there is within one cloth radius of it (half
+        # the separation of two touching layers), plus the radius the flex is drawn above its
+        # mid-surface when the flex itself is rendered (the smooth surface is the mid-surface)
+        r = float(physics.config.radius)
+        self._depth_tol = r if physics.scene.surface is not None else 2 * r
 
-    def _marker_table(self) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    def _marker_table(self) -> tuple[NDArray[np.int64], Any, NDArray[np.int64], Any]:
+        """Marker ids and the weights and faces that place the markers on the cloth.
+
+        Returns the ids (M,), the (M, V) weights of their centres, the (M, 3) faces they lie in,
+        and the (M * 9, V) weights of nine points of each printed square (corners, edge
+        midpoints, centre; None for a mesh that is not a ``TshirtMesh``).
+
+        With a render surface (``Scene.surface``) a point is where the texture shows it on the
+        smooth surface; otherwise on the physics triangle.
+        """
         mesh = self.p.scene.mesh
+        n = len(self.p.scene.rest_vertices)
+        surface = self.p.scene.surface
+        faces_v = self.p.faces
+
+        def weights(faces: NDArray[np.int64], bary: NDArray[np.float64]) -> Any:
+            if surface is not None:
+                return surface.point_weights(faces, bary)
+            rows = np.repeat(np.arange(len(faces)), 3)
+            return sp.csr_array((bary.ravel(), (rows, faces_v[faces].ravel())), (len(faces), n))
+
         if hasattr(mesh, "marker_faces") and hasattr(mesh, "marker_barycentric"):
             ids = np.asarray(mesh.marker_ids, dtype=np.int64)
             faces = np.asarray(mesh.marker_faces, dtype=np.int64)
             bary = np.asarray(mesh.marker_barycentric, dtype=np.float64)
-            return ids, self.p.faces[faces], bary
+            squares = None
+            if isinstance(mesh, TshirtMesh):
+                squares = weights(*marker_square_points(mesh))
+            return ids, weights(faces, bary), faces_v[faces], squares
         mv = dict(getattr(mesh, "marker_vertices", {}))
         ids = np.array(sorted(mv), dtype=np.int64)
-        tri = np.array([[mv[i]] * 3 for i in ids], dtype=np.int64).reshape(-1, 3)
-        return ids, tri, np.full((len(ids), 3), 1.0 / 3.0)
+        cols = np.array([mv[i] for i in ids], dtype=np.int64)
+        W = sp.csr_array((np.ones(len(ids)), (np.arange(len(ids)), cols)), (len(ids), n))
+        return ids, W, np.zeros((len(ids), 3), dtype=np.int64), None
 
     def marker_positions(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Marker ids (M,) and their current centres on the cloth (M, 3), world [m]."""
-        ids, tri, bary = self._markers
+        ids, W, _, _ = self._markers
+        return ids.copy(), np.asarray(W @ self.p.vertices())
+
+    def marker_normals(self) -> NDArray[np.float64]:
+        """(M, 3) outward unit normals of the cloth at the markers now (their faces' normals).
+
+        The mesh's faces are counter-clockwise seen from outside, so this is the side the marker
+        is printed on; zero where the mesh gives no faces.
+        """
+        _, _, tri, _ = self._markers
         X = self.p.vertices()
-        return ids.copy(), np.einsum("mk,mkd->md", bary, X[tri])
+        nrm = np.cross(X[tri[:, 1]] - X[tri[:, 0]], X[tri[:, 2]] - X[tri[:, 0]])
+        length = np.linalg.norm(nrm, axis=1, keepdims=True)
+        return np.divide(nrm, length, out=np.zeros_like(nrm), where=length > 0)
 
     def visible_markers(self, frame: Frame) -> dict[str, Any]:
         """The markers inside ``frame``, on cloth pixels and not occluded (depth test).
@@ -69,28 +111,50 @@ class GroundTruth:
         -------
         dict
             ``marker_ids`` (M,), ``marker_positions`` (M, 3) world [m], ``marker_pixels``
-            (M, 2) ``(u, v)`` [px], ``marker_visible`` (M,) bool, ``visible_marker_ids``.
+            (M, 2) ``(u, v)`` [px], ``marker_visible`` (M,) bool, ``visible_marker_ids``, and
+            ``marker_facing`` (M,): the cosine between the printed side's normal and the
+            direction to the camera (1 facing it squarely, <= 0 turned away), and
+            ``marker_whole_visible`` (M,): the centre and the corners and edge midpoints of the
+            printed square all pass that test (the whole marker is in view).
         """
         ids, pos = self.marker_positions()
         uv, z = project_points(pos, frame.intrinsics, frame.camera_pose)
-        H, W = frame.mask.shape
-        inside = np.isfinite(uv).all(axis=1)
-        inside &= (uv[:, 0] >= 0) & (uv[:, 0] <= W - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= H - 1)
-        vis = np.zeros(len(ids), dtype=bool)
-        idx = np.flatnonzero(inside)
-        if idx.size:
-            r = np.round(uv[idx, 1]).astype(int)
-            c = np.round(uv[idx, 0]).astype(int)
-            dz = frame.depth[r, c]
-            tol = self.p.config.radius + 0.008
-            vis[idx] = frame.mask[r, c] & (np.abs(dz - z[idx]) < tol)
+        vis = self._unoccluded(uv, z, frame)
+        squares = self._markers[3]
+        if squares is not None:
+            sq_uv, sq_z = project_points(
+                np.asarray(squares @ self.p.vertices()), frame.intrinsics, frame.camera_pose
+            )
+            whole = self._unoccluded(sq_uv, sq_z, frame).reshape(len(ids), -1).all(axis=1)
+        else:
+            whole = vis.copy()
+        to_cam = frame.camera_pose[:3, 3] - pos
+        dist = np.linalg.norm(to_cam, axis=1)
+        facing = np.einsum("md,md->m", self.marker_normals(), to_cam) / np.maximum(dist, 1e-12)
         return {
             "marker_ids": ids,
             "marker_positions": pos,
             "marker_pixels": uv,
             "marker_visible": vis,
             "visible_marker_ids": ids[vis],
+            "marker_facing": facing,
+            "marker_whole_visible": whole & vis,
         }
+
+    def _unoccluded(
+        self, uv: NDArray[np.float64], z: NDArray[np.float64], frame: Frame
+    ) -> NDArray[np.bool_]:
+        """Which projected points are inside ``frame``, on cloth pixels and not occluded."""
+        H, W = frame.mask.shape
+        inside = np.isfinite(uv).all(axis=1)
+        inside &= (uv[:, 0] >= 0) & (uv[:, 0] <= W - 1) & (uv[:, 1] >= 0) & (uv[:, 1] <= H - 1)
+        vis = np.zeros(len(uv), dtype=bool)
+        idx = np.flatnonzero(inside)
+        if idx.size:
+            r = np.round(uv[idx, 1]).astype(int)
+            c = np.round(uv[idx, 0]).astype(int)
+            vis[idx] = frame.mask[r, c] & (np.abs(frame.depth[r, c] - z[idx]) < self._depth_tol)
+        return vis
 
     def held(self) -> dict[str, list[int]]:
         """Arm -> ids of the cloth vertices its gripper's slots hold."""
