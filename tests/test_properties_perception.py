@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from clothfold import transforms as tf
@@ -182,7 +182,7 @@ CASES: dict[str, Case] = {
     ),
     "print_grey_weights": Case(
         print_grey_weights,
-        {"colours": [[0.9, 0.6, 0.6], [0.6, 0.6, 0.9]]},
+        {"colours": [[230.0, 153.0, 153.0], [153.0, 153.0, 230.0]]},  # RGB in [0, 255]
         finite_array((3,)),
     ),
     "weighted_grey": Case(
@@ -239,55 +239,57 @@ CASES: dict[str, Case] = {
 
 # Pairs whose perturbations this test showed to raise the wrong exception (ragged lists reaching
 # np.asarray, non-bool flags, non-int ``workers``, overflowing values, ...) and that are not fixed
-# yet; skipped so that the suite stays green, listed in the issue 18 report. Remove an entry once
-# its function is fixed.
+# yet. They run as strict xfails (derandomized, so the verdict does not depend on the seed): a fix
+# turns one into an XPASS, which fails the suite until its entry is removed here.
 KNOWN_DEFECTS = {
     ("valid_depth", "depth"),
-    ("valid_depth", "mask"),
     ("depth_to_points", "depth"),
-    ("depth_to_points", "mask"),
     ("voxel_downsample", "extras"),
-    ("remove_outliers", "workers"),
     ("estimate_normals", "radius"),
-    ("estimate_normals", "viewpoints"),
-    ("estimate_normals", "workers"),
+    ("segment_by_fold_lines", "lines3d"),
+    ("detect_markers", "known_ids"),
+    ("weighted_grey", "weights"),
+    ("count_points_in_boxes", "positions"),
+}
+
+# Defects that random runs found but the derandomized search above does not reproduce: run with
+# the random search and a non-strict xfail (a strict one would flip with the seed). Not fixed yet.
+SEED_DEPENDENT_DEFECTS = {
+    ("count_points_in_boxes", "centres"),
+    ("count_points_in_boxes", "half_extents"),
+    ("sample_grasp_poses", "grasp_point"),
+    ("depth_to_points", "camera_pose"),
+    ("pixel_rays", "camera_pose"),
+    ("fit_plane_ransac", "points"),
+    ("project_points", "camera_pose"),
+    ("pixel_rays", "pixels"),
+    ("remove_outliers", "points"),
+    ("estimate_normals", "points"),
     ("perpendiculars", "lines3d"),
     ("select_cut_lines", "grasp_point"),
     ("select_cut_lines", "lines3d"),
     ("segment_by_fold_lines", "grasp_point"),
-    ("segment_by_fold_lines", "lines3d"),
-    ("detect_markers", "image"),
-    ("detect_markers", "known_ids"),
-    ("detect_markers", "refine_corners"),
-    ("fold_ridge_response", "image"),
-    ("fold_ridge_response", "sigma"),
-    ("fold_ridge_response", "edge_weight"),
-    ("fit_plane_ransac", "refit"),
-    ("weighted_grey", "rgb"),
-    ("weighted_grey", "weights"),
-    ("count_points_in_boxes", "positions"),
-    ("count_points_in_boxes", "centres"),
-    ("count_points_in_boxes", "half_extents"),
-    ("grasp_features", "signed_normals"),
-    ("sample_grasp_poses", "grasp_point"),
+    ("segment_by_fold_lines", "radius"),
+    ("count_points_in_boxes", "points"),
+    ("grasp_features", "normals"),
+    ("grasp_features", "poses"),
 }
 
-# Work in progress: with other seeds further pairs fail, and one run was killed for memory (not
-# yet traced: around grasp_features / sample_grasp_poses). Enable once those are fixed.
-pytestmark = pytest.mark.skip(reason="issue 18: finds unfixed defects (see KNOWN_DEFECTS)")
+_XFAIL = pytest.mark.xfail(strict=True, reason="issue 18: known defect, not fixed yet")
 
-PAIRS = [
-    pytest.param(
-        c,
-        a,
-        marks=pytest.mark.skip(reason="issue 18: known defect, not fixed yet")
-        if (c, a) in KNOWN_DEFECTS
-        else (),
-    )
-    for c, case in CASES.items()
-    for a in case.kwargs
-    if a not in case.skip
+PAIRS = [(c, a) for c, case in CASES.items() for a in case.kwargs if a not in case.skip]
+_MAYBE = pytest.mark.xfail(strict=False, reason="issue 18: known, seed-dependent defect")
+FIXED_PAIRS = [
+    pytest.param(*p, marks=_MAYBE) if p in SEED_DEPENDENT_DEFECTS else p
+    for p in PAIRS
+    if p not in KNOWN_DEFECTS
 ]
+DEFECT_PAIRS = [pytest.param(*p, marks=_XFAIL) for p in PAIRS if p in KNOWN_DEFECTS]
+
+
+def test_known_defects_name_existing_pairs():
+    assert KNOWN_DEFECTS | SEED_DEPENDENT_DEFECTS <= set(PAIRS)
+    assert not KNOWN_DEFECTS & SEED_DEPENDENT_DEFECTS
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -298,8 +300,22 @@ def test_baseline_call_returns_a_documented_result(name):
         case.check(out)
 
 
-@pytest.mark.parametrize(("name", "arg"), PAIRS)
+@pytest.mark.parametrize(("name", "arg"), FIXED_PAIRS)
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_one_perturbed_argument_returns_or_names_it(name, arg, data):
+    run_case(CASES[name], arg, data)
+
+
+@pytest.mark.parametrize(("name", "arg"), DEFECT_PAIRS)
+@settings(
+    max_examples=50,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    phases=[Phase.explicit, Phase.generate],  # no shrinking: the verdict is all an xfail needs
+    suppress_health_check=[HealthCheck.too_slow],
+)
+@given(data=st.data())
+def test_known_defect_still_fails(name, arg, data):
     run_case(CASES[name], arg, data)

@@ -206,7 +206,10 @@ def as_image(x: ArrayLike, name: str, *, channels: Sequence[int] = (1, 3)) -> ND
 
     Where a grey image is accepted, an (H, W, 1) image is one too and is returned as (H, W).
     """
-    img = np.asarray(x)
+    try:
+        img = np.asarray(x)
+    except Exception as exc:  # ragged lists and such
+        raise InvalidInputError(f"{name}: cannot be converted to an array ({exc})") from None
     if img.dtype != np.uint8:
         raise InvalidInputError(f"{name}: expected dtype uint8, got {img.dtype}")
     if img.ndim == 3 and img.shape[2] == 1 and 1 in channels:
@@ -222,7 +225,10 @@ def as_image(x: ArrayLike, name: str, *, channels: Sequence[int] = (1, 3)) -> ND
 
 def as_mask(x: ArrayLike, name: str, shape: Sequence[int] | None = None) -> NDArray[np.bool_]:
     """Boolean mask, optionally of an exact shape."""
-    m = np.asarray(x)
+    try:
+        m = np.asarray(x)
+    except Exception as exc:  # ragged lists and such
+        raise InvalidInputError(f"{name}: cannot be converted to an array ({exc})") from None
     if m.dtype != np.bool_:
         raise InvalidInputError(f"{name}: expected dtype bool, got {m.dtype}")
     if shape is not None and tuple(m.shape) != tuple(shape):

@@ -32,7 +32,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from clothfold._validation import as_int, as_points, check_nonnegative, check_same_length
+from clothfold._validation import (
+    as_int,
+    as_points,
+    check_bool,
+    check_nonnegative,
+    check_same_length,
+)
 from clothfold.errors import InvalidInputError
 from clothfold.interface import PoseLike
 
@@ -136,6 +142,7 @@ def grasp_features(
         raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
     m = check_nonnegative(margin, "margin")
     chunk = as_int(chunk_size, "chunk_size", min=1)
+    signed_normals = check_bool(signed_normals, "signed_normals")
     pos, rot, opening = _pose_arrays(poses, g)
     P = pos.shape[0]
     out = np.zeros((P, len(FEATURE_NAMES)))

@@ -75,6 +75,21 @@ from .gripper import (
 
 __all__ = ["GraspSearch", "SamplerOptions", "sample_grasp_poses"]
 
+MAX_SAMPLES = 1_000_000
+"""Largest ``max_samples`` and ``batch_size`` accepted (larger values are refused, not run)."""
+MAX_ROLLS = 3600
+"""Largest ``n_roll`` accepted."""
+MAX_BACKOFFS = 10_000
+"""Most back-off offsets (``max_backoff / backoff_step + 1``) accepted."""
+
+
+def _bounded_int(value: object, name: str, maximum: int) -> int:
+    """An integer in ``[1, maximum]`` (the message for too small a value is ``_check_int``'s)."""
+    v = _check_int(value, name, 1)
+    if v > maximum:
+        raise InvalidInputError(f"{name}: expected an integer in [1, {maximum}], got {v}")
+    return v
+
 
 @dataclass(frozen=True)
 class SamplerOptions:
@@ -102,9 +117,10 @@ class SamplerOptions:
 
     def __post_init__(self) -> None:
         checked: dict[str, object] = {
-            "max_samples": _check_int(self.max_samples, "max_samples", 1),
-            "batch_size": _check_int(self.batch_size, "batch_size", 1),
-            "n_roll": _check_int(self.n_roll, "n_roll", 1),
+            # Upper bounds keep an absurd setting from allocating without limit.
+            "max_samples": _bounded_int(self.max_samples, "max_samples", MAX_SAMPLES),
+            "batch_size": _bounded_int(self.batch_size, "batch_size", MAX_SAMPLES),
+            "n_roll": _bounded_int(self.n_roll, "n_roll", MAX_ROLLS),
             "min_space_points": _check_int(self.min_space_points, "min_space_points", 1),
             "search_radius": check_nonnegative(self.search_radius, "search_radius"),
             "max_backoff": check_nonnegative(self.max_backoff, "max_backoff"),
@@ -442,7 +458,13 @@ def sample_grasp_poses(
     b_max = opts.max_backoff
     b_step = opts.backoff_step
     depth_min = opts.min_depth
-    backs = np.arange(int(np.floor(b_max / b_step + 1e-9)) + 1, dtype=np.float64) * b_step
+    n_backs = np.floor(b_max / b_step + 1e-9) + 1
+    if not n_backs <= MAX_BACKOFFS:
+        raise InvalidInputError(
+            f"max_backoff: expected at most {MAX_BACKOFFS} back-off steps of backoff_step, "
+            f"got max_backoff={b_max!r}, backoff_step={b_step!r}"
+        )
+    backs = np.arange(int(n_backs), dtype=np.float64) * b_step
     step = opts.step_size
     astep = opts.angle_step
     margin = opts.opening_margin

@@ -459,6 +459,14 @@ def voxel_downsample(
     )
 
 
+def _as_workers(workers: Any) -> int:
+    """KD-tree query threads: an integer >= 1, or -1 for all cores (as scipy takes it)."""
+    w = as_int(workers, "workers", min=-1)
+    if w == 0:
+        raise InvalidInputError("workers: expected an integer >= 1 or -1, got 0")
+    return w
+
+
 def remove_outliers(
     points: ArrayLike, *, k: int = 16, std_ratio: float = 2.0, workers: int = 1
 ) -> NDArray[np.bool_]:
@@ -487,6 +495,7 @@ def remove_outliers(
     P = as_points(points, "points", min_len=0)
     k = as_int(k, "k", min=1)
     ratio = check_positive(std_ratio, "std_ratio")
+    workers = _as_workers(workers)
     if len(P) <= 1:
         return np.ones(len(P), dtype=bool)
     kk = min(k, len(P) - 1)
@@ -605,9 +614,10 @@ def estimate_normals(
         raise InvalidInputError(
             f"min_neighbors: expected <= max_neighbors ({max_neighbors}), got {min_neighbors}"
         )
+    workers = _as_workers(workers)
     vp = None
     if viewpoints is not None:
-        vp = np.asarray(viewpoints)
+        vp = as_array(viewpoints, "viewpoints", finite=False)
         vp = (
             as_array(vp, "viewpoints", (3,))
             if vp.ndim == 1

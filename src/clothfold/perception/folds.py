@@ -44,6 +44,7 @@ from clothfold._validation import (
     as_points,
     as_rng,
     as_transform,
+    check_bool,
     check_nonnegative,
     check_positive,
 )
@@ -143,7 +144,13 @@ def fold_ridge_response(
     """
     img = as_image(image, "image")
     s = check_positive(sigma, "sigma")
+    if s > _MAX_SIGMA:  # the kernel (about 6 sigma wide) would be huge and slow
+        raise InvalidInputError(f"sigma: expected a value in (0, {_MAX_SIGMA:g}] px, got {sigma!r}")
     alpha = check_nonnegative(edge_weight, "edge_weight")
+    if alpha > _MAX_EDGE_WEIGHT:  # float32 responses would overflow
+        raise InvalidInputError(
+            f"edge_weight: expected a value in [0, {_MAX_EDGE_WEIGHT:g}], got {edge_weight!r}"
+        )
     g = cv2.GaussianBlur(_grey(img), (0, 0), s, borderType=cv2.BORDER_REPLICATE)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
@@ -158,6 +165,9 @@ def fold_ridge_response(
     normal_angle[normal_angle > np.pi / 2] -= np.float32(np.pi)
     return cast("NDArray[np.float32]", response), cast("NDArray[np.float32]", normal_angle)
 
+
+_MAX_SIGMA = 1000.0
+_MAX_EDGE_WEIGHT = 1e6
 
 _NMS_STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1)], dtype=np.intp)  # (du, dv) per bin
 
@@ -664,7 +674,7 @@ def fit_plane_ransac(
     threshold : float
         Inlier distance [m], > 0.
     n_hypotheses : int
-        Number of random 3-point hypotheses, >= 1.
+        Number of random 3-point hypotheses, in [1, 100000].
     rng : numpy.random.Generator or int, optional
         Random source (same seed, same result).
     refit : bool
@@ -677,7 +687,8 @@ def fit_plane_ransac(
     """
     P = as_points(points, "points", min_len=3)
     thr = check_positive(threshold, "threshold")
-    n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1)
+    n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1, max=100_000)  # bounded memory
+    refit = check_bool(refit, "refit")
     rng = as_rng(rng)
     n = len(P)
     centre = P.mean(axis=0)

@@ -28,6 +28,7 @@ from clothfold._validation import (
     as_int,
     as_mask,
     as_transform,
+    check_bool,
 )
 from clothfold.errors import InvalidInputError
 from clothfold.perception.cloud import _as_depth, _as_intrinsics, _as_max_range, pixel_rays
@@ -186,7 +187,8 @@ def detect_markers(
     img = as_image(image, "image")
     name = _check_dictionary(dictionary)
     known = _as_known_ids(known_ids)
-    detector = _detector(name, _params_key(parameters, bool(refine_corners)))
+    refine = check_bool(refine_corners, "refine_corners")
+    detector = _detector(name, _params_key(parameters, refine))
     img = np.ascontiguousarray(img)
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
     corners, ids, _ = detector.detectMarkers(grey)
