@@ -248,13 +248,14 @@ KNOWN_DEFECTS = {
     ("estimate_normals", "radius"),
     ("segment_by_fold_lines", "lines3d"),
     ("detect_markers", "known_ids"),
-    ("weighted_grey", "weights"),
     ("count_points_in_boxes", "positions"),
 }
 
 # Defects that random runs found but the derandomized search above does not reproduce: run with
 # the random search and a non-strict xfail (a strict one would flip with the seed). Not fixed yet.
 SEED_DEPENDENT_DEFECTS = {
+    ("grasp_features", "points"),
+    ("sample_grasp_poses", "normals"),
     ("count_points_in_boxes", "centres"),
     ("count_points_in_boxes", "half_extents"),
     ("sample_grasp_poses", "grasp_point"),

@@ -19,6 +19,7 @@ from clothfold.errors import InvalidInputError
 __all__ = ["print_colours", "print_grey_weights", "weighted_grey"]
 
 _LUMA = np.array([0.299, 0.587, 0.114])
+_MAX_WEIGHT = 1e35  # 3 * 255 * 1e35 stays below the float32 maximum
 
 
 def print_grey_weights(colours: ArrayLike) -> NDArray[np.float64]:
@@ -86,5 +87,9 @@ def weighted_grey(rgb: ArrayLike, weights: ArrayLike) -> NDArray[np.uint8]:
     """
     img = as_image(rgb, "rgb", channels=(3,))
     w = as_vector(weights, "weights")
+    if np.any(np.abs(w) > _MAX_WEIGHT):  # rgb @ w would overflow float32
+        raise InvalidInputError(
+            f"weights: expected values in [-{_MAX_WEIGHT:g}, {_MAX_WEIGHT:g}], got {w.tolist()}"
+        )
     g = np.asarray(img, np.float32) @ np.asarray(w, np.float32)
     return np.clip(g, 0.0, 255.0).astype(np.uint8)
