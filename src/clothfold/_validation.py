@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InvalidInputError
 
 __all__ = [
+    "MAX_COORDINATE",
     "as_array",
     "as_points",
     "as_vector",
@@ -40,9 +41,17 @@ __all__ = [
     "check_same_length",
     "check_choice",
     "format_shape",
+    "row_lengths",
 ]
 
 _LETTERS = "NMKLPQRST"
+
+
+MAX_COORDINATE = 1e6
+"""Largest |coordinate| [m] of a point, position, fold line or box that the perception and grasping
+functions accept (1000 km: beyond any scene, small enough that squared distances, cross products
+and float32 copies of such coordinates cannot overflow). Larger values are refused with
+:class:`~clothfold.errors.InvalidInputError` (``docs/conventions.md``)."""
 
 
 def format_shape(shape: Sequence[int | None]) -> str:
@@ -70,6 +79,7 @@ def as_array(
     dtype: Any = np.float64,
     finite: bool = True,
     min_len: int = 0,
+    max_abs: float | None = None,
 ) -> NDArray[Any]:
     """Convert ``x`` to an array of ``dtype`` and check its shape and values.
 
@@ -87,6 +97,9 @@ def as_array(
         Reject NaN and infinity (floating targets only).
     min_len : int, optional
         Minimum size of the first axis.
+    max_abs : float, optional
+        Reject values whose absolute value exceeds this (checked after NaN / infinity), e.g.
+        :data:`MAX_COORDINATE` for coordinates.
     """
     try:
         raw = np.asarray(x)
@@ -126,20 +139,32 @@ def as_array(
     if finite and arr.dtype.kind == "f" and arr.size and not np.all(np.isfinite(arr)):
         bad = int(np.count_nonzero(~np.isfinite(arr)))
         raise InvalidInputError(f"{name}: contains {bad} NaN or infinite value(s)")
+    if max_abs is not None and arr.size:
+        with np.errstate(invalid="ignore"):  # NaN, where finite=False, is not "too large"
+            too_big = np.abs(arr) > max_abs
+        if np.any(too_big):
+            worst = arr[too_big].flat[int(np.argmax(np.abs(arr[too_big])))]
+            raise InvalidInputError(
+                f"{name}: expected values in [-{max_abs:g}, {max_abs:g}], got {worst.item()!r}"
+            )
     if min_len and (arr.ndim == 0 or arr.shape[0] < min_len):
         got = 0 if arr.ndim == 0 else arr.shape[0]
         raise InvalidInputError(f"{name}: expected at least {min_len} row(s), got {got}")
     return arr
 
 
-def as_points(x: ArrayLike, name: str, *, dim: int = 3, min_len: int = 1) -> NDArray[np.float64]:
-    """(N, dim) finite float64 array with at least ``min_len`` rows."""
-    return as_array(x, name, (None, dim), min_len=min_len)
+def as_points(
+    x: ArrayLike, name: str, *, dim: int = 3, min_len: int = 1, max_abs: float | None = None
+) -> NDArray[np.float64]:
+    """(N, dim) finite float64 array with at least ``min_len`` rows (values <= ``max_abs``)."""
+    return as_array(x, name, (None, dim), min_len=min_len, max_abs=max_abs)
 
 
-def as_vector(x: ArrayLike, name: str, size: int = 3) -> NDArray[np.float64]:
-    """(size,) finite float64 vector."""
-    return as_array(x, name, (size,))
+def as_vector(
+    x: ArrayLike, name: str, size: int = 3, *, max_abs: float | None = None
+) -> NDArray[np.float64]:
+    """(size,) finite float64 vector (values <= ``max_abs`` when given)."""
+    return as_array(x, name, (size,), max_abs=max_abs)
 
 
 def as_indices(
@@ -187,15 +212,24 @@ def as_int(value: Any, name: str, *, min: int | None = None, max: int | None = N
 def as_rotation(x: ArrayLike, name: str, *, atol: float = 1e-6) -> NDArray[np.float64]:
     """(3, 3) proper rotation matrix (orthonormal, determinant +1)."""
     R = as_array(x, name, (3, 3))
-    if not np.allclose(R.T @ R, np.eye(3), atol=atol) or np.linalg.det(R) < 0:
+    # A rotation's entries are in [-1, 1]: larger ones are refused before R.T @ R can overflow.
+    if (
+        np.abs(R).max() > 2.0 + atol
+        or not np.allclose(R.T @ R, np.eye(3), atol=atol)
+        or np.linalg.det(R) < 0
+    ):
         raise InvalidInputError(f"{name}: expected a rotation matrix (orthonormal, det +1)")
     return R
 
 
-def as_transform(x: ArrayLike, name: str) -> NDArray[np.float64]:
-    """(4, 4) homogeneous rigid transform."""
+def as_transform(
+    x: ArrayLike, name: str, *, max_translation: float | None = None
+) -> NDArray[np.float64]:
+    """(4, 4) homogeneous rigid transform (translation entries <= ``max_translation``)."""
     T = as_array(x, name, (4, 4))
     as_rotation(T[:3, :3], f"{name}[:3, :3]")
+    if max_translation is not None:
+        as_array(T[:3, 3], f"{name}[:3, 3]", max_abs=max_translation)
     if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
         raise InvalidInputError(f"{name}: expected last row (0, 0, 0, 1), got {T[3].tolist()}")
     return T
@@ -340,3 +374,18 @@ def check_choice(value: Any, name: str, choices: Sequence[Any]) -> Any:
             f"{name}: expected one of {list(choices)}, got {_short_repr(value)}"
         )
     return value
+
+
+def row_lengths(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Euclidean lengths of the rows of a finite (N, k) array, without overflow.
+
+    ``np.linalg.norm(x, axis=1)`` where that is finite (the same values); rows whose squares
+    overflow (components beyond ~1e154) are scaled by their largest component first.
+    """
+    with np.errstate(over="ignore"):
+        n = np.linalg.norm(x, axis=1)
+    big = ~np.isfinite(n)
+    if big.any():
+        s = np.abs(x[big]).max(axis=1)
+        n[big] = s * np.linalg.norm(x[big] / s[:, None], axis=1)
+    return n
