@@ -14,16 +14,20 @@ are ``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`` in pixels, with pixel coordina
     x_c = (u - cx) * z / fx,    y_c = -(v - cy) * z / fy,    z_c = -z
 
 ``camera_pose`` (4, 4) is ``T_world_camera``: it maps camera coordinates to world coordinates.
-Depth values that are 0, negative, NaN, infinite or beyond ``max_range`` are invalid and produce no
-point. Depth images of dtype uint16 are millimetres (as RGB-D drivers write them) and are converted
-to metres; float depth is metres. The projection arithmetic is
+Depth values that are 0, negative, NaN, infinite or beyond ``max_range`` (or beyond
+:data:`~clothfold._validation.MAX_COORDINATE`, 1e6 m) are invalid and produce no point. Depth
+images of dtype uint16 are millimetres (as RGB-D drivers write them) and are converted to metres;
+float depth is metres. The projection arithmetic is
 :func:`clothfold.transforms.project` / :func:`clothfold.transforms.back_project`; the functions
 here validate their inputs first.
+
+Points, viewpoints and camera positions are metres within ``±MAX_COORDINATE`` (1e6 m, 1000 km);
+larger coordinates are refused with :class:`~clothfold.errors.InvalidInputError`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -32,6 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_array,
     as_indices,
     as_int,
@@ -39,6 +44,7 @@ from clothfold._validation import (
     as_points,
     as_transform,
     check_positive,
+    row_lengths,
 )
 from clothfold.errors import InvalidInputError
 from clothfold.transforms import back_project, compose, project
@@ -81,7 +87,10 @@ def _as_depth(depth: ArrayLike, name: str = "depth") -> NDArray[np.float64]:
     uint16 depth is millimetres (the format of RGB-D drivers, 0 = no measurement) and is
     converted to metres; any other real dtype is metres already.
     """
-    d = np.asarray(depth)
+    try:
+        d = np.asarray(depth)
+    except Exception as exc:  # ragged lists and such
+        raise InvalidInputError(f"{name}: cannot be converted to an array ({exc})") from None
     if d.dtype.kind not in "fiu" or d.dtype.kind == "b":
         raise InvalidInputError(f"{name}: expected a real-valued (H, W) array, got dtype {d.dtype}")
     if d.ndim != 2:
@@ -91,6 +100,13 @@ def _as_depth(depth: ArrayLike, name: str = "depth") -> NDArray[np.float64]:
     if d.dtype == np.uint16:
         return d.astype(np.float64) / 1000.0
     return d.astype(np.float64, copy=False)
+
+
+def _as_camera_pose(camera_pose: ArrayLike | None) -> NDArray[np.float64] | None:
+    """``T_world_camera`` or None; the camera position within ``±MAX_COORDINATE``."""
+    if camera_pose is None:
+        return None
+    return as_transform(camera_pose, "camera_pose", max_translation=MAX_COORDINATE)
 
 
 def _as_max_range(max_range: float | None) -> float:
@@ -104,6 +120,9 @@ def valid_depth(
 ) -> NDArray[np.bool_]:
     """Pixels whose depth is usable: finite, > 0, <= ``max_range`` and inside ``mask``.
 
+    Depths beyond :data:`~clothfold._validation.MAX_COORDINATE` (1e6 m) are unusable too: no
+    sensor measures them, and back-projecting them could overflow.
+
     Parameters
     ----------
     depth : (H, W) array_like of float or uint16
@@ -112,7 +131,7 @@ def valid_depth(
     mask : (H, W) array_like of bool, optional
         Pixels to consider (e.g. the cloth pixels).
     max_range : float, optional
-        Largest accepted depth [m]; ``None`` accepts any finite depth.
+        Largest accepted depth [m]; ``None`` accepts any finite depth up to ``MAX_COORDINATE``.
 
     Returns
     -------
@@ -121,7 +140,7 @@ def valid_depth(
     d = _as_depth(depth)
     r = _as_max_range(max_range)
     with np.errstate(invalid="ignore"):
-        ok = np.isfinite(d) & (d > 0) & (d <= r)
+        ok = np.isfinite(d) & (d > 0) & (d <= min(r, MAX_COORDINATE))
     if mask is not None:
         ok &= as_mask(mask, "mask", d.shape)
     return ok
@@ -152,7 +171,8 @@ def depth_to_points(
     mask : (H, W) array_like of bool, optional
         Only these pixels (e.g. the cloth mask) produce points.
     camera_pose : (4, 4) array_like of float, optional
-        ``T_world_camera``; without it the points are in the camera frame.
+        ``T_world_camera`` (translation within ``±MAX_COORDINATE``); without it the points are
+        in the camera frame.
     max_range : float, optional
         Depths beyond this [m] are invalid (the far plane of a rendered background).
 
@@ -166,7 +186,7 @@ def depth_to_points(
     K = _as_intrinsics(intrinsics)
     ok = valid_depth(d, mask=mask, max_range=max_range)
     v, u = np.nonzero(ok)
-    T_world_camera = None if camera_pose is None else as_transform(camera_pose, "camera_pose")
+    T_world_camera = _as_camera_pose(camera_pose)
     return back_project(np.stack([u, v], axis=1), d[v, u], K, T_world_camera)
 
 
@@ -178,11 +198,12 @@ def project_points(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        World-frame points [m] (camera frame when ``camera_pose`` is ``None``).
+        World-frame points [m] (camera frame when ``camera_pose`` is ``None``), within
+        ``±MAX_COORDINATE``.
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float, optional
-        ``T_world_camera``.
+        ``T_world_camera`` (translation within ``±MAX_COORDINATE``).
 
     Returns
     -------
@@ -193,9 +214,9 @@ def project_points(
     --------
     clothfold.transforms.project : the same projection, unchecked, that also returns the depth.
     """
-    P = as_points(points, "points", min_len=0)
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
     K = _as_intrinsics(intrinsics)
-    T_world_camera = None if camera_pose is None else as_transform(camera_pose, "camera_pose")
+    T_world_camera = _as_camera_pose(camera_pose)
     pixels, _ = project(P, K, T_world_camera)
     return pixels
 
@@ -208,11 +229,12 @@ def pixel_rays(
     Parameters
     ----------
     pixels : (N, 2) array_like of float
-        Pixel coordinates ``(u, v)`` [px].
+        Pixel coordinates ``(u, v)`` [px], any finite values; pixels so far from the principal
+        point that their ray direction ``K⁻¹ (u, v, 1)`` overflows are refused.
     intrinsics : (3, 3) array_like of float
         Pinhole matrix [px].
     camera_pose : (4, 4) array_like of float, optional
-        ``T_world_camera`` (camera frame when ``None``).
+        ``T_world_camera`` (camera frame when ``None``; translation within ``±MAX_COORDINATE``).
 
     Returns
     -------
@@ -224,11 +246,18 @@ def pixel_rays(
     """
     uv = as_points(pixels, "pixels", dim=2, min_len=0)
     K = _as_intrinsics(intrinsics)
-    d = back_project(uv, np.ones(len(uv)), K)  # camera-frame points at depth 1
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    if camera_pose is None:
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = back_project(uv, np.ones(len(uv)), K)  # camera-frame points at depth 1
+    bad = ~np.isfinite(d).all(axis=1)
+    if bad.any():
+        raise InvalidInputError(
+            f"pixels: expected pixels whose rays K^-1 (u, v, 1) are finite with these intrinsics "
+            f"(fx={K[0, 0]:g}, fy={K[1, 1]:g}), got {uv[bad][0].tolist()}"
+        )
+    d /= row_lengths(d)[:, None]  # the norm of huge (u, v) would overflow
+    T_world_camera = _as_camera_pose(camera_pose)
+    if T_world_camera is None:
         return np.zeros(3), d
-    T_world_camera = as_transform(camera_pose, "camera_pose")
     return T_world_camera[:3, 3].copy(), d @ T_world_camera[:3, :3].T
 
 
@@ -401,12 +430,13 @@ def voxel_downsample(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m].
+        Points [m], within ``±MAX_COORDINATE``.
     voxel_size : float
         Voxel edge length [m], > 0. Voxels are aligned with the origin, and their integer
         coordinates must fit int64: ``voxel_size`` must exceed ``max|points| / 2**62``.
     extras : sequence of (N, ...) array_like of float
-        Per-point values (colours, normals, ...) averaged per voxel the same way.
+        Per-point values (colours, normals, ...) averaged per voxel the same way (a list, a
+        tuple, or an array whose first axis enumerates them).
 
     Returns
     -------
@@ -414,8 +444,14 @@ def voxel_downsample(
         ``points`` (M, 3), ``extras``, ``inverse`` (N,), ``counts`` (M,); voxels are ordered
         lexicographically by their integer coordinates.
     """
-    P = as_points(points, "points", min_len=0)
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
     h = check_positive(voxel_size, "voxel_size")
+    if isinstance(extras, str | bytes | Mapping) or not isinstance(extras, Iterable):
+        raise InvalidInputError(
+            f"extras: expected a sequence of (N, ...) arrays, got {type(extras).__name__}"
+        )
+    if isinstance(extras, np.ndarray) and extras.ndim == 0:
+        raise InvalidInputError("extras: expected a sequence of (N, ...) arrays, got a 0-d array")
     ex = []
     for j, e in enumerate(extras):
         a = as_array(e, f"extras[{j}]")
@@ -459,11 +495,15 @@ def voxel_downsample(
     )
 
 
+_MAX_WORKERS = 1024
+"""Most KD-tree query threads (``workers``) accepted (scipy starts one thread per worker)."""
+
+
 def _as_workers(workers: Any) -> int:
-    """KD-tree query threads: an integer >= 1, or -1 for all cores (as scipy takes it)."""
-    w = as_int(workers, "workers", min=-1)
+    """KD-tree query threads: an integer in [1, _MAX_WORKERS], or -1 for all cores (as scipy)."""
+    w = as_int(workers, "workers", min=-1, max=_MAX_WORKERS)
     if w == 0:
-        raise InvalidInputError("workers: expected an integer >= 1 or -1, got 0")
+        raise InvalidInputError(f"workers: expected an integer in [1, {_MAX_WORKERS}] or -1, got 0")
     return w
 
 
@@ -479,20 +519,20 @@ def remove_outliers(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m].
+        Points [m], within ``±MAX_COORDINATE``.
     k : int
         Neighbours per point (excluding the point itself), >= 1.
     std_ratio : float
         Threshold in standard deviations, > 0.
     workers : int
-        Threads for the KD-tree query.
+        Threads for the KD-tree query, in [1, 1024], or -1 for all cores.
 
     Returns
     -------
     (N,) ndarray of bool
         ``True`` for the points to keep.
     """
-    P = as_points(points, "points", min_len=0)
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
     k = as_int(k, "k", min=1)
     ratio = check_positive(std_ratio, "std_ratio")
     workers = _as_workers(workers)
@@ -588,25 +628,27 @@ def estimate_normals(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m].
+        Points [m], within ``±MAX_COORDINATE``.
     radius : float
-        Neighbourhood radius [m], > 0.
+        Neighbourhood radius [m], > 0. A radius too small to hold even the point itself
+        (below ~1e-154 m, where its square underflows) gives every point a NaN normal.
     viewpoints : (3,) or (N, 3) array_like of float, optional
-        Camera centre(s); each normal is flipped to point towards the camera that saw its point.
-        Without it the sign is arbitrary (but deterministic).
+        Camera centre(s) [m], within ``±MAX_COORDINATE``; each normal is flipped to point
+        towards the camera that saw its point. Without it the sign is arbitrary (but
+        deterministic).
     max_neighbors : int
         At most this many nearest neighbours (the point included) are used.
     min_neighbors : int
         Points with fewer neighbours (the point included) in the radius get a NaN normal; >= 3.
     workers : int
-        Threads for the KD-tree query.
+        Threads for the KD-tree query, in [1, 1024], or -1 for all cores.
 
     Returns
     -------
     (N, 3) ndarray of float64
         Unit normals (NaN rows for points with too few neighbours).
     """
-    P = as_points(points, "points", min_len=0)
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
     r = check_positive(radius, "radius")
     max_neighbors = as_int(max_neighbors, "max_neighbors", min=3)
     min_neighbors = as_int(min_neighbors, "min_neighbors", min=3)
@@ -619,9 +661,9 @@ def estimate_normals(
     if viewpoints is not None:
         vp = as_array(viewpoints, "viewpoints", finite=False)
         vp = (
-            as_array(vp, "viewpoints", (3,))
+            as_array(vp, "viewpoints", (3,), max_abs=MAX_COORDINATE)
             if vp.ndim == 1
-            else as_array(vp, "viewpoints", (len(P), 3))
+            else as_array(vp, "viewpoints", (len(P), 3), max_abs=MAX_COORDINATE)
         )
     n = len(P)
     if n == 0:
@@ -634,14 +676,17 @@ def estimate_normals(
     # missing neighbours point at the query point itself: they add zero to the moments below
     idx = np.where(valid, idx, np.arange(n)[:, None])
     cnt = valid.sum(axis=1).astype(np.float64)
+    # A point always finds itself, unless radius**2 underflows (the tree compares squares): such
+    # rows get a NaN normal below; dividing by 1 keeps their moments at 0 meanwhile.
+    cnt_div = np.maximum(cnt, 1.0)
     # moments relative to the query point (precision), float32 1-D gathers (speed)
     PT = np.ascontiguousarray(P.T, dtype=np.float32)
     D = [PT[c][idx] - PT[c][:, None] for c in range(3)]
-    mean = np.stack([Dc.sum(axis=1, dtype=np.float64) for Dc in D], axis=1) / cnt[:, None]
+    mean = np.stack([Dc.sum(axis=1, dtype=np.float64) for Dc in D], axis=1) / cnt_div[:, None]
     C = np.empty((n, 3, 3))
     for a_, b_ in ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)):
         C[:, a_, b_] = C[:, b_, a_] = np.einsum("ij,ij->i", D[a_], D[b_], dtype=np.float64)
-    C /= cnt[:, None, None]
+    C /= cnt_div[:, None, None]
     C -= mean[:, :, None] * mean[:, None, :]
     normals = _smallest_eigenvectors(C)
     if vp is not None:

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_array,
     as_image,
     as_int,
@@ -670,7 +671,8 @@ def fit_plane_ransac(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m], N >= 3.
+        Points [m], N >= 3, within ``±MAX_COORDINATE``
+        (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     threshold : float
         Inlier distance [m], > 0.
     n_hypotheses : int
@@ -685,7 +687,7 @@ def fit_plane_ransac(
     PlaneFit
         ``normal`` is oriented so that its largest-magnitude component is positive.
     """
-    P = as_points(points, "points", min_len=3)
+    P = as_points(points, "points", min_len=3, max_abs=MAX_COORDINATE)
     thr = check_positive(threshold, "threshold")
     n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1, max=100_000)  # bounded memory
     refit = check_bool(refit, "refit")

@@ -12,7 +12,7 @@ float32 arrays; corner order is the marker's top-left, top-right, bottom-right, 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, NamedTuple, cast
@@ -149,9 +149,15 @@ def _quad_centres(corners: NDArray[np.float64]) -> NDArray[np.float64]:
 def _as_known_ids(known_ids: Iterable[int] | ArrayLike | None) -> NDArray[np.int64] | None:
     if known_ids is None:
         return None
-    if isinstance(known_ids, set | frozenset | Mapping):
-        known_ids = sorted(known_ids)
-    return as_indices(np.asarray(list(np.ravel(cast("ArrayLike", known_ids)))), "known_ids")
+    try:
+        if isinstance(known_ids, set | frozenset | Mapping):
+            known_ids = sorted(known_ids)
+        elif isinstance(known_ids, Iterator):  # a generator: read it once
+            known_ids = list(known_ids)
+        flat = np.asarray(list(np.ravel(cast("ArrayLike", known_ids))))
+    except Exception as exc:  # ragged lists, unorderable sets and such
+        raise InvalidInputError(f"known_ids: cannot be converted to an array ({exc})") from None
+    return as_indices(flat, "known_ids")
 
 
 def detect_markers(

@@ -10,6 +10,9 @@ shortest perpendicular among those with ``r_k(p_g)ᵀ r_m(p_g) < 0`` (opposite s
 point ``p_i`` belongs to the grasped cloth part when ``r_k(p_i)ᵀ r_k(p_g) >= 0`` and (if ``l_m``
 exists) ``r_m(p_i)ᵀ r_m(p_g) >= 0`` and it lies within the search radius of ``p_g``. Each test
 cuts the cloud along the plane through the line whose normal points towards ``p_g`` (Fig. 3(c)).
+
+Points, grasp points and the line rows ``a_j``, ``b_j`` are metres within ``±MAX_COORDINATE``
+(:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m); larger values are refused.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from clothfold._validation import as_array, as_points, as_vector, check_positive
+from clothfold._validation import MAX_COORDINATE, as_array, as_points, as_vector, check_positive
 from clothfold.errors import InvalidInputError
 
 __all__ = ["CutLines", "as_lines3d", "perpendiculars", "select_cut_lines", "segment_by_fold_lines"]
@@ -32,7 +35,8 @@ def as_lines3d(lines3d: Any, name: str = "lines3d") -> NDArray[np.float64]:
     Parameters
     ----------
     lines3d : (L, 2, 3) array_like of float, or sequence of objects with ``.a`` and ``.b``
-        Point ``a_j`` on each line and its direction ``b_j`` (any non-zero length) [m].
+        Point ``a_j`` on each line and its direction ``b_j`` (any non-zero length) [m], all
+        coordinates within ``±MAX_COORDINATE``.
     name : str
         Argument name for error messages.
 
@@ -47,10 +51,12 @@ def as_lines3d(lines3d: Any, name: str = "lines3d") -> NDArray[np.float64]:
                 raise InvalidInputError(
                     f"{name}[{j}]: expected an object with .a and .b, got {type(line).__name__}"
                 )
-            rows.append([as_vector(line.a, f"{name}[{j}].a"), as_vector(line.b, f"{name}[{j}].b")])
+            a = as_vector(line.a, f"{name}[{j}].a", max_abs=MAX_COORDINATE)
+            b = as_vector(line.b, f"{name}[{j}].b", max_abs=MAX_COORDINATE)
+            rows.append([a, b])
         arr = np.asarray(rows, dtype=np.float64)
     else:
-        arr = as_array(lines3d, name)
+        arr = as_array(lines3d, name, max_abs=MAX_COORDINATE)
         if arr.size == 0:
             return np.zeros((0, 2, 3))
         if arr.ndim != 3 or arr.shape[1:] != (2, 3):
@@ -68,7 +74,7 @@ def perpendiculars(points: ArrayLike, lines3d: Any) -> NDArray[np.float64]:
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m].
+        Points [m], within ``±MAX_COORDINATE``.
     lines3d : (L, 2, 3) array_like or sequence of lines
         As :func:`as_lines3d`.
 
@@ -77,7 +83,7 @@ def perpendiculars(points: ArrayLike, lines3d: Any) -> NDArray[np.float64]:
     (N, L, 3) ndarray of float64
         ``r_j(p_i) = a_j - p_i + ((p_i - a_j)·b_j / b_j·b_j) b_j`` [m].
     """
-    P = as_points(points, "points", min_len=0)
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
     L = as_lines3d(lines3d)
     a, b = L[:, 0], L[:, 1]
     d = P[:, None, :] - a[None]  # (N, L, 3)
@@ -100,7 +106,7 @@ def select_cut_lines(grasp_point: ArrayLike, lines3d: Any) -> CutLines:
     Parameters
     ----------
     grasp_point : (3,) array_like of float
-        ``p_g`` [m].
+        ``p_g`` [m], within ``±MAX_COORDINATE``.
     lines3d : (L, 2, 3) array_like or sequence of lines
         As :func:`as_lines3d`.
 
@@ -110,7 +116,7 @@ def select_cut_lines(grasp_point: ArrayLike, lines3d: Any) -> CutLines:
         ``k`` minimises ``|r_k(p_g)|``; ``m`` minimises ``|r_m(p_g)|`` subject to
         ``r_k(p_g)·r_m(p_g) < 0``.
     """
-    pg = as_vector(grasp_point, "grasp_point")
+    pg = as_vector(grasp_point, "grasp_point", max_abs=MAX_COORDINATE)
     L = as_lines3d(lines3d)
     if len(L) == 0:
         return CutLines(-1, -1)
@@ -136,14 +142,14 @@ def segment_by_fold_lines(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Point cloud ``P`` [m], same frame as the lines.
+        Point cloud ``P`` [m], same frame as the lines, within ``±MAX_COORDINATE``.
     grasp_point : (3,) array_like of float
-        Desired grasp point ``p_g`` [m].
+        Desired grasp point ``p_g`` [m], within ``±MAX_COORDINATE``.
     lines3d : (L, 2, 3) array_like of ``(a_j, b_j)`` rows, or sequence of objects with ``.a``/``.b``
         The 3D fold lines (e.g. :class:`clothfold.perception.FoldLine3D`); may be empty.
     radius : float or None
         Search radius around ``p_g`` [m] (the paper limits the search to feasible grasp poses);
-        ``None`` keeps points at any distance.
+        ``None`` keeps points at any distance (so does any radius beyond the coordinates' reach).
 
     Returns
     -------
@@ -156,12 +162,14 @@ def segment_by_fold_lines(
     As the paper says, the rule can fail when a neighbouring part wraps around the grasped part
     (fold angle below 90°: the cut plane does not separate them).
     """
-    P = as_points(points, "points", min_len=0)
-    pg = as_vector(grasp_point, "grasp_point")
+    P = as_points(points, "points", min_len=0, max_abs=MAX_COORDINATE)
+    pg = as_vector(grasp_point, "grasp_point", max_abs=MAX_COORDINATE)
     L = as_lines3d(lines3d)
     keep = np.ones(len(P), dtype=bool)
     if radius is not None:
-        r2 = check_positive(radius, "radius") ** 2
+        # Points are within ±MAX_COORDINATE: a larger radius keeps them all, and capping it
+        # keeps its square finite.
+        r2 = min(check_positive(radius, "radius"), 1e3 * MAX_COORDINATE) ** 2
         diff = P - pg
         keep &= np.einsum("ij,ij->i", diff, diff) <= r2
     k, m = select_cut_lines(pg, L)
