@@ -33,11 +33,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from clothfold._validation import (
+    MAX_COORDINATE,
+    as_array,
     as_int,
     as_points,
     check_bool,
     check_nonnegative,
     check_same_length,
+    row_lengths,
 )
 from clothfold.errors import InvalidInputError
 from clothfold.interface import PoseLike
@@ -62,7 +65,7 @@ def _pose_arrays(
     poses: Sequence[PoseLike], gripper: GripperModel, name: str = "poses"
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Stack ``poses`` into positions (P, 3), rotations (P, 3, 3), openings (P,), validated."""
-    if isinstance(poses, PoseLike) or not isinstance(poses, Sequence):
+    if isinstance(poses, PoseLike | str | bytes) or not isinstance(poses, Sequence):
         raise InvalidInputError(f"{name}: expected a sequence of poses, got {type(poses).__name__}")
     P = len(poses)
     pos = np.zeros((P, 3))
@@ -82,6 +85,9 @@ def _pose_arrays(
             raise InvalidInputError(f"{name}[{i}]: malformed pose ({exc})") from None
     if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(rot)) and np.all(np.isfinite(opening))):
         raise InvalidInputError(f"{name}: contains NaN or infinite values")
+    as_array(pos, f"{name} positions", max_abs=MAX_COORDINATE)
+    if P and np.abs(rot).max() > 2.0:  # no rotation; R^T R could overflow
+        raise InvalidInputError(f"{name}: rotations must be rotation matrices (orthonormal)")
     if P and not np.allclose(np.einsum("pji,pjk->pik", rot, rot), np.eye(3), atol=1e-6):
         raise InvalidInputError(f"{name}: rotations must be rotation matrices (orthonormal)")
     if P and np.any(np.linalg.det(rot) < 0):
@@ -106,12 +112,13 @@ def grasp_features(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Point cloud [m] (the segmented cloth part the poses were sampled on).
+        Point cloud [m] (the segmented cloth part the poses were sampled on), within
+        ``±MAX_COORDINATE`` (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     normals : (N, 3) array_like of float
-        Non-zero surface normals (normalised here).
+        Non-zero surface normals of any finite length (normalised here).
     poses : sequence of PoseLike
-        Gripper poses (``position``, ``rotation``, ``opening``) in the frame of ``points``; an
-        empty sequence gives a (0, F) array.
+        Gripper poses (``position``, ``rotation``, ``opening``) in the frame of ``points``,
+        positions within ``±MAX_COORDINATE``; an empty sequence gives a (0, F) array.
     gripper : GripperModel, optional
         Box model; default :class:`~clothfold.grasping.GripperModel` ().
     margin : float
@@ -128,10 +135,10 @@ def grasp_features(
     (P, F) ndarray of float64
         Columns in :data:`FEATURE_NAMES` order.
     """
-    pts = as_points(points, "points")
+    pts = as_points(points, "points", max_abs=MAX_COORDINATE)
     nrm = as_points(normals, "normals")
     check_same_length(points=pts, normals=nrm)
-    lengths = np.linalg.norm(nrm, axis=1)
+    lengths = row_lengths(nrm)
     if np.any(lengths < 1e-12):
         raise InvalidInputError(
             f"normals: expected non-zero vectors, got {int(np.sum(lengths < 1e-12))} zero row(s)"

@@ -34,6 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_array,
     as_int,
     as_points,
@@ -349,7 +350,7 @@ def _check_int(value: Any, name: str, minimum: int) -> int:
 
 
 def _check_boxes(x: ArrayLike, name: str, P: int) -> NDArray[np.float64]:
-    arr = as_array(x, name)
+    arr = as_array(x, name, max_abs=MAX_COORDINATE)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.shape[0] not in (1, P) or arr.shape[1] < 1:
         raise InvalidInputError(
             f"{name}: expected shape ({P} or 1, B, 3) with B >= 1, got {tuple(arr.shape)}"
@@ -372,7 +373,8 @@ def count_points_in_boxes(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Point cloud [m].
+        Point cloud [m]. Like ``positions``, ``centres`` and ``half_extents``, within
+        ``±MAX_COORDINATE`` (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     positions : (P, 3) array_like of float
         TCP positions [m], same frame as ``points``.
     rotations : (P, 3, 3) array_like of float
@@ -391,10 +393,13 @@ def count_points_in_boxes(
     (P, B) ndarray of int64
         Points inside each box (closed boxes: a point on a face counts).
     """
-    pts = as_points(points, "points")
-    pos = as_points(positions, "positions", min_len=0)
+    pts = as_points(points, "points", max_abs=MAX_COORDINATE)
+    pos = as_points(positions, "positions", min_len=0, max_abs=MAX_COORDINATE)
     P = pos.shape[0]
     rot = as_array(rotations, "rotations", (P, 3, 3))
+    # entries beyond 1 are no rotation: refused before R^T R can overflow
+    if P and np.abs(rot).max() > 2.0:
+        raise InvalidInputError("rotations: expected rotation matrices (orthonormal, det +1)")
     if P and not np.allclose(np.einsum("pji,pjk->pik", rot, rot), np.eye(3), atol=1e-6):
         raise InvalidInputError("rotations: expected rotation matrices (orthonormal, det +1)")
     if P and np.any(np.linalg.det(rot) < 0):

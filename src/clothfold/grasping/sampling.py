@@ -55,12 +55,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_points,
     as_rng,
     as_vector,
     check_nonnegative,
     check_positive,
     check_same_length,
+    row_lengths,
 )
 from clothfold.errors import InvalidInputError
 
@@ -75,8 +77,11 @@ from .gripper import (
 
 __all__ = ["GraspSearch", "SamplerOptions", "sample_grasp_poses"]
 
-MAX_SAMPLES = 1_000_000
-"""Largest ``max_samples`` and ``batch_size`` accepted (larger values are refused, not run)."""
+MAX_SAMPLES = 10_000
+"""Largest ``max_samples`` and ``batch_size`` accepted (larger values are refused, not run).
+
+40 times the default; the search costs about 0.45 ms per sample on a 10 000-point sheet (batch
+size 4, one core), and more than linearly beyond (each new node is compared with every node)."""
 MAX_ROLLS = 3600
 """Largest ``n_roll`` accepted."""
 MAX_BACKOFFS = 10_000
@@ -358,19 +363,21 @@ def sample_grasp_poses(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Cloud of the cloth part to grasp (already segmented, Sec. VI-A) [m].
+        Cloud of the cloth part to grasp (already segmented, Sec. VI-A) [m], within
+        ``±MAX_COORDINATE`` (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     normals : (N, 3) array_like of float
-        Surface normals of ``points`` (any non-zero length; the sign may be arbitrary).
+        Surface normals of ``points`` (any non-zero finite length; the sign may be arbitrary).
     grasp_point : (3,) array_like of float
-        The desired grasp point [m]; the search starts at the closest cloud point.
+        The desired grasp point [m], within ``±MAX_COORDINATE``; the search starts at the
+        closest cloud point.
     gripper : GripperModel, optional
         Box model; default :class:`GripperModel` ().
     rng : numpy.random.Generator or int or None
         Source of randomness; the same seed gives the same poses.
     max_samples : int
-        Tree samples to draw in all trees (roots included).
+        Tree samples to draw in all trees (roots included), in [1, 10000] (``MAX_SAMPLES``).
     batch_size : int
-        Nodes expanded per tree-growing iteration.
+        Nodes expanded per tree-growing iteration, in [1, 10000] (``MAX_SAMPLES``).
     search_radius : float
         Space-box centres stay within this distance of the closest cloud point [m].
     step_size, angle_step : float
@@ -408,15 +415,15 @@ def sample_grasp_poses(
         ``poses`` (best first; an empty list when no valid pose exists) and search statistics.
     """
     t_start = time.perf_counter()
-    pts = as_points(points, "points")
+    pts = as_points(points, "points", max_abs=MAX_COORDINATE)
     nrm = as_points(normals, "normals")
     check_same_length(points=pts, normals=nrm)
-    lengths = np.linalg.norm(nrm, axis=1)
+    lengths = row_lengths(nrm)
     if np.any(lengths < 1e-12):
         raise InvalidInputError(
             f"normals: expected non-zero vectors, got {int(np.sum(lengths < 1e-12))} zero row(s)"
         )
-    gp = as_vector(grasp_point, "grasp_point")
+    gp = as_vector(grasp_point, "grasp_point", max_abs=MAX_COORDINATE)
     g = GripperModel() if gripper is None else gripper
     if not isinstance(g, GripperModel):
         raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
