@@ -3,6 +3,9 @@ fold-line helpers, print colours, the gripper model, grasp features and sampling
 
 Same contract as ``test_properties_core.py``: one argument of a valid baseline call replaced by
 an arbitrary value; the call returns a documented result or raises InvalidInputError naming it.
+Every (function, argument) pair is a plain test: there is no list of known defects. The search is
+derandomized (the same examples on every run), and the perturbations that random searches found
+before the fixes run as explicit examples (``FOUND``).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from hypothesis import strategies as st
 
 from clothfold import transforms as tf
 from clothfold.grasping import (
+    FEATURE_NAMES,
     GraspPose,
     GripperModel,
     count_points_in_boxes,
@@ -42,7 +46,7 @@ from clothfold.perception import (
     voxel_downsample,
     weighted_grey,
 )
-from property_helpers import Case, finite_array, run_case
+from property_helpers import Case, check_call, finite_array, run_case
 
 K = np.array([[50.0, 0.0, 8.0], [0.0, 50.0, 6.0], [0.0, 0.0, 1.0]])
 DEPTH = np.full((12, 16), 1.5)
@@ -61,6 +65,8 @@ POSE = GraspPose(
     opening=0.02,
 )
 BOXES_C, BOXES_H = GRIPPER.box_arrays()
+MAX_EXAMPLES = 80
+"""Examples per (function, argument) pair (the whole module: 20-23 s on two shared cores)."""
 
 
 def _pixels(out: Any) -> None:
@@ -71,6 +77,7 @@ def _rays(out: Any) -> None:
     origin, d = out
     assert origin.shape == (3,) and np.all(np.isfinite(origin))
     assert d.ndim == 2 and d.shape[1] == 3 and np.all(np.isfinite(d))
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
 
 
 def _voxels(out: Any) -> None:
@@ -102,6 +109,13 @@ def _markers(out: Any) -> None:
 
 def _grey(out: Any) -> None:
     assert out.dtype == np.uint8 and out.ndim == 2
+
+
+def _features(out: Any) -> None:
+    # One row per pose: the baseline passes one; an empty sequence of poses gives (0, F), as
+    # documented.
+    finite_array((None, len(FEATURE_NAMES)))(out)
+    assert out.shape[0] in (0, 1), out.shape
 
 
 def _poses(out: Any) -> None:
@@ -218,7 +232,7 @@ CASES: dict[str, Case] = {
             "signed_normals": False,
             "chunk_size": 8,
         },
-        finite_array((1, None)),
+        _features,
         related={"points": ("normals",), "normals": ("points",)},
     ),
     "sample_grasp_poses": Case(
@@ -237,60 +251,50 @@ CASES: dict[str, Case] = {
     ),
 }
 
-# Pairs whose perturbations this test showed to raise the wrong exception (ragged lists reaching
-# np.asarray, non-bool flags, non-int ``workers``, overflowing values, ...) and that are not fixed
-# yet. They run as strict xfails (derandomized, so the verdict does not depend on the seed): a fix
-# turns one into an XPASS, which fails the suite until its entry is removed here.
-KNOWN_DEFECTS = {
-    ("valid_depth", "depth"),
-    ("depth_to_points", "depth"),
-    ("voxel_downsample", "extras"),
-    ("estimate_normals", "radius"),
-    ("segment_by_fold_lines", "lines3d"),
-    ("detect_markers", "known_ids"),
-    ("count_points_in_boxes", "positions"),
-}
-
-# Defects that random runs found but the derandomized search above does not reproduce: run with
-# the random search and a non-strict xfail (a strict one would flip with the seed). Not fixed yet.
-SEED_DEPENDENT_DEFECTS = {
-    ("grasp_features", "points"),
-    ("sample_grasp_poses", "normals"),
-    ("count_points_in_boxes", "centres"),
-    ("count_points_in_boxes", "half_extents"),
-    ("sample_grasp_poses", "grasp_point"),
-    ("depth_to_points", "camera_pose"),
-    ("pixel_rays", "camera_pose"),
-    ("fit_plane_ransac", "points"),
-    ("project_points", "camera_pose"),
-    ("pixel_rays", "pixels"),
-    ("remove_outliers", "points"),
-    ("estimate_normals", "points"),
-    ("perpendiculars", "lines3d"),
-    ("select_cut_lines", "grasp_point"),
-    ("select_cut_lines", "lines3d"),
-    ("segment_by_fold_lines", "grasp_point"),
-    ("segment_by_fold_lines", "radius"),
-    ("count_points_in_boxes", "points"),
-    ("grasp_features", "normals"),
-    ("grasp_features", "poses"),
-}
-
-_XFAIL = pytest.mark.xfail(strict=True, reason="issue 18: known defect, not fixed yet")
-
 PAIRS = [(c, a) for c, case in CASES.items() for a in case.kwargs if a not in case.skip]
-_MAYBE = pytest.mark.xfail(strict=False, reason="issue 18: known, seed-dependent defect")
-FIXED_PAIRS = [
-    pytest.param(*p, marks=_MAYBE) if p in SEED_DEPENDENT_DEFECTS else p
-    for p in PAIRS
-    if p not in KNOWN_DEFECTS
+
+HUGE = 1.35e154  # its square overflows
+RAGGED = [[1.0, 2.0], [3.0]]
+
+# Perturbations that random searches found to break the contract before the fixes of issue 18
+# (wrong exception, overflow warning, IndexError, wrong result): each must now return a
+# documented result or raise InvalidInputError naming its argument, whatever examples the search
+# below happens to draw.
+FOUND: list[tuple[str, str, Any]] = [
+    ("valid_depth", "depth", RAGGED),
+    ("depth_to_points", "depth", RAGGED),
+    ("depth_to_points", "camera_pose", np.full((4, 4), 1e200)),
+    ("project_points", "camera_pose", np.full((4, 4), 1e200)),
+    ("pixel_rays", "camera_pose", np.full((4, 4), 1e200)),
+    ("pixel_rays", "pixels", np.full((2, 2), 6.7e155)),  # finite unit rays
+    ("voxel_downsample", "extras", None),
+    ("voxel_downsample", "extras", 3.0),
+    ("remove_outliers", "points", np.r_[CLOUD[:-1], [[HUGE, HUGE, HUGE]]]),
+    ("remove_outliers", "workers", 2**63),
+    ("estimate_normals", "points", np.full((40, 3), 3.5e38)),  # float32 overflow
+    ("estimate_normals", "radius", 2.2e-313),  # radius**2 underflows: NaN normals
+    ("perpendiculars", "lines3d", np.full((2, 2, 3), HUGE)),
+    ("select_cut_lines", "grasp_point", [HUGE, HUGE, HUGE]),
+    ("select_cut_lines", "lines3d", [[[1e300, 1, 1], [1.0, 1, 1]], [[1.0, 1, 1], [1.0, 1, 1]]]),
+    ("segment_by_fold_lines", "grasp_point", [HUGE, HUGE, HUGE]),
+    ("segment_by_fold_lines", "lines3d", [[[1e300, 1, 1], [1.0, 1, 1]], [[1.0, 1, 1], [1, 1, 1]]]),
+    ("segment_by_fold_lines", "radius", HUGE),  # keeps every point
+    ("detect_markers", "known_ids", [[1], [2, 3]]),
+    ("detect_markers", "known_ids", {1, "a"}),
+    ("fit_plane_ransac", "points", np.vstack([CLOUD[:-1], [[0.0, 0.0, 1e300]]])),
+    ("count_points_in_boxes", "points", np.full((5, 3), 1e300)),
+    ("count_points_in_boxes", "positions", np.full((1, 3), 1e300)),
+    ("count_points_in_boxes", "centres", np.full((1, 4, 3), HUGE)),
+    ("count_points_in_boxes", "half_extents", np.full((1, 4, 3), HUGE)),
+    ("grasp_features", "points", np.full(SHEET.points.shape, 1e300)),
+    ("grasp_features", "normals", np.full(SHEET.normals.shape, 1e300)),  # normalised
+    ("sample_grasp_poses", "grasp_point", [HUGE, HUGE, HUGE]),
+    ("sample_grasp_poses", "normals", np.full(SHEET.normals.shape, 1e300)),
 ]
-DEFECT_PAIRS = [pytest.param(*p, marks=_XFAIL) for p in PAIRS if p in KNOWN_DEFECTS]
 
 
-def test_known_defects_name_existing_pairs():
-    assert KNOWN_DEFECTS | SEED_DEPENDENT_DEFECTS <= set(PAIRS)
-    assert not KNOWN_DEFECTS & SEED_DEPENDENT_DEFECTS
+def test_found_perturbations_name_existing_pairs():
+    assert {(c, a) for c, a, _ in FOUND} <= set(PAIRS)
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -301,22 +305,29 @@ def test_baseline_call_returns_a_documented_result(name):
         case.check(out)
 
 
-@pytest.mark.parametrize(("name", "arg"), FIXED_PAIRS)
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data())
-def test_one_perturbed_argument_returns_or_names_it(name, arg, data):
-    run_case(CASES[name], arg, data)
+@pytest.mark.parametrize(("name", "arg", "value"), FOUND, ids=[f"{c}-{a}" for c, a, _ in FOUND])
+def test_found_perturbation_returns_or_names_it(name, arg, value):
+    case = CASES[name]
+    check_call(
+        case.fn,
+        kwargs={**case.kwargs, arg: value},
+        names=(arg, *case.related.get(arg, ())),
+        check=case.check,
+    )
 
 
-@pytest.mark.parametrize(("name", "arg"), DEFECT_PAIRS)
+# Derandomized: the same examples on every run and machine, so the verdict does not depend on a
+# seed. Without the shrink phase: a failure reports the example as drawn instead of spending
+# minutes shrinking calls to the slower functions (add Phase.shrink locally to minimise one).
+@pytest.mark.parametrize(("name", "arg"), PAIRS)
 @settings(
-    max_examples=50,
+    max_examples=MAX_EXAMPLES,
     deadline=None,
     derandomize=True,
     database=None,
-    phases=[Phase.explicit, Phase.generate],  # no shrinking: the verdict is all an xfail needs
+    phases=[Phase.explicit, Phase.generate],
     suppress_health_check=[HealthCheck.too_slow],
 )
 @given(data=st.data())
-def test_known_defect_still_fails(name, arg, data):
+def test_one_perturbed_argument_returns_or_names_it(name, arg, data):
     run_case(CASES[name], arg, data)
