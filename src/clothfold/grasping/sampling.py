@@ -55,12 +55,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_points,
     as_rng,
     as_vector,
     check_nonnegative,
     check_positive,
     check_same_length,
+    row_lengths,
 )
 from clothfold.errors import InvalidInputError
 
@@ -74,6 +76,24 @@ from .gripper import (
 )
 
 __all__ = ["GraspSearch", "SamplerOptions", "sample_grasp_poses"]
+
+MAX_SAMPLES = 10_000
+"""Largest ``max_samples`` and ``batch_size`` accepted (larger values are refused, not run).
+
+40 times the default; the search costs about 0.45 ms per sample on a 10 000-point sheet (batch
+size 4, one core), and more than linearly beyond (each new node is compared with every node)."""
+MAX_ROLLS = 3600
+"""Largest ``n_roll`` accepted."""
+MAX_BACKOFFS = 10_000
+"""Most back-off offsets (``max_backoff / backoff_step + 1``) accepted."""
+
+
+def _bounded_int(value: object, name: str, maximum: int) -> int:
+    """An integer in ``[1, maximum]`` (the message for too small a value is ``_check_int``'s)."""
+    v = _check_int(value, name, 1)
+    if v > maximum:
+        raise InvalidInputError(f"{name}: expected an integer in [1, {maximum}], got {v}")
+    return v
 
 
 @dataclass(frozen=True)
@@ -102,9 +122,10 @@ class SamplerOptions:
 
     def __post_init__(self) -> None:
         checked: dict[str, object] = {
-            "max_samples": _check_int(self.max_samples, "max_samples", 1),
-            "batch_size": _check_int(self.batch_size, "batch_size", 1),
-            "n_roll": _check_int(self.n_roll, "n_roll", 1),
+            # Upper bounds keep an absurd setting from allocating without limit.
+            "max_samples": _bounded_int(self.max_samples, "max_samples", MAX_SAMPLES),
+            "batch_size": _bounded_int(self.batch_size, "batch_size", MAX_SAMPLES),
+            "n_roll": _bounded_int(self.n_roll, "n_roll", MAX_ROLLS),
             "min_space_points": _check_int(self.min_space_points, "min_space_points", 1),
             "search_radius": check_nonnegative(self.search_radius, "search_radius"),
             "max_backoff": check_nonnegative(self.max_backoff, "max_backoff"),
@@ -342,19 +363,21 @@ def sample_grasp_poses(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Cloud of the cloth part to grasp (already segmented, Sec. VI-A) [m].
+        Cloud of the cloth part to grasp (already segmented, Sec. VI-A) [m], within
+        ``±MAX_COORDINATE`` (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     normals : (N, 3) array_like of float
-        Surface normals of ``points`` (any non-zero length; the sign may be arbitrary).
+        Surface normals of ``points`` (any non-zero finite length; the sign may be arbitrary).
     grasp_point : (3,) array_like of float
-        The desired grasp point [m]; the search starts at the closest cloud point.
+        The desired grasp point [m], within ``±MAX_COORDINATE``; the search starts at the
+        closest cloud point.
     gripper : GripperModel, optional
         Box model; default :class:`GripperModel` ().
     rng : numpy.random.Generator or int or None
         Source of randomness; the same seed gives the same poses.
     max_samples : int
-        Tree samples to draw in all trees (roots included).
+        Tree samples to draw in all trees (roots included), in [1, 10000] (``MAX_SAMPLES``).
     batch_size : int
-        Nodes expanded per tree-growing iteration.
+        Nodes expanded per tree-growing iteration, in [1, 10000] (``MAX_SAMPLES``).
     search_radius : float
         Space-box centres stay within this distance of the closest cloud point [m].
     step_size, angle_step : float
@@ -392,15 +415,15 @@ def sample_grasp_poses(
         ``poses`` (best first; an empty list when no valid pose exists) and search statistics.
     """
     t_start = time.perf_counter()
-    pts = as_points(points, "points")
+    pts = as_points(points, "points", max_abs=MAX_COORDINATE)
     nrm = as_points(normals, "normals")
     check_same_length(points=pts, normals=nrm)
-    lengths = np.linalg.norm(nrm, axis=1)
+    lengths = row_lengths(nrm)
     if np.any(lengths < 1e-12):
         raise InvalidInputError(
             f"normals: expected non-zero vectors, got {int(np.sum(lengths < 1e-12))} zero row(s)"
         )
-    gp = as_vector(grasp_point, "grasp_point")
+    gp = as_vector(grasp_point, "grasp_point", max_abs=MAX_COORDINATE)
     g = GripperModel() if gripper is None else gripper
     if not isinstance(g, GripperModel):
         raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
@@ -442,7 +465,13 @@ def sample_grasp_poses(
     b_max = opts.max_backoff
     b_step = opts.backoff_step
     depth_min = opts.min_depth
-    backs = np.arange(int(np.floor(b_max / b_step + 1e-9)) + 1, dtype=np.float64) * b_step
+    n_backs = np.floor(b_max / b_step + 1e-9) + 1
+    if not n_backs <= MAX_BACKOFFS:
+        raise InvalidInputError(
+            f"max_backoff: expected at most {MAX_BACKOFFS} back-off steps of backoff_step, "
+            f"got max_backoff={b_max!r}, backoff_step={b_step!r}"
+        )
+    backs = np.arange(int(n_backs), dtype=np.float64) * b_step
     step = opts.step_size
     astep = opts.angle_step
     margin = opts.opening_margin

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from clothfold._validation import (
+    MAX_COORDINATE,
     as_array,
     as_image,
     as_int,
@@ -44,6 +45,7 @@ from clothfold._validation import (
     as_points,
     as_rng,
     as_transform,
+    check_bool,
     check_nonnegative,
     check_positive,
 )
@@ -143,7 +145,13 @@ def fold_ridge_response(
     """
     img = as_image(image, "image")
     s = check_positive(sigma, "sigma")
+    if s > _MAX_SIGMA:  # the kernel (about 6 sigma wide) would be huge and slow
+        raise InvalidInputError(f"sigma: expected a value in (0, {_MAX_SIGMA:g}] px, got {sigma!r}")
     alpha = check_nonnegative(edge_weight, "edge_weight")
+    if alpha > _MAX_EDGE_WEIGHT:  # float32 responses would overflow
+        raise InvalidInputError(
+            f"edge_weight: expected a value in [0, {_MAX_EDGE_WEIGHT:g}], got {edge_weight!r}"
+        )
     g = cv2.GaussianBlur(_grey(img), (0, 0), s, borderType=cv2.BORDER_REPLICATE)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3, scale=0.125)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3, scale=0.125)
@@ -158,6 +166,9 @@ def fold_ridge_response(
     normal_angle[normal_angle > np.pi / 2] -= np.float32(np.pi)
     return cast("NDArray[np.float32]", response), cast("NDArray[np.float32]", normal_angle)
 
+
+_MAX_SIGMA = 1000.0
+_MAX_EDGE_WEIGHT = 1e6
 
 _NMS_STEPS = np.array([(1, 0), (1, 1), (0, 1), (-1, 1)], dtype=np.intp)  # (du, dv) per bin
 
@@ -660,11 +671,12 @@ def fit_plane_ransac(
     Parameters
     ----------
     points : (N, 3) array_like of float
-        Points [m], N >= 3.
+        Points [m], N >= 3, within ``±MAX_COORDINATE``
+        (:data:`clothfold._validation.MAX_COORDINATE`, 1e6 m).
     threshold : float
         Inlier distance [m], > 0.
     n_hypotheses : int
-        Number of random 3-point hypotheses, >= 1.
+        Number of random 3-point hypotheses, in [1, 100000].
     rng : numpy.random.Generator or int, optional
         Random source (same seed, same result).
     refit : bool
@@ -675,9 +687,10 @@ def fit_plane_ransac(
     PlaneFit
         ``normal`` is oriented so that its largest-magnitude component is positive.
     """
-    P = as_points(points, "points", min_len=3)
+    P = as_points(points, "points", min_len=3, max_abs=MAX_COORDINATE)
     thr = check_positive(threshold, "threshold")
-    n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1)
+    n_hypotheses = as_int(n_hypotheses, "n_hypotheses", min=1, max=100_000)  # bounded memory
+    refit = check_bool(refit, "refit")
     rng = as_rng(rng)
     n = len(P)
     centre = P.mean(axis=0)

@@ -12,7 +12,7 @@ float32 arrays; corner order is the marker's top-left, top-right, bottom-right, 
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, NamedTuple, cast
@@ -28,6 +28,7 @@ from clothfold._validation import (
     as_int,
     as_mask,
     as_transform,
+    check_bool,
 )
 from clothfold.errors import InvalidInputError
 from clothfold.perception.cloud import _as_depth, _as_intrinsics, _as_max_range, pixel_rays
@@ -148,9 +149,15 @@ def _quad_centres(corners: NDArray[np.float64]) -> NDArray[np.float64]:
 def _as_known_ids(known_ids: Iterable[int] | ArrayLike | None) -> NDArray[np.int64] | None:
     if known_ids is None:
         return None
-    if isinstance(known_ids, set | frozenset | Mapping):
-        known_ids = sorted(known_ids)
-    return as_indices(np.asarray(list(np.ravel(cast("ArrayLike", known_ids)))), "known_ids")
+    try:
+        if isinstance(known_ids, set | frozenset | Mapping):
+            known_ids = sorted(known_ids)
+        elif isinstance(known_ids, Iterator):  # a generator: read it once
+            known_ids = list(known_ids)
+        flat = np.asarray(list(np.ravel(cast("ArrayLike", known_ids))))
+    except Exception as exc:  # ragged lists, unorderable sets and such
+        raise InvalidInputError(f"known_ids: cannot be converted to an array ({exc})") from None
+    return as_indices(flat, "known_ids")
 
 
 def detect_markers(
@@ -186,7 +193,8 @@ def detect_markers(
     img = as_image(image, "image")
     name = _check_dictionary(dictionary)
     known = _as_known_ids(known_ids)
-    detector = _detector(name, _params_key(parameters, bool(refine_corners)))
+    refine = check_bool(refine_corners, "refine_corners")
+    detector = _detector(name, _params_key(parameters, refine))
     img = np.ascontiguousarray(img)
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
     corners, ids, _ = detector.detectMarkers(grey)
