@@ -65,10 +65,14 @@ def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
         run_stage("verify", [], sim_config=sim_config)
     with pytest.raises(InvalidInputError, match="robot: expected a SimRobot"):
         run_stage("fold", [state], robot="sim")
-    # the command builds the default scene: a state of the tests' scene is refused, not run
+    # the command builds the default scene: a state of the tests' (coarser) shirt is refused,
+    # not run; with the same shirt it runs, though the cameras differ (the fingerprint covers
+    # the physics)
     path = state.save(tmp_path / "s.npz")
-    assert main(["stage", "verify", str(path), "--edge-length", "0.06"]) == 2
+    assert main(["stage", "verify", str(path)]) == 2
     assert "state: expected a state of this robot's scene" in capsys.readouterr().err
+    assert sim_config.image_width != 640
+    assert main(["stage", "verify", str(path), "--edge-length", "0.06"]) == 0
 
 
 def test_scan_and_regrasp_stages_score_the_estimate_and_the_grasp(hanging, sim_config, coarse_mesh):
