@@ -27,7 +27,7 @@ import numpy as np
 from pygeodesic.geodesic import PyGeodesicAlgorithmExact
 
 from clothfold.estimation import (
-    DEFAULT_SHRINK,
+    DEFAULT_SHRINK_RANGE,
     DEFAULT_SIGMA0,
     DEFAULT_SIGMA_SLOPE,
     estimate_grasped_vertex,
@@ -156,7 +156,7 @@ def main(argv=None):
         "defaults": {
             "sigma0": DEFAULT_SIGMA0,
             "sigma_slope": DEFAULT_SIGMA_SLOPE,
-            "shrink": DEFAULT_SHRINK,
+            "shrink": list(DEFAULT_SHRINK_RANGE),
             **_hit_rate(trials, D, el),
         },
         "paper_shrink0": _hit_rate(trials, D, el, shrink=0.0),

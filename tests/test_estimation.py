@@ -5,11 +5,14 @@ from scipy.spatial.transform import Rotation
 from clothfold.errors import InvalidInputError
 from clothfold.estimation import (
     DEFAULT_SHRINK,
+    DEFAULT_SHRINK_RANGE,
+    SHRINK_GRID,
     DEFAULT_SIGMA0,
     DEFAULT_SIGMA_SLOPE,
     ShoulderGraspCheck,
     VertexEstimate,
     estimate_grasped_vertex,
+    shrink_grid,
     simulate_hanging_markers,
     verify_shoulder_grasp,
 )
@@ -45,13 +48,25 @@ def test_strip_known_answer_and_cost_formula():
     D = strip()
     X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19], [0.0, 0.0, -0.1]]
     mv = [0, 4, 1]
-    est = estimate_grasped_vertex(X, mv, [0, 0, 0], D[mv], sigma0=0.01, sigma_slope=0.1)
+    est = estimate_grasped_vertex(
+        X, mv, [0, 0, 0], D[mv], sigma0=0.01, sigma_slope=0.1, shrink=DEFAULT_SHRINK
+    )
     assert isinstance(est, VertexEstimate)
-    assert est.vertex == 2 and est.n_markers == 3
+    assert est.vertex == 2 and est.n_markers == 3 and est.shrink == DEFAULT_SHRINK
     e = np.linalg.norm(np.asarray(X), axis=1)
     G = D[mv]
     r = (e[:, None] - (1 - DEFAULT_SHRINK) * G) / (0.01 + 0.1 * G)
     np.testing.assert_allclose(est.cost, 0.5 * (r**2).sum(0))
+    # the default: the shrink a nuisance, uniform on a range, marginalised on a grid
+    marg = estimate_grasped_vertex(X, mv, [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1)
+    grid = shrink_grid(DEFAULT_SHRINK_RANGE)
+    assert len(grid) == SHRINK_GRID and grid.min() > 0 and grid.max() < 0.15
+    per = np.array(
+        [0.5 * (((e[:, None] - (1 - c) * G) / (0.01 + 0.1 * G)) ** 2).sum(0) for c in grid]
+    )
+    np.testing.assert_allclose(marg.cost, -np.log(np.exp(-per).mean(axis=0)))
+    w = np.exp(-per[:, marg.vertex])
+    assert marg.vertex == 2 and marg.shrink == pytest.approx((grid * w).sum() / w.sum())
     paper = estimate_grasped_vertex(X, mv, [0, 0, 0], G, sigma0=0.01, sigma_slope=0.1, shrink=0)
     r0 = (e[:, None] - G) / (0.01 + 0.1 * G)
     np.testing.assert_allclose(paper.cost, 0.5 * (r0**2).sum(0))
@@ -85,6 +100,18 @@ def test_best_and_posterior(grid_table):
     assert np.all(est.cost[top[-1]] <= np.delete(est.cost, top))
     p = est.posterior()
     assert p.shape == (len(V),) and np.isclose(p.sum(), 1.0) and np.argmax(p) == est.vertex
+    # top-k with probabilities, the entropy, the mass near the estimate
+    v, pk = est.top(6)
+    assert np.array_equal(v, top) and np.allclose(pk, p[top]) and np.all(np.diff(pk) <= 0)
+    assert 0.0 <= est.entropy <= np.log(len(V))
+    assert est.mass_within(D, 0.0) == pytest.approx(p[est.vertex])
+    assert est.mass_within(D[est.vertex], 10.0) == pytest.approx(1.0)
+    near = est.mass_within(D, 0.06)
+    assert p[est.vertex] <= near <= 1.0
+    with pytest.raises(InvalidInputError, match="geodesics"):
+        est.mass_within(D[:3], 0.1)
+    with pytest.raises(InvalidInputError, match="radius"):
+        est.mass_within(D, -1.0)
     with pytest.raises(InvalidInputError, match=r"k: expected an integer in \[1, 169\]"):
         est.best(0)
     with pytest.raises(InvalidInputError, match="k: expected an integer"):
@@ -381,3 +408,46 @@ def test_all_infinite_costs_give_no_vertex():
         estimate_grasped_vertex(X, mv, [0, 0, 0], D[mv], sigma0=1e-300, sigma_slope=0.0)
     with pytest.raises(InvalidInputError, match="every vertex has an infinite cost"):
         estimate_grasped_vertex(X * 1e160, mv, [0, 0, 0], D[mv])
+
+
+def test_shrink_range_holds_where_a_fixed_shrink_fails(tshirt_table):
+    # the paper's hanging model with little and with much slack: the marginalised shrink hits
+    # in both, a fixed shrink tuned to one (0.075) or the paper's 0 misses in the other
+    mesh, D = tshirt_table
+    edge = mesh.edge_length
+    markers = mesh.marker_vertex_ids
+    rng = np.random.default_rng(3)
+    hits = {}
+    shrinks: dict[tuple[float, float], list[float]] = {}
+    for slack in ((0.0, 0.03), (0.12, 0.15)):
+        shrinks[slack] = []
+        for name in ("paper", "fixed", "range"):
+            hits[slack, name] = 0
+        for _ in range(60):
+            held = int(rng.integers(mesh.n_vertices))
+            seen = rng.choice(markers, 8, replace=False)
+            obs = simulate_hanging_markers(D, held, seen, rng=rng, slack=slack)
+            for name, shrink in (("paper", 0.0), ("fixed", DEFAULT_SHRINK), ("range", None)):
+                kw = {} if shrink is None else {"shrink": shrink}
+                est = estimate_grasped_vertex(
+                    obs.marker_positions, seen, obs.gripper_position, D[seen], **kw
+                )
+                hits[slack, name] += D[est.vertex, held] <= edge + 1e-9
+                if name == "range":
+                    shrinks[slack].append(est.shrink)
+    for slack in ((0.0, 0.03), (0.12, 0.15)):
+        assert hits[slack, "range"] >= 54  # 90 %
+    assert hits[(0.12, 0.15), "paper"] <= 45
+    assert hits[(0.0, 0.03), "fixed"] < hits[(0.0, 0.03), "range"]
+    # the shrink at the estimate follows the slack (its posterior mean, weakly identified)
+    assert np.mean(shrinks[(0.0, 0.03)]) < 0.05 and np.mean(shrinks[(0.12, 0.15)]) > 0.1
+
+
+def test_shrink_argument_is_checked():
+    D = strip()
+    X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19], [0.0, 0.0, -0.1]]
+    for bad in ((0.2, 0.1), (0.0, 1.0), (-0.1, 0.1), 1.0, -0.1, (0.1,)):
+        with pytest.raises(InvalidInputError, match="shrink"):
+            estimate_grasped_vertex(X, [0, 4, 1], [0, 0, 0], D[[0, 4, 1]], shrink=bad)
+    assert len(shrink_grid([0.0, 0.1])) == SHRINK_GRID and shrink_grid(0.05).tolist() == [0.05]
+    assert np.allclose(shrink_grid((0.1, 0.1)), 0.1)

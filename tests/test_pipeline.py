@@ -452,14 +452,14 @@ def test_target_prior_sharpens_the_estimate_and_yields_to_clear_evidence(mesh, g
 
 
 def test_estimator_defaults_are_the_hanging_model_and_the_simulator_passes_its_own(mesh, geodesics):
-    from clothfold.estimation import DEFAULT_SHRINK, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
+    from clothfold.estimation import DEFAULT_SHRINK_RANGE, DEFAULT_SIGMA0, DEFAULT_SIGMA_SLOPE
     from clothfold.sim import calibration
 
     est = MarkerEstimator(mesh, geodesics)
     assert (est.sigma0, est.sigma_slope, est.shrink) == (
         DEFAULT_SIGMA0,
         DEFAULT_SIGMA_SLOPE,
-        DEFAULT_SHRINK,
+        DEFAULT_SHRINK_RANGE,
     )
     sim = calibration.marker_estimator(mesh, geodesics)
     assert (sim.sigma0, sim.sigma_slope, sim.shrink) == (0.01, 0.1, 0.15)

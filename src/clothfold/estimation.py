@@ -12,15 +12,19 @@ naive-Bayes assumption, the maximum-likelihood held vertex is (paper, Sec. V)::
 
 Deviations / extensions, each a keyword of :func:`estimate_grasped_vertex`:
 
-* ``shrink`` (default :data:`DEFAULT_SHRINK`; the paper's model is 0): the Gaussian's mean is
-  ``(1 − shrink) · d_geod``. The paper notes that the Euclidean distance is *at most* the geodesic
-  one, so a zero-mean residual pulls the estimate towards the markers.
+* ``shrink`` (the paper's model is 0): the Gaussian's mean is ``(1 − shrink) · d_geod``. The
+  paper notes that the Euclidean distance is *at most* the geodesic one, so a zero-mean residual
+  pulls the estimate towards the markers. By default (:data:`DEFAULT_SHRINK_RANGE`) the shrink is
+  a nuisance parameter shared by the scan's markers, uniform on a range and marginalised, so the
+  estimate holds for garments that hang with more or less slack; a float fixes it.
 * ``log_sigma_term`` (default False, as the paper's equation): add ``Σ_i log σ_i``, which makes
   the cost the exact Gaussian negative log-likelihood (it favours vertices near the markers,
   where σ is small).
 * ``prior_cost``: a prior over the vertices, e.g. around the vertex a grasp aimed at
   (:func:`grasp_target_prior`; maximum a posteriori instead of maximum likelihood).
-* The whole (V,) cost is returned, not only the arg-min.
+* The whole (V,) cost is returned, not only the arg-min, with the posterior it implies
+  (:meth:`VertexEstimate.top`, :attr:`VertexEstimate.entropy`,
+  :meth:`VertexEstimate.mass_within`): the loop can tell a sure estimate from a guess.
 
 The same estimate, made for both grippers while the shirt hangs between them, verifies that both
 shoulders are held (Sec. III-B step 7, :func:`verify_shoulder_grasp`). :class:`MarkerEstimator`
@@ -66,10 +70,12 @@ __all__ = [
     "DEFAULT_SIGMA0",
     "DEFAULT_SIGMA_SLOPE",
     "DEFAULT_SHRINK",
+    "DEFAULT_SHRINK_RANGE",
     "DEFAULT_SHOULDER_TOLERANCE",
     "DEFAULT_TARGET_SIGMA",
     "DEFAULT_TARGET_MISS_RATE",
     "grasp_target_prior",
+    "shrink_grid",
     "VertexEstimate",
     "estimate_grasped_vertex",
     "ShoulderGraspCheck",
@@ -94,13 +100,23 @@ DEFAULT_SIGMA_SLOPE = 0.05
 hanging model (the slack ``U(0, 0.15)`` has a standard deviation of 0.043 · d)."""
 
 DEFAULT_SHRINK = 0.075
-"""Default ``shrink``: expected relative shortening of the Euclidean marker distance.
+"""A fixed ``shrink`` for the default slack model: the mean of the slack range ``U(0, 0.15)`` of
+:func:`simulate_hanging_markers` (the default of ``shrink`` before it became a range).
 
 An extension of the paper (whose model is ``shrink = 0``): hanging cloth bends but does not
 stretch, so ``‖x_i − x_g‖`` is at most, and on average a little less than, the geodesic distance;
-a zero-mean residual biases the estimate towards the markers. 0.075 is the mean of the default
-slack range ``U(0, 0.15)`` of :func:`simulate_hanging_markers`.
+a zero-mean residual biases the estimate towards the markers. Fixed, it is right only for cloth
+that hangs with that slack; :data:`DEFAULT_SHRINK_RANGE` is the default.
 """
+
+DEFAULT_SHRINK_RANGE = (0.0, 0.15)
+"""Default ``shrink`` of :func:`estimate_grasped_vertex`: the shortening as a nuisance parameter,
+uniform on this range and marginalised, instead of one fixed value. The shortening depends on the
+garment, its fabric and how it hangs (0–5 % on a light, straight-hanging sheet; about 9 % on the
+simulated shirt); the range covers them without being tuned to one."""
+
+SHRINK_GRID = 16
+"""Grid points on which a ``shrink`` range is marginalised (the cost varies smoothly with it)."""
 
 DEFAULT_TARGET_SIGMA = 0.05
 """Default spread [m] of :func:`grasp_target_prior`: about one edge of the default mesh plus the
@@ -134,6 +150,9 @@ class VertexEstimate:
     made with ``log_sigma_term=True``."""
     n_markers: int
     """Number of observed markers ``K`` the estimate used."""
+    shrink: float = 0.0
+    """The shrink at the estimate: the fixed value, or the posterior mean of the nuisance shrink
+    given the estimated vertex when a range was marginalised."""
 
     def best(self, k: int = 5) -> NDArray[np.int64]:
         """The ``k`` most likely vertices, best first.
@@ -155,15 +174,68 @@ class VertexEstimate:
         return np.argsort(self.cost, kind="stable")[: int(k)].astype(np.int64)
 
     def posterior(self) -> NDArray[np.float64]:
-        """Normalised posterior over the vertices under a uniform prior (an extension).
+        """Normalised posterior over the vertices (an extension).
 
         Returns
         -------
         (V,) ndarray of float64
-            ``exp(−(cost − min cost))`` normalised to sum to 1.
+            ``exp(−(cost − min cost))`` normalised to sum to 1: the posterior under the cost's
+            likelihood and prior (a uniform prior without ``prior_cost``).
         """
         w = np.exp(-(self.cost - self.cost.min()))
         return w / w.sum()
+
+    def top(self, k: int = 5) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """The ``k`` most likely vertices and their posterior probabilities, best first.
+
+        Parameters
+        ----------
+        k : int, optional
+            How many; at most ``V``.
+
+        Returns
+        -------
+        vertices : (k,) ndarray of int64
+            As :meth:`best`.
+        probabilities : (k,) ndarray of float64
+            Their :meth:`posterior` probabilities.
+        """
+        v = self.best(k)
+        return v, self.posterior()[v]
+
+    @property
+    def entropy(self) -> float:
+        """Entropy of the :meth:`posterior` [nats].
+
+        0 when one vertex takes all the mass, ``log V`` when the markers tell nothing.
+        """
+        p = self.posterior()
+        p = p[p > 0]
+        return float(-(p * np.log(p)).sum())
+
+    def mass_within(self, geodesics: ArrayLike, radius: float) -> float:
+        """Posterior probability that the held vertex is within ``radius`` of :attr:`vertex`.
+
+        The loop's confidence in the estimate at the scale that matters (e.g. the shoulder
+        tolerance): vertices a few centimetres apart share the mass of one held patch.
+
+        Parameters
+        ----------
+        geodesics : (V,) or (V, V) array_like of float
+            Geodesic distances [m] from :attr:`vertex` to every vertex, or the full table.
+        radius : float
+            Geodesic radius [m], >= 0.
+        """
+        n = self.cost.shape[0]
+        G = as_array(geodesics, "geodesics")
+        if G.shape == (n, n):
+            G = G[self.vertex]
+        if G.shape != (n,):
+            raise InvalidInputError(
+                f"geodesics: expected shape ({n},) or ({n}, {n}), got {G.shape}"
+            )
+        r = check_nonnegative(radius, "radius")
+        return float(self.posterior()[G <= r].sum())
 
 
 def estimate_grasped_vertex(
@@ -174,7 +246,7 @@ def estimate_grasped_vertex(
     *,
     sigma0: float = DEFAULT_SIGMA0,
     sigma_slope: float = DEFAULT_SIGMA_SLOPE,
-    shrink: float = DEFAULT_SHRINK,
+    shrink: float | tuple[float, float] = DEFAULT_SHRINK_RANGE,
     log_sigma_term: bool = False,
     prior_cost: ArrayLike | None = None,
 ) -> VertexEstimate:
@@ -183,7 +255,9 @@ def estimate_grasped_vertex(
     Evaluates, for every vertex ``v`` at once,
     ``cost(v) = ½ Σ_i (‖x_i − x_g‖ − (1 − shrink) · D[i, v])² / σ(D[i, v])²`` with
     ``σ(d) = sigma0 + sigma_slope · d`` and returns its arg-min. With ``shrink = 0`` this is
-    the paper's objective exactly (halved).
+    the paper's objective exactly (halved). With a range ``shrink = (lo, hi)`` (the default) the
+    shrink ``c`` is a nuisance parameter, one per scan, uniform on the range:
+    ``cost(v) = −log mean_c exp(−cost_c(v))`` over :data:`SHRINK_GRID` values of ``c``.
 
     Parameters
     ----------
@@ -205,12 +279,14 @@ def estimate_grasped_vertex(
         σ at geodesic distance 0 [m], > 0. Default :data:`DEFAULT_SIGMA0`.
     sigma_slope : float, optional
         Growth of σ with geodesic distance [m/m], >= 0. Default :data:`DEFAULT_SIGMA_SLOPE`.
-    shrink : float, optional
-        Expected relative shortening of the Euclidean distance, in ``[0, 1)``: the Gaussian's
-        mean is ``(1 − shrink) · d_geod``. The paper uses ``0`` (mean ``d_geod``); the default
-        :data:`DEFAULT_SHRINK` is an extension (hanging cloth bends but does not stretch, so
-        its markers are on average a little closer than ``d_geod``; without it the estimate is
-        biased towards the markers).
+    shrink : float or (2,) tuple of float, optional
+        Relative shortening of the Euclidean distance, in ``[0, 1)``: the Gaussian's mean is
+        ``(1 − shrink) · d_geod``. The paper uses ``0`` (mean ``d_geod``). Hanging cloth bends
+        but does not stretch, so its markers are a little closer than ``d_geod`` (without a
+        shrink the estimate is biased towards the markers), by an amount that depends on the
+        garment: a pair ``(lo, hi)`` marginalises it as a nuisance (default
+        :data:`DEFAULT_SHRINK_RANGE`, an extension); a float fixes it (e.g.
+        :data:`DEFAULT_SHRINK`, the earlier default, or a calibrated value).
     log_sigma_term : bool, optional
         Add the Gaussian normalisation ``Σ_i log σ(D[i, v])`` to the cost. The paper's equation
         drops it (default False, faithful); True is the exact negative log-likelihood.
@@ -222,7 +298,7 @@ def estimate_grasped_vertex(
     Returns
     -------
     VertexEstimate
-        The arg-min vertex, the (V,) cost and ``K``.
+        The arg-min vertex, the (V,) cost, ``K`` and the shrink at the estimate.
 
     Raises
     ------
@@ -275,17 +351,15 @@ def estimate_grasped_vertex(
         )
     s0 = check_positive(sigma0, "sigma0")
     s1 = check_nonnegative(sigma_slope, "sigma_slope")
-    c = check_nonnegative(shrink, "shrink")
+    c = shrink_grid(shrink)
     log_sigma_term = check_bool(log_sigma_term, "log_sigma_term")
-    if c >= 1.0:
-        raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
 
     prior = None
     if prior_cost is not None:
         prior = as_array(prior_cost, "prior_cost", (n_vertices,))
         if prior.min() < 0:
             raise InvalidInputError(f"prior_cost: expected values >= 0, got {float(prior.min())}")
-    cost = _cost(X, xg, G, s0, s1, c, log_sigma_term, prior)
+    cost, c_hat = _cost(X, xg, G, s0, s1, c, log_sigma_term, prior)
     if not np.isfinite(cost).any():
         with np.errstate(over="ignore"):
             reach = float(np.abs(X - xg).max())
@@ -296,7 +370,36 @@ def estimate_grasped_vertex(
             "so no vertex is more likely than another"
         )
     cost.setflags(write=False)
-    return VertexEstimate(vertex=int(np.argmin(cost)), cost=cost, n_markers=k)
+    v = int(np.argmin(cost))
+    return VertexEstimate(vertex=v, cost=cost, n_markers=k, shrink=float(c_hat[v]))
+
+
+def shrink_grid(shrink: Any) -> NDArray[np.float64]:
+    """The shrink values a ``shrink`` argument stands for (a fixed value or a range's grid).
+
+    Parameters
+    ----------
+    shrink : float or (2,) sequence of float
+        A value in ``[0, 1)``, or a range ``(lo, hi)`` with ``0 <= lo <= hi < 1``.
+
+    Returns
+    -------
+    (S,) ndarray of float64
+        The value alone, or :data:`SHRINK_GRID` evenly spaced values covering the range (the
+        midpoints of equal bins).
+    """
+    if isinstance(shrink, tuple | list | np.ndarray):
+        lohi = as_array(shrink, "shrink", (2,))
+        if not 0.0 <= lohi[0] <= lohi[1] < 1.0:
+            raise InvalidInputError(
+                f"shrink: expected a range 0 <= lo <= hi < 1, got {lohi.tolist()}"
+            )
+        edges = np.linspace(lohi[0], lohi[1], SHRINK_GRID + 1)
+        return 0.5 * (edges[:-1] + edges[1:])
+    c = check_nonnegative(shrink, "shrink")
+    if c >= 1.0:
+        raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
+    return np.array([c])
 
 
 def _cost(
@@ -305,21 +408,39 @@ def _cost(
     G: NDArray[np.float64],
     s0: float,
     s1: float,
-    c: float,
+    c: NDArray[np.float64],
     log_sigma_term: bool,
     prior: NDArray[np.float64] | None,
-) -> NDArray[np.float64]:
-    """The (V,) cost of :func:`estimate_grasped_vertex` on checked inputs (inf on overflow)."""
-    with np.errstate(over="ignore", invalid="ignore"):
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The (V,) cost of :func:`estimate_grasped_vertex` on checked inputs (inf on overflow).
+
+    Marginalised over the shrink values ``c`` (S,); also returns the (V,) posterior mean shrink.
+    """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         d_eukl = np.linalg.norm(X - xg, axis=1)
-        sigma = s0 + s1 * G
-        r = (d_eukl[:, None] - (1.0 - c) * G) / sigma
-        cost = 0.5 * np.einsum("kv,kv->v", r, r)
+        sigma = s0 + s1 * G  # (K, V)
+        r = (d_eukl[:, None, None] - (1.0 - c)[None, :, None] * G[:, None, :]) / sigma[:, None]
+        per_c = 0.5 * np.einsum("ksv,ksv->sv", r, r)  # (S, V)
+        per_c = np.where(np.isnan(per_c), np.inf, per_c)
+        if len(c) == 1:
+            cost = per_c[0]
+            c_hat = np.full(cost.shape, c[0])
+        else:
+            m = per_c.min(axis=0)
+            w = np.exp(-(per_c - np.where(np.isfinite(m), m, 0.0)))
+            total = w.sum(axis=0)
+            cost = m - np.log(total / len(c))
+            c_hat = np.divide(
+                (c[:, None] * w).sum(axis=0),
+                total,
+                out=np.full(m.shape, c.mean()),
+                where=total > 0,
+            )
         if log_sigma_term:
-            cost += np.log(sigma).sum(axis=0)
+            cost = cost + np.log(sigma).sum(axis=0)
         if prior is not None:
             cost = cost + prior
-    return np.where(np.isnan(cost), np.inf, cost)
+    return np.where(np.isnan(cost), np.inf, cost), c_hat
 
 
 def grasp_target_prior(
@@ -546,8 +667,8 @@ class MarkerEstimator:
       markers farther apart than their geodesic distance cannot both be right; the marker with
       the most such violations is dropped until none is left;
     * trimmed maximum likelihood: after each estimate the marker with the largest normalised
-      residual ``|‖x_i‖ − (1 − shrink) D[i, v*]| / σ_i`` is dropped and the estimate repeated
-      while that residual exceeds ``max_residual``.
+      residual ``|‖x_i‖ − (1 − c) D[i, v*]| / σ_i`` (``c`` the estimate's shrink) is dropped
+      and the estimate repeated while that residual exceeds ``max_residual``.
 
     Both together drop at most ``max_rejected`` of the markers and never go below
     ``min_markers``. A wrong marker decode or a marker located on the wrong layer otherwise
@@ -563,10 +684,12 @@ class MarkerEstimator:
         Fewer markers than this give no estimate (None), >= :data:`MIN_MARKERS` (the paper's
         tests use at least 4). An observation whose cost is infinite at every vertex (overflow)
         gives none either.
-    sigma0, sigma_slope, shrink : float
-        Noise model of :func:`estimate_grasped_vertex` ([m], [m/m], -); default
-        :data:`DEFAULT_SIGMA0`, :data:`DEFAULT_SIGMA_SLOPE`, :data:`DEFAULT_SHRINK` (the
-        hanging model). The simulator passes its own calibration
+    sigma0, sigma_slope : float
+        Noise model of :func:`estimate_grasped_vertex` ([m], [m/m]); default
+        :data:`DEFAULT_SIGMA0`, :data:`DEFAULT_SIGMA_SLOPE` (the hanging model).
+    shrink : float or (2,) tuple of float
+        Fixed shrink or a nuisance range (:func:`estimate_grasped_vertex`); default
+        :data:`DEFAULT_SHRINK_RANGE`. The simulator passes its own calibration
         (:func:`clothfold.sim.calibration.marker_estimator`).
     max_residual : float or None
         Rejection threshold on the normalised residual (``None``: no rejection).
@@ -586,7 +709,7 @@ class MarkerEstimator:
     min_markers: int = 4
     sigma0: float = DEFAULT_SIGMA0
     sigma_slope: float = DEFAULT_SIGMA_SLOPE
-    shrink: float = DEFAULT_SHRINK
+    shrink: float | tuple[float, float] = DEFAULT_SHRINK_RANGE
     max_residual: float | None = 3.0
     max_rejected: float = 0.25
     stretch_tolerance: float | None = 0.03
@@ -612,8 +735,7 @@ class MarkerEstimator:
             )
         check_positive(self.sigma0, "sigma0")
         check_nonnegative(self.sigma_slope, "sigma_slope")
-        if not 0.0 <= check_real(self.shrink, "shrink") < 1.0:
-            raise InvalidInputError(f"shrink: expected a value in [0, 1), got {self.shrink!r}")
+        shrink_grid(self.shrink)
         if self.max_residual is not None:
             check_positive(self.max_residual, "max_residual")
         if self.stretch_tolerance is not None:
@@ -703,13 +825,13 @@ class MarkerEstimator:
         limit = int(np.floor(self.max_rejected * len(ids))) - int((~keep).sum())
         d_eukl = np.linalg.norm(X, axis=1)
         while True:
-            cost = _cost(
+            cost, _ = _cost(
                 X[keep],
                 np.zeros(3),
                 np.asarray(D[keep], dtype=np.float64),
                 float(self.sigma0),
                 float(self.sigma_slope),
-                float(self.shrink),
+                shrink_grid(self.shrink),
                 False,
                 prior,
             )
@@ -728,7 +850,7 @@ class MarkerEstimator:
             if self.max_residual is None or limit <= 0 or keep.sum() <= self.min_markers:
                 return est
             dg = D[:, est.vertex]
-            r = np.abs(d_eukl - (1.0 - self.shrink) * dg) / (self.sigma0 + self.sigma_slope * dg)
+            r = np.abs(d_eukl - (1.0 - est.shrink) * dg) / (self.sigma0 + self.sigma_slope * dg)
             r[~keep] = -np.inf
             worst = int(np.argmax(r))
             if r[worst] <= self.max_residual:
