@@ -12,7 +12,8 @@ gripper, ``u ~ U(slack)``, in a 10° cone, 5 mm noise) for several slack ranges 
 * ``tube``: an open cylinder (radius 0.1 m, length 0.6 m, about 3 cm edges), random marker
   vertices — a shape the T-shirt generator does not know.
 
-and scores three estimators on the same trials (:func:`clothfold.estimation.estimate_grasped_vertex`):
+and scores three estimators (:func:`clothfold.estimation.estimate_grasped_vertex`) on the
+same trials:
 
 * ``paper``: ``shrink = 0`` (the paper's model);
 * ``fixed``: ``shrink = 0.075`` (:data:`~clothfold.estimation.DEFAULT_SHRINK`, the earlier
