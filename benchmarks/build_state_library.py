@@ -6,6 +6,12 @@ shoulders, the layers held) and the library's size. Rebuild it whenever the defa
 changes (``tests/sim/test_scenarios.py`` compares the fingerprints):
 
     OMP_NUM_THREADS=1 python benchmarks/build_state_library.py --out data/states
+
+``--verification`` builds the larger labelled two-gripper set of
+:func:`clothfold.sim.scenarios.build_verification_set` instead (resumable; about 20 s per
+candidate on 2 cores), for ``benchmarks/bench_verification_states.py``:
+
+    OMP_NUM_THREADS=1 python benchmarks/build_state_library.py --verification --out runs/vset
 """
 
 from __future__ import annotations
@@ -20,18 +26,26 @@ import time
 from pathlib import Path
 
 from clothfold.sim import SimRobot
-from clothfold.sim.scenarios import build_state_library
+from clothfold.sim.scenarios import build_state_library, build_verification_set
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="data/states", help="library directory (index.json, *.npz)")
+    ap.add_argument(
+        "--verification",
+        action="store_true",
+        help="build the labelled two-gripper verification set instead (resumable)",
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
-    entries = build_state_library(
+    build = build_verification_set if args.verification else build_state_library
+    entries = build(
         args.out,
         robot=SimRobot(),
-        progress=lambda name: print(f"[{time.perf_counter() - t0:6.1f} s] trying {name}"),
+        progress=lambda name: print(
+            f"[{time.perf_counter() - t0:6.1f} s] trying {name}", flush=True
+        ),
     )
     size = sum(f.stat().st_size for f in Path(args.out).glob("*.npz"))
     for e in entries:

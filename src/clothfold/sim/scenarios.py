@@ -39,7 +39,9 @@ from .scan import scan_rotation
 __all__ = [
     "LIBRARY_KINDS",
     "TruthGraspPose",
+    "VERIFICATION_KINDS",
     "build_state_library",
+    "build_verification_set",
     "grasp_vertex",
     "hang_from_vertex",
     "library_index",
@@ -261,7 +263,13 @@ def _labels(robot: SimRobot, D: NDArray[np.float64], tolerance: float) -> dict[s
     }
 
 
-def _as_labelled(kind: str, holder: Arm, labels: dict[str, Any], tolerance: float) -> bool:
+def _as_labelled(
+    kind: str,
+    holder: Arm,
+    labels: dict[str, Any],
+    tolerance: float,
+    near_range: tuple[float, float] = (0.10, 0.20),
+) -> bool:
     """Whether the truth is what ``kind`` promises (module docstring of the library)."""
     holding = [a for a in ARMS if labels["holding"][a]]
     if kind == "hanging":
@@ -275,7 +283,7 @@ def _as_labelled(kind: str, holder: Arm, labels: dict[str, Any], tolerance: floa
         return bool(labels["truly_at_shoulders"])
     if kind == "near_miss":  # the holder at a shoulder, the other 10-20 cm from the other one
         k = int(np.argmin(labels["shoulder_distance_m"][holder]))
-        return d_holder <= tolerance and 0.10 <= d_free[1 - k] <= 0.20
+        return d_holder <= tolerance and near_range[0] <= d_free[1 - k] <= near_range[1]
     return (labels["n_layers"][free] or 0) >= 2  # two_layers
 
 
@@ -339,7 +347,11 @@ def build_state_library(
 
 
 def _try_spec(
-    robot: SimRobot, spec: _Spec, D: NDArray[np.float64], tolerance: float
+    robot: SimRobot,
+    spec: _Spec,
+    D: NDArray[np.float64],
+    tolerance: float,
+    near_range: tuple[float, float] = (0.10, 0.20),
 ) -> dict[str, Any] | None:
     holder: Arm
     if spec.hang is None:
@@ -362,7 +374,7 @@ def _try_spec(
     if robot.fault:
         return None
     labels = _labels(robot, D, tolerance)
-    if not _as_labelled(spec.kind, holder, labels, tolerance):
+    if not _as_labelled(spec.kind, holder, labels, tolerance, near_range):
         return None
     return {
         "name": spec.name,
@@ -374,6 +386,143 @@ def _try_spec(
         "grasp_vertex": spec.grasp,
         **labels,
     }
+
+
+VERIFICATION_KINDS = ("both_held", "near_miss", "two_layers")
+"""The kinds of state in :func:`build_verification_set`."""
+
+
+def _verification_specs(robot: SimRobot, D: NDArray[np.float64]) -> dict[str, list[_Spec]]:
+    """Candidates per kind, in the order they are tried (varied holders and vertices)."""
+    mesh = robot.scene.mesh
+    sh = [int(s) for s in mesh.shoulder_vertices]
+    arms: tuple[Arm, Arm] = ("left", "right")
+
+    def around(v: int, radius: float) -> list[int]:
+        near = [int(u) for u in np.flatnonzero(D[v] <= radius)]
+        return sorted(near, key=lambda u: (D[v, u], u))
+
+    both: list[_Spec] = []
+    near: list[_Spec] = []
+    layers: list[_Spec] = []
+    for k in range(12):
+        for i, holder in enumerate(arms):
+            own, other = sh[i], sh[1 - i]  # the holder's shoulder is the one on its side
+            hang = around(own, 0.035)[k % len(around(own, 0.035))]
+            grasp = around(other, 0.035)[k % len(around(other, 0.035))]
+            both.append(_Spec(f"both_held_{holder}_{k:02d}", "both_held", holder, hang, grasp))
+    ring = {
+        i: sorted(
+            (
+                v
+                for v in range(D.shape[0])
+                if 0.06 <= D[sh[1 - i], v] <= 0.24 and D[sh[i], v] > D[sh[1 - i], v] + 0.05
+            ),
+            key=lambda v: (D[sh[1 - i], v], v),
+        )
+        for i in range(2)
+    }
+    for k in range(40):
+        for i, holder in enumerate(arms):
+            r = ring[i]
+            v = r[(k * 7) % len(r)]
+            near.append(_Spec(f"near_miss_{holder}_{k:02d}", "near_miss", holder, sh[i], v))
+    hem = np.asarray(mesh.openings["hem"])
+    fractions = (0.2, 0.3, 0.7, 0.8, 0.25, 0.75, 0.15, 0.85, 0.35, 0.65, 0.1, 0.9)
+    for k, f in enumerate(fractions):
+        for i, holder in enumerate(arms):
+            v = int(hem[round(f * (len(hem) - 1))])
+            layers.append(_Spec(f"two_layers_{holder}_{k:02d}", "two_layers", holder, sh[i], v))
+    return {"both_held": both, "near_miss": near, "two_layers": layers}
+
+
+def build_verification_set(
+    out_dir: str | os.PathLike[str],
+    *,
+    robot: SimRobot | None = None,
+    per_kind: dict[str, int] | None = None,
+    tolerance: float = 0.05,
+    near_range: tuple[float, float] = (0.05, 0.20),
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Build a labelled set of two-gripper states for measuring the verification (Sec. III-B 7).
+
+    Like :func:`build_state_library`, but many states per kind (:data:`VERIFICATION_KINDS`):
+    ``both_held`` — each gripper at a different shoulder (hung from and grasped at vertices
+    within 3.5 cm of the shoulders, either arm holding first); ``near_miss`` — one gripper at its
+    shoulder, the other ``near_range`` (geodesic, truth) from the other shoulder; ``two_layers``
+    — one gripper at its shoulder, the other pinching the hem's two layers (the paper's one false
+    positive). Candidates are tried in a fixed order and every one whose truth is as labelled is
+    kept, until ``per_kind`` of the kind are; resumable: states already in ``out_dir``'s index
+    are kept and not tried again.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Created if missing; ``index.json`` lists the states (the format of the library).
+    robot : SimRobot, optional
+        The simulator (default ``SimRobot()``).
+    per_kind : dict, optional
+        States wanted per kind (default 16 both held, 16 near misses, 8 two layers).
+    tolerance : float
+        Geodesic distance within which a held vertex counts as the shoulder [m].
+    near_range : (float, float)
+        Geodesic distance range [m] of a near miss's free gripper from the other shoulder.
+    progress : callable, optional
+        Called with each candidate's name as it is tried.
+
+    Returns
+    -------
+    list of dict
+        The index entries.
+    """
+    want = {"both_held": 16, "near_miss": 16, "two_layers": 8}
+    if per_kind is not None:
+        unknown = set(per_kind) - set(VERIFICATION_KINDS)
+        if unknown:
+            raise InvalidInputError(
+                f"per_kind: expected keys among {list(VERIFICATION_KINDS)}, got {sorted(unknown)}"
+            )
+        want.update(per_kind)
+    lo, hi = (float(x) for x in near_range)
+    if not 0 <= lo <= hi:
+        raise InvalidInputError(f"near_range: expected 0 <= lo <= hi, got {near_range!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = SimRobot() if robot is None else robot
+    if not isinstance(robot, SimRobot):
+        raise InvalidInputError(f"robot: expected a SimRobot or None, got {type(robot).__name__}")
+    D = mesh_geodesics(robot.scene.mesh)
+    entries: list[dict[str, Any]] = []
+    tried: set[str] = set()
+    if (out / "index.json").is_file():
+        old = json.loads((out / "index.json").read_text())
+        if old.get("fingerprint") == robot.scene.fingerprint:
+            entries = [e for e in old["states"] if (out / e["file"]).is_file()]
+            tried = set(old.get("tried", []))
+    index = {"fingerprint": robot.scene.fingerprint, "tolerance": tolerance}
+
+    def write() -> None:
+        tmp = out / ".index.json.tmp"
+        tmp.write_text(json.dumps({**index, "states": entries, "tried": sorted(tried)}, indent=1))
+        tmp.replace(out / "index.json")
+
+    for kind, specs in _verification_specs(robot, D).items():
+        for spec in specs:
+            if sum(e["kind"] == kind for e in entries) >= want[kind]:
+                break
+            if spec.name in tried:
+                continue
+            if progress is not None:
+                progress(spec.name)
+            entry = _try_spec(robot, spec, D, tolerance, (lo, hi))
+            tried.add(spec.name)
+            if entry is not None:
+                robot.save_state(out / entry["file"], name=spec.name, info=entry)
+                entries.append(entry)
+            write()
+    write()
+    return entries
 
 
 def library_index(directory: str | os.PathLike[str] | None = None) -> dict[str, Any]:
