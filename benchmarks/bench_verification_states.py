@@ -1,0 +1,183 @@
+"""Verification (paper Sec. III-B step 7) on labelled two-gripper states: TPR and FPR.
+
+From every state of a labelled set whose index says what each gripper truly holds — the
+shipped library (``data/states``) or a larger set from
+:func:`clothfold.sim.scenarios.build_verification_set`
+(``benchmarks/build_state_library.py --verification``), the robot presents the shirt held by
+both grippers (``SimRobot.present_for_verification``) and two verifications decide on the same
+views, as the procedure's verification (:meth:`clothfold.procedure.FoldingProcedure.verify`):
+each gripper's markers (those nearer to it), the one-gripper estimate of Sec. V, passed when both
+estimates are within the procedure's shoulder tolerance of different shoulders (``single``).
+``--hold-width`` sets the grippers' spacing for the presentation (``SimConfig.hold_width``).
+
+Against the truth at the start:
+
+* true-positive rate: verifications passed among the states where each gripper truly holds a
+  different shoulder (within ``--tolerance``, geodesic);
+* false-positive rate: passed among the others (near misses, two layers in one gripper);
+
+with Wilson 95 % intervals, per kind, and each gripper's estimate error (geodesic distance from
+the estimated vertex to the nearest vertex it truly holds). Prints one JSON object and writes it
+to ``--out``; ``--jobs`` runs states in parallel processes.
+
+    OMP_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/bench_verification_states.py \\
+        --states runs/vset --jobs 2 --out runs/verify_states.json
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from clothfold._pool import process_pool
+from clothfold.experiments import wilson_interval
+
+_CTX: dict[str, Any] = {}
+
+
+def _context(hold_width: float | None) -> dict[str, Any]:
+    """One simulator and procedure per process."""
+    if not _CTX:
+        from clothfold.geodesic import mesh_geodesics
+        from clothfold.procedure import build_procedure
+        from clothfold.sim import SimConfig, SimRobot
+        from clothfold.sim.calibration import marker_estimator
+
+        robot = SimRobot(SimConfig(hold_width=hold_width))
+        mesh = robot.scene.mesh
+        D = mesh_geodesics(mesh)
+        proc = build_procedure(
+            robot, mesh, geodesics=D, scorer=None, estimator=marker_estimator(mesh, D)
+        )
+        _CTX.update(robot=robot, mesh=mesh, D=D, proc=proc)
+    return _CTX
+
+
+def _verify(path: str, tolerance: float, hold_width: float | None) -> dict[str, Any]:
+    """Present the shirt from the state and verify."""
+    from clothfold.experiments import held_at_shoulders
+    from clothfold.sim import SimState
+
+    ctx = _context(hold_width)
+    robot, mesh, D, proc = ctx["robot"], ctx["mesh"], ctx["D"], ctx["proc"]
+    shoulders = [int(v) for v in mesh.shoulder_vertices]
+    t0 = time.perf_counter()
+    state = SimState.load(path)
+    robot.load_state(state)
+    held = robot.truth(markers=False)["held_vertices"]
+    row: dict[str, Any] = {
+        "state": state.name,
+        "true_held": held,
+        "truly_at_shoulders": held_at_shoulders(held, D, shoulders, tolerance),
+    }
+    views = robot.present_for_verification()
+    row["n_views"] = len(views)
+
+    def err(arm: str, v: int | None) -> float | None:
+        true = held.get(arm) or []
+        return None if v is None or not true else round(float(min(D[int(v), u] for u in true)), 4)
+
+    # the procedure's verification: each gripper's markers, the one-gripper estimate (Sec. V)
+    est = {}
+    for arm in ("left", "right"):
+        e = proc.estimate(proc.perceive(views, arm)) if views else None
+        est[arm] = None if e is None else int(e.vertex)
+    near = {a: None if v is None else proc._at_shoulder(v) for a, v in est.items()}
+    row["single"] = {
+        "held": est,
+        "ok": near["left"] is not None
+        and near["right"] is not None
+        and near["left"] != near["right"],
+        "error_m": {a: err(a, v) for a, v in est.items()},
+    }
+    row["wall_s"] = round(time.perf_counter() - t0, 1)
+    return row
+
+
+def _rate(k: int, n: int) -> dict[str, Any]:
+    lo, hi = wilson_interval(k, n) if n else (float("nan"), float("nan"))
+    return {"k": k, "n": n, "rate": round(k / n, 3) if n else None, "wilson95": [lo, hi]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--states", type=Path, default=None, help="state set (default data/states)")
+    ap.add_argument("--tolerance", type=float, default=0.05, help="truth: shoulder within [m]")
+    ap.add_argument(
+        "--hold-width",
+        type=float,
+        default=None,
+        help="SimConfig.hold_width: the grippers' spacing [m] (default: as they hold)",
+    )
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    from clothfold.sim.scenarios import library_index
+
+    index = library_index(args.states)
+    d = Path(index["directory"])
+    entries = [e for e in index["states"] if sum(bool(h) for h in e["held"].values()) == 2]
+    t0 = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    with process_pool(max(1, args.jobs)) as pool:
+        futures = [
+            pool.submit(
+                _verify,
+                str(d / e["file"]),
+                args.tolerance,
+                args.hold_width,
+            )
+            for e in entries
+        ]
+        for e, f in zip(entries, futures, strict=True):
+            row = f.result()
+            row["kind"] = e["kind"]
+            rows.append(row)
+            print(
+                json.dumps(
+                    {k: row.get(k) for k in ("state", "kind", "truly_at_shoulders")}
+                    | {
+                        "single": (row["single"]["ok"], row["single"]["error_m"]),
+                        "wall_s": row["wall_s"],
+                    }
+                ),
+                flush=True,
+            )
+    truly = [r for r in rows if r["truly_at_shoulders"]]
+    other = [r for r in rows if not r["truly_at_shoulders"]]
+    kinds = sorted({r["kind"] for r in rows})
+    report: dict[str, Any] = {"states": str(d), "n": len(rows), "hold_width": args.hold_width}
+    for method in ("single",):
+        errs = [e for r in rows for e in (r[method]["error_m"] or {}).values() if e is not None]
+        arms = 2 * len(rows)
+        report[method] = {
+            "tpr": _rate(sum(bool(r[method]["ok"]) for r in truly), len(truly)),
+            "fpr": _rate(sum(bool(r[method]["ok"]) for r in other), len(other)),
+            "passed_per_kind": {
+                k: f"{sum(r['kind'] == k and bool(r[method]['ok']) for r in rows)} of "
+                f"{sum(r['kind'] == k for r in rows)}"
+                for k in kinds
+            },
+            "estimate_error_m_median": round(float(np.median(errs)), 4) if errs else None,
+            "estimates_within_tolerance": f"{sum(e <= args.tolerance for e in errs)} of {arms}",
+        }
+    report["wall_s"] = round(time.perf_counter() - t0, 1)
+    report["rows"] = rows
+    text = json.dumps(report, indent=1, default=str)
+    print(json.dumps({k: v for k, v in report.items() if k != "rows"}, indent=1))
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
