@@ -6,12 +6,13 @@ from clothfold.errors import InvalidInputError
 from clothfold.estimation import (
     DEFAULT_SHRINK,
     DEFAULT_SHRINK_RANGE,
-    SHRINK_GRID,
     DEFAULT_SIGMA0,
     DEFAULT_SIGMA_SLOPE,
+    SHRINK_GRID,
     ShoulderGraspCheck,
     VertexEstimate,
     estimate_grasped_vertex,
+    estimate_held_pair,
     shrink_grid,
     simulate_hanging_markers,
     verify_shoulder_grasp,
@@ -451,3 +452,103 @@ def test_shrink_argument_is_checked():
             estimate_grasped_vertex(X, [0, 4, 1], [0, 0, 0], D[[0, 4, 1]], shrink=bad)
     assert len(shrink_grid([0.0, 0.1])) == SHRINK_GRID and shrink_grid(0.05).tolist() == [0.05]
     assert np.allclose(shrink_grid((0.1, 0.1)), 0.1)
+
+
+def _two_point_hang(D, a, b, markers, xa, xb, rng, slack=(0.0, 0.1), noise=0.003):
+    """Markers of an inextensible sheet held at vertices a and b (grippers at xa, xb): each at
+    the lowest point within (1 - u) times its geodesic distance of both grippers (straight below
+    one gripper when that is within reach of the other, else where both are taut)."""
+    down = np.array([0.0, 0.0, -1.0])
+    out = []
+    for m in markers:
+        u = rng.uniform(*slack)
+        ra, rb = (1 - u) * D[m, a], (1 - u) * D[m, b]
+        if np.linalg.norm(xa + ra * down - xb) <= rb:
+            p = xa + ra * down
+        elif np.linalg.norm(xb + rb * down - xa) <= ra:
+            p = xb + rb * down
+        else:
+            c = xb - xa
+            L = np.linalg.norm(c)
+            e = c / L
+            t = (L**2 + ra**2 - rb**2) / (2 * L)
+            d = down - (down @ e) * e
+            p = xa + t * e + np.sqrt(max(ra**2 - t**2, 0.0)) * d / np.linalg.norm(d)
+        out.append(p)
+    return np.asarray(out) + rng.normal(0.0, noise, (len(markers), 3))
+
+
+def test_pair_estimate_recovers_both_held_vertices(grid_table):
+    V, D = grid_table
+    rng = np.random.default_rng(0)
+    top = np.flatnonzero(np.isclose(V[:, 2], V[:, 2].max()))
+    hits = trials = 0
+    while trials < 16:
+        a, b = (int(v) for v in rng.choice(top, 2, replace=False))
+        if D[a, b] < 0.2:
+            continue
+        trials += 1
+        xa = np.array([0.0, 0.0, 1.0])
+        xb = xa + [0.0, 0.9 * D[a, b], 0.0]  # the grippers a little closer than the cloth
+        markers = rng.choice(len(V), 24, replace=False)
+        X = _two_point_hang(D, a, b, markers, xa, xb, rng)
+        pe = estimate_held_pair(X, markers, np.stack([xa, xb]), D)
+        assert pe.cost.shape == (len(V), len(V)) and pe.n_markers == 24
+        hits += D[pe.vertices[0], a] <= 0.051 and D[pe.vertices[1], b] <= 0.051
+        pa, pb = pe.marginals()
+        assert np.isclose(pa.sum(), 1.0) and np.isclose(pb.sum(), 1.0)
+        assert np.argmax(pe.posterior()) == np.ravel_multi_index(pe.vertices, pe.cost.shape)
+    assert hits >= 15  # both within one edge (5 cm)
+
+
+def test_pair_estimate_says_when_both_shoulders_are_held(grid_table):
+    # the statistic of the verification: probability that the grippers hold two given vertices
+    V, D = grid_table
+    rng = np.random.default_rng(1)
+    top = np.flatnonzero(np.isclose(V[:, 2], V[:, 2].max()))
+    s0, s1 = int(top[1]), int(top[-2])  # two "shoulders"
+    xa = np.array([0.0, 0.0, 1.0])
+    xb = xa + [0.0, 0.9 * D[s0, s1], 0.0]
+    markers = rng.choice(len(V), 24, replace=False)
+    held = estimate_held_pair(
+        _two_point_hang(D, s0, s1, markers, xa, xb, rng), markers, np.stack([xa, xb]), D
+    )
+    assert held.mass_at([s0, s1], D, 0.06) > 0.9
+    assert held.mass_at([s1, s0], D, 0.06) == pytest.approx(held.mass_at([s0, s1], D, 0.06))
+    # gripper b 0.2 m below its shoulder: a near miss
+    low = int(np.argmin(np.abs(D[s1] - 0.2) + 10 * (D[s0] < D[s1])))
+    missed = estimate_held_pair(
+        _two_point_hang(D, s0, low, markers, xa, xb, rng), markers, np.stack([xa, xb]), D
+    )
+    assert missed.mass_at([s0, s1], D, 0.06) < 0.1
+    assert 0.0 <= missed.mass_at([s0, s1], D, 10.0) <= 1.0 + 1e-9
+    with pytest.raises(InvalidInputError, match="shoulders"):
+        held.mass_at([s0, s0], D, 0.1)
+    with pytest.raises(InvalidInputError, match="radius"):
+        held.mass_at([s0, s1], D, -0.1)
+
+
+def test_pair_estimate_ignores_an_outlier_and_checks_its_inputs(grid_table):
+    V, D = grid_table
+    rng = np.random.default_rng(2)
+    top = np.flatnonzero(np.isclose(V[:, 2], V[:, 2].max()))
+    a, b = int(top[0]), int(top[-1])
+    xa, xb = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.55, 1.0])
+    markers = rng.choice(len(V), 20, replace=False)
+    X = _two_point_hang(D, a, b, markers, xa, xb, rng)
+    clean = estimate_held_pair(X, markers, np.stack([xa, xb]), D).vertices
+    X[0] += [0.0, 0.0, -2.0]  # a wrong decode, two metres off
+    assert estimate_held_pair(X, markers, np.stack([xa, xb]), D).vertices == clean
+    G = np.stack([xa, xb])
+    with pytest.raises(InvalidInputError, match="marker_positions"):
+        estimate_held_pair(X[:2], markers[:2], G, D)
+    with pytest.raises(InvalidInputError, match="gripper_positions"):
+        estimate_held_pair(X, markers, G[:1], D)
+    with pytest.raises(InvalidInputError, match="geodesics"):
+        estimate_held_pair(X, markers, G, D[:, :-1])
+    with pytest.raises(InvalidInputError, match="marker_vertices"):
+        estimate_held_pair(X, markers[:-1], G, D)
+    with pytest.raises(InvalidInputError, match="stretch_sigma"):
+        estimate_held_pair(X, markers, G, D, stretch_sigma=0)
+    with pytest.raises(InvalidInputError, match="outlier_cost"):
+        estimate_held_pair(X, markers, G, D, outlier_cost=-1)

@@ -83,6 +83,9 @@ __all__ = [
     "HangingObservation",
     "simulate_hanging_markers",
     "MarkerEstimator",
+    "PAIR_OUTLIER_COST",
+    "PairEstimate",
+    "estimate_held_pair",
 ]
 
 MIN_MARKERS = 3
@@ -857,3 +860,189 @@ class MarkerEstimator:
                 return est
             keep[worst] = False
             limit -= 1
+
+
+@dataclass(frozen=True, eq=False)
+class PairEstimate:
+    """Joint estimate of the vertices held by two grippers (paper Sec. III-B step 7).
+
+    An extension of the paper: the shirt hangs between both grippers, and the pair of held
+    vertices is estimated at once under :func:`estimate_held_pair`'s two-support model.
+    """
+
+    vertices: tuple[int, int]
+    """The most likely (gripper a, gripper b) held vertices."""
+    cost: NDArray[np.float64]
+    """(V, V) negative log-likelihood of every pair (rows: gripper a), up to a constant."""
+    n_markers: int
+    """Markers used."""
+
+    def posterior(self) -> NDArray[np.float64]:
+        """(V, V) normalised joint posterior over the pairs (uniform prior)."""
+        w = np.exp(-(self.cost - self.cost.min()))
+        return w / w.sum()
+
+    def marginals(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The (V,) posterior of each gripper's held vertex (the joint one, summed)."""
+        p = self.posterior()
+        return p.sum(axis=1), p.sum(axis=0)
+
+    def mass_at(self, shoulders: ArrayLike, geodesics: ArrayLike, radius: float) -> float:
+        """Posterior probability that the grippers hold two different ``shoulders``.
+
+        Gripper a within ``radius`` (geodesic) of one shoulder and gripper b within it of the
+        other, either way round: the verification's decision statistic.
+
+        Parameters
+        ----------
+        shoulders : (2,) array_like of int
+            The shoulder vertices.
+        geodesics : (V, V) array_like of float
+            The geodesic table [m].
+        radius : float
+            Tolerance [m], >= 0.
+        """
+        n = self.cost.shape[0]
+        D = as_array(geodesics, "geodesics", (n, n))
+        sh = as_indices(shoulders, "shoulders", n)
+        if sh.shape != (2,) or sh[0] == sh[1]:
+            raise InvalidInputError(f"shoulders: expected two different vertices, got {sh}")
+        r = check_nonnegative(radius, "radius")
+        near0, near1 = D[sh[0]] <= r, D[sh[1]] <= r
+        p = self.posterior()
+        both = p[np.ix_(near0, near1)].sum() + p[np.ix_(near1, near0)].sum()
+        overlap = p[np.ix_(near0 & near1, near0 & near1)].sum()  # counted twice when r is large
+        return float(both - overlap)
+
+
+PAIR_OUTLIER_COST = 4.5
+"""Most a single marker adds to :func:`estimate_held_pair`'s cost (a 3σ residual): a wrong
+decode or a marker located on the wrong layer cannot outweigh the others."""
+
+
+def estimate_held_pair(
+    marker_positions: ArrayLike,
+    marker_vertices: ArrayLike,
+    gripper_positions: ArrayLike,
+    geodesics: ArrayLike,
+    *,
+    sigma0: float = DEFAULT_SIGMA0,
+    sigma_slope: float = DEFAULT_SIGMA_SLOPE,
+    shrink: float | tuple[float, float] = DEFAULT_SHRINK_RANGE,
+    stretch_sigma: float = 0.01,
+    outlier_cost: float = PAIR_OUTLIER_COST,
+) -> PairEstimate:
+    """Maximum-likelihood pair of vertices held by two grippers, jointly (Sec. III-B step 7).
+
+    The paper estimates "the grasp points of both grippers" while the shirt hangs between them;
+    its Sec. V model (a marker's distance to *the* gripper is its geodesic distance to the held
+    vertex, shortened by the slack ``c``) is one of cloth hanging from one point. Here both held
+    vertices ``(a, b)`` are estimated at once, every pair scored:
+
+    * each marker hangs from the gripper it is nearer to: its distance to that gripper follows
+      the Sec. V likelihood (``(1 − c) D``, ``σ = sigma0 + sigma_slope · (1 − c) D``);
+    * inextensibility, towards both grippers: a marker farther from a gripper than its geodesic
+      distance to that gripper's vertex is penalised (scale ``stretch_sigma``), and so is a pair
+      whose geodesic distance is shorter than the grippers' spacing;
+    * a marker adds at most ``outlier_cost`` (a wrong decode or a marker on the wrong layer);
+    * the slack ``c`` is marginalised over ``shrink`` as in :func:`estimate_grasped_vertex`.
+
+    The coupling is what the two separate estimates (:func:`markers_nearer_to_holder` then
+    :func:`estimate_grasped_vertex` per gripper) lack, and the joint posterior gives the
+    verification its statistic (:meth:`PairEstimate.mass_at`). An extension of the paper.
+
+    Parameters
+    ----------
+    marker_positions : (K, 3) array_like of float
+        Marker positions [m] in any frame, K >= :data:`MIN_MARKERS`.
+    marker_vertices : (K,) array_like of int
+        Mesh vertex of each marker.
+    gripper_positions : (2, 3) array_like of float
+        TCPs of gripper a and gripper b in the same frame [m].
+    geodesics : (V, V) array_like of float
+        Full geodesic table [m].
+    sigma0, sigma_slope, shrink
+        As in :func:`estimate_grasped_vertex`.
+    stretch_sigma : float
+        Scale [m] of the inextensibility penalties, > 0.
+    outlier_cost : float
+        Cap on one marker's cost, > 0.
+
+    Returns
+    -------
+    PairEstimate
+
+    Examples
+    --------
+    A strip of five vertices 0.1 m apart held at both ends, 0.3 m apart; the middle markers are
+    nearer to one gripper each:
+
+    >>> D = np.abs(np.subtract.outer(np.arange(5), np.arange(5))) * 0.1
+    >>> G = [[0, 0, 0], [0.3, 0, 0]]
+    >>> X = [[0, 0, -0.1], [0.05, 0, -0.18], [0.3, 0, -0.1]]
+    >>> estimate_held_pair(X, [1, 2, 3], G, D, shrink=0.0).vertices
+    (0, 4)
+    """
+    X = as_points(marker_positions, "marker_positions", min_len=MIN_MARKERS)
+    D = as_array(geodesics, "geodesics", (None, None), min_len=1)
+    n = D.shape[0]
+    if D.shape != (n, n):
+        raise InvalidInputError(f"geodesics: expected a square (V, V) table, got {D.shape}")
+    if D.min() < 0:
+        raise InvalidInputError(f"geodesics: expected distances >= 0, got {float(D.min())}")
+    mv = as_indices(marker_vertices, "marker_vertices", n, min_len=MIN_MARKERS)
+    check_same_length(marker_positions=X, marker_vertices=mv)
+    G = as_array(gripper_positions, "gripper_positions", (2, 3))
+    s0 = check_positive(sigma0, "sigma0")
+    s1 = check_nonnegative(sigma_slope, "sigma_slope")
+    ss = check_positive(stretch_sigma, "stretch_sigma")
+    cap = check_positive(outlier_cost, "outlier_cost")
+    c = shrink_grid(shrink)
+    xa, xb = G
+    spacing = float(np.linalg.norm(xb - xa))
+    with np.errstate(over="ignore", invalid="ignore"):
+        da = np.linalg.norm(X - xa, axis=1)
+        db = np.linalg.norm(X - xb, axis=1)
+    on_a = da <= db  # the markers that hang from gripper a
+    Dm = D[mv]  # (K, V)
+    scale = (1.0 - c)[:, None, None]  # (S, 1, 1)
+    # the terms that depend on one gripper's vertex only: (S, V) each, summed over the markers
+    # of that gripper, and the stretch towards the other gripper (independent of c)
+
+    def own(d: NDArray[np.float64], rows: NDArray[np.bool_]) -> NDArray[np.float64]:
+        r = scale * Dm[rows][None]  # (S, k, V)
+        e = (d[rows][None, :, None] - r) / (s0 + s1 * r)
+        return np.asarray(e)
+
+    def stretch(d: NDArray[np.float64], rows: NDArray[np.bool_]) -> NDArray[np.float64]:
+        return np.asarray((np.maximum(d[rows][:, None] - Dm[rows], 0.0) / ss) ** 2)  # (k, V)
+
+    with np.errstate(over="ignore", invalid="ignore"):
+        # markers on a: own residual (depends on a, c) + stretch towards b (depends on b)
+        ea = own(da, on_a)  # (S, ka, V)
+        eb = own(db, ~on_a)  # (S, kb, V)
+        xa_b = stretch(db, on_a)  # (ka, V): their distance to b against D[., b]
+        xb_a = stretch(da, ~on_a)  # (kb, V)
+        # each marker's cost: 0.5 * (own^2 + stretch to the other), capped; the cap couples a
+        # and b per marker, so the pair is scored in chunks of a
+        cost = np.empty((n, n))
+        S = len(c)
+        chunk = max(1, 4_000_000 // max(1, S * len(mv) * n))
+        for lo in range(0, n, chunk):
+            hi = min(n, lo + chunk)
+            ta = 0.5 * (ea[:, :, lo:hi, None] ** 2 + xa_b[None, :, None, :])  # (S, ka, Ca, V)
+            tb = 0.5 * (eb[:, :, None, :] ** 2 + xb_a[None, :, lo:hi, None])  # (S, kb, Ca, V)
+            per_c = np.minimum(ta, cap).sum(axis=1) + np.minimum(tb, cap).sum(axis=1)
+            per_c = np.where(np.isnan(per_c), np.inf, per_c)
+            m = per_c.min(axis=0)
+            w = np.exp(-(per_c - np.where(np.isfinite(m), m, 0.0)))
+            cost[lo:hi] = m - np.log(w.mean(axis=0))
+        cost += 0.5 * (np.maximum(spacing - D, 0.0) / ss) ** 2  # the grippers' spacing
+    cost = np.where(np.isnan(cost), np.inf, cost)
+    if not np.isfinite(cost).any():
+        raise InvalidInputError(
+            "marker_positions, gripper_positions: every pair has an infinite cost (overflow)"
+        )
+    cost.setflags(write=False)
+    a, b = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    return PairEstimate(vertices=(int(a), int(b)), cost=cost, n_markers=len(mv))
