@@ -489,7 +489,7 @@ def test_pair_estimate_recovers_both_held_vertices(grid_table):
             continue
         trials += 1
         xa = np.array([0.0, 0.0, 1.0])
-        xb = xa + [0.0, 0.9 * D[a, b], 0.0]  # the grippers a little closer than the cloth
+        xb = xa + np.array([0.0, 0.9 * D[a, b], 0.0])  # a little closer than the cloth
         markers = rng.choice(len(V), 24, replace=False)
         X = _two_point_hang(D, a, b, markers, xa, xb, rng)
         pe = estimate_held_pair(X, markers, np.stack([xa, xb]), D)
@@ -508,7 +508,7 @@ def test_pair_estimate_says_when_both_shoulders_are_held(grid_table):
     top = np.flatnonzero(np.isclose(V[:, 2], V[:, 2].max()))
     s0, s1 = int(top[1]), int(top[-2])  # two "shoulders"
     xa = np.array([0.0, 0.0, 1.0])
-    xb = xa + [0.0, 0.9 * D[s0, s1], 0.0]
+    xb = xa + np.array([0.0, 0.9 * D[s0, s1], 0.0])
     markers = rng.choice(len(V), 24, replace=False)
     held = estimate_held_pair(
         _two_point_hang(D, s0, s1, markers, xa, xb, rng), markers, np.stack([xa, xb]), D
