@@ -7,7 +7,11 @@ shipped library (``data/states``) or a larger set from
 both grippers (``SimRobot.present_for_verification``) and two verifications decide on the same
 views, as the procedure's verification (:meth:`clothfold.procedure.FoldingProcedure.verify`):
 each gripper's markers (those nearer to it), the one-gripper estimate of Sec. V, passed when both
-estimates are within the procedure's shoulder tolerance of different shoulders (``single``).
+estimates are within the procedure's shoulder tolerance of different shoulders (``single``); and
+the two-gripper model (``pair``, :func:`clothfold.estimation.estimate_held_pair` on every
+marker), passed when the posterior probability that the grippers hold different shoulders
+(:meth:`~clothfold.estimation.PairEstimate.mass_at` within ``--decision-tolerance``) is at least
+``--threshold``; its probabilities per kind are reported for choosing the threshold.
 ``--hold-width`` sets the grippers' spacing for the presentation (``SimConfig.hold_width``).
 
 Against the truth at the start:
@@ -33,6 +37,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import argparse
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -62,10 +67,18 @@ def _context(hold_width: float | None) -> dict[str, Any]:
     return _CTX
 
 
-def _verify(path: str, tolerance: float, hold_width: float | None) -> dict[str, Any]:
+def _verify(
+    path: str,
+    tolerance: float,
+    hold_width: float | None,
+    decision_tolerance: float,
+    threshold: float,
+) -> dict[str, Any]:
     """Present the shirt from the state and verify."""
+    from clothfold.estimation import estimate_held_pair
     from clothfold.experiments import held_at_shoulders
     from clothfold.sim import SimState
+    from clothfold.transforms import transform_points
 
     ctx = _context(hold_width)
     robot, mesh, D, proc = ctx["robot"], ctx["mesh"], ctx["D"], ctx["proc"]
@@ -99,6 +112,29 @@ def _verify(path: str, tolerance: float, hold_width: float | None) -> dict[str, 
         and near["left"] != near["right"],
         "error_m": {a: err(a, v) for a, v in est.items()},
     }
+    # the two-gripper model on the same views: every marker, both grippers (world frame)
+    pair: dict[str, Any] = {"ok": False, "p_both": 0.0, "held": None, "error_m": None}
+    if views:
+        obs = replace(proc.perceive, split_markers=False)(views, "left")
+        ids = np.asarray(obs.marker_ids)
+        known = np.isin(ids, np.asarray(mesh.marker_ids))
+        X = transform_points(obs.gripper_pose, np.asarray(obs.marker_positions)[known])
+        ids = ids[known]
+        pair["n_markers"] = len(ids)
+        if len(ids) >= 3:
+            grippers = np.stack([views[-1].gripper_poses[a][:3, 3] for a in ("left", "right")])
+            t1 = time.perf_counter()
+            pe = estimate_held_pair(X, mesh.marker_vertex_array(ids), grippers, D)
+            va, vb = pe.vertices
+            p_both = pe.mass_at(shoulders, D, decision_tolerance)
+            pair.update(
+                held={"left": va, "right": vb},
+                p_both=round(p_both, 4),
+                ok=p_both >= threshold,
+                error_m={"left": err("left", va), "right": err("right", vb)},
+                t_estimate_s=round(time.perf_counter() - t1, 2),
+            )
+    row["pair"] = pair
     row["wall_s"] = round(time.perf_counter() - t0, 1)
     return row
 
@@ -118,6 +154,15 @@ def main() -> None:
         default=None,
         help="SimConfig.hold_width: the grippers' spacing [m] (default: as they hold)",
     )
+    ap.add_argument(
+        "--decision-tolerance",
+        type=float,
+        default=0.10,
+        help="pair: a gripper is at a shoulder within [m] (the procedure's 0.10)",
+    )
+    ap.add_argument(
+        "--threshold", type=float, default=0.5, help="pair: pass when P(both) >= this (0.5)"
+    )
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -135,6 +180,8 @@ def main() -> None:
                 str(d / e["file"]),
                 args.tolerance,
                 args.hold_width,
+                args.decision_tolerance,
+                args.threshold,
             )
             for e in entries
         ]
@@ -147,6 +194,7 @@ def main() -> None:
                     {k: row.get(k) for k in ("state", "kind", "truly_at_shoulders")}
                     | {
                         "single": (row["single"]["ok"], row["single"]["error_m"]),
+                        "pair": (row["pair"]["ok"], row["pair"]["p_both"], row["pair"]["error_m"]),
                         "wall_s": row["wall_s"],
                     }
                 ),
@@ -156,7 +204,7 @@ def main() -> None:
     other = [r for r in rows if not r["truly_at_shoulders"]]
     kinds = sorted({r["kind"] for r in rows})
     report: dict[str, Any] = {"states": str(d), "n": len(rows), "hold_width": args.hold_width}
-    for method in ("single",):
+    for method in ("single", "pair"):
         errs = [e for r in rows for e in (r[method]["error_m"] or {}).values() if e is not None]
         arms = 2 * len(rows)
         report[method] = {
@@ -170,6 +218,11 @@ def main() -> None:
             "estimate_error_m_median": round(float(np.median(errs)), 4) if errs else None,
             "estimates_within_tolerance": f"{sum(e <= args.tolerance for e in errs)} of {arms}",
         }
+    report["pair"]["p_both_per_kind"] = {
+        k: sorted(r["pair"]["p_both"] for r in rows if r["kind"] == k) for k in kinds
+    }
+    report["pair"]["p_both_truly"] = sorted(r["pair"]["p_both"] for r in truly)
+    report["pair"]["p_both_not"] = sorted(r["pair"]["p_both"] for r in other)
     report["wall_s"] = round(time.perf_counter() - t0, 1)
     report["rows"] = rows
     text = json.dumps(report, indent=1, default=str)
