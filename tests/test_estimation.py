@@ -552,3 +552,34 @@ def test_pair_estimate_ignores_an_outlier_and_checks_its_inputs(grid_table):
         estimate_held_pair(X, markers, G, D, stretch_sigma=0)
     with pytest.raises(InvalidInputError, match="outlier_cost"):
         estimate_held_pair(X, markers, G, D, outlier_cost=-1)
+
+
+def test_marker_estimator_estimates_the_pair_from_both_grippers_observations(tshirt_table):
+    from clothfold.estimation import MarkerEstimator
+    from clothfold.perception import Observation
+
+    mesh, D = tshirt_table
+    rng = np.random.default_rng(4)
+    s0, s1 = (int(v) for v in mesh.shoulder_vertices)
+    xa = np.array([0.6, 0.12, 1.35])
+    xb = np.array([0.6, -0.12, 1.35])
+    ids = rng.choice(np.asarray(mesh.marker_ids), 30, replace=False)
+    X = _two_point_hang(D, s0, s1, mesh.marker_vertex_array(ids), xa, xb, rng)
+    near_a = np.linalg.norm(X - xa, axis=1) <= np.linalg.norm(X - xb, axis=1)
+
+    def obs(rows, x):  # markers in the frame of a gripper at x (no rotation)
+        T = np.eye(4)
+        T[:3, 3] = x
+        return Observation(ids[rows], X[rows] - x, T)
+
+    est = MarkerEstimator(mesh, D)
+    pe = est.estimate_pair(obs(near_a, xa), obs(~near_a, xb))
+    assert pe is not None and pe.n_markers == 30
+    assert D[pe.vertices[0], s0] <= 0.05 and D[pe.vertices[1], s1] <= 0.05
+    assert pe.mass_at([s0, s1], D, 0.10) > 0.9
+    # fewer markers than min_markers in both together: no estimate
+    few = np.zeros(len(ids), bool)
+    few[:2] = True
+    assert est.estimate_pair(obs(few, xa), obs(np.zeros(len(ids), bool), xb)) is None
+    with pytest.raises(InvalidInputError, match="obs_b"):
+        est.estimate_pair(obs(near_a, xa), object())

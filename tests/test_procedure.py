@@ -607,3 +607,54 @@ def test_config_accepts_numpy_scalars_and_no_turns():
     cfg = ProcedureConfig(n_views=np.int64(4), max_robot_time=np.float32(10.0), turn_angles=())
     assert cfg.n_views == 4 and cfg.turn_angles == ()
     assert ProcedureConfig(reobserve=np.bool_(False)).reobserve == np.False_
+
+
+def test_verification_uses_the_pair_model_when_the_estimator_has_one():
+    # an estimator with estimate_pair: the verification's decision is its probability that
+    # both shoulders are held, against verify_threshold; "single" ignores it
+    robot = FakeRobot(start=10, reach=3)
+    proc = make_procedure(robot)
+    single = proc.estimate
+    calls = []
+
+    class Pair:
+        def __init__(self, p):
+            self.p = p
+            self.vertices = (SHOULDERS[0], SHOULDERS[1])
+
+        def mass_at(self, shoulders, geodesics, radius):
+            assert tuple(shoulders) == SHOULDERS and geodesics is GEO
+            assert radius == proc.config.shoulder_tolerance
+            return self.p
+
+    class Estimator:
+        p = 0.3
+
+        def __call__(self, obs, target_vertex=None):
+            return single(obs, target_vertex)
+
+        def estimate_pair(self, obs_a, obs_b):
+            calls.append((obs_a.info["arm"], obs_b.info["arm"]))
+            return Pair(self.p)
+
+    est = Estimator()
+    proc.estimate = est
+    robot.held = {"left": SHOULDERS[0], "right": SHOULDERS[1]}
+    step = proc.verify()
+    assert calls == [("left", "right")] and step.info["p_both"] == 0.3 and not step.info["ok"]
+    assert step.info["held"] == {"left": SHOULDERS[0], "right": SHOULDERS[1]}
+    est.p = 0.8
+    assert proc.verify().info["ok"]
+    proc.config = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, verify_threshold=0.9
+    )
+    assert not proc.verify().info["ok"]
+    proc.config = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, verify_model="single"
+    )
+    calls.clear()
+    step = proc.verify()
+    assert calls == [] and "p_both" not in step.info and step.info["ok"]  # the single estimates
+    for bad in ({"verify_model": "joint"}, {"verify_threshold": 0.0}, {"verify_threshold": 1.5}):
+        with pytest.raises(InvalidInputError, match=next(iter(bad))):
+            ProcedureConfig(**bad)

@@ -750,6 +750,49 @@ class MarkerEstimator:
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
             )
 
+    def estimate_pair(self, obs_a: Observation, obs_b: Observation) -> PairEstimate | None:
+        """Both held vertices at once, from the two grippers' observations (verification).
+
+        The observations are each gripper's part of one presentation (in its own frame; the
+        markers nearer to it, :func:`~clothfold.perception.markers_nearer_to_holder`); together
+        they are every marker seen. :func:`estimate_held_pair` with its own defaults scores every
+        pair of vertices.
+
+        Returns
+        -------
+        PairEstimate or None
+            None with fewer than ``min_markers`` markers of the mesh in both together.
+        """
+        from .transforms import transform_points
+
+        ids, X = [], []
+        grippers = []
+        for name, obs in (("obs_a", obs_a), ("obs_b", obs_b)):
+            for attr in ("marker_ids", "marker_positions", "gripper_pose"):
+                if not hasattr(obs, attr):
+                    raise InvalidInputError(
+                        f"{name}: expected an Observation with {attr!r}, got {type(obs).__name__}"
+                    )
+            T = as_array(obs.gripper_pose, f"{name}.gripper_pose", (4, 4))
+            i = as_array(obs.marker_ids, f"{name}.marker_ids", dtype=np.int64).reshape(-1)
+            P = as_array(obs.marker_positions, f"{name}.marker_positions").reshape(-1, 3)
+            keep = np.isin(i, np.asarray(self.mesh.marker_ids))
+            ids.append(i[keep])
+            X.append(transform_points(T, P[keep]))
+            grippers.append(T[:3, 3])
+        all_ids = np.concatenate(ids)
+        if len(all_ids) < self.min_markers:
+            return None
+        try:
+            return estimate_held_pair(
+                np.concatenate(X),
+                self.mesh.marker_vertex_array(all_ids),
+                np.stack(grippers),
+                self.geodesics,
+            )
+        except InvalidInputError:  # overflow: no pair is more likely than another
+            return None
+
     def consistent_markers(
         self, positions: NDArray[np.float64], vertices: NDArray[np.int64]
     ) -> NDArray[np.bool_]:

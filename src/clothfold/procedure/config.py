@@ -46,6 +46,18 @@ def _flag(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected a bool, got {v!r}")
 
 
+def _verify_model(v: Any, name: str) -> None:
+    if v not in ("pair", "single"):
+        raise InvalidInputError(f"{name}: expected 'pair' or 'single', got {v!r}")
+
+
+def _probability(v: Any, name: str) -> None:
+    want = "a probability in (0, 1]"
+    x = _real(v, name, want)
+    if not 0 < x <= 1:
+        raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+
+
 def _angles(v: Any, name: str) -> None:
     as_array(v, name, (None,))  # finite, one dimension; may be empty (no turns)
 
@@ -69,6 +81,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "face_min_angle": _nonnegative,
     "keep_shoulder": _flag,
     "target_tolerance": _positive,
+    "verify_model": _verify_model,
+    "verify_threshold": _probability,
 }
 """One check per field of :class:`ProcedureConfig` (as :mod:`clothfold.sim.config`)."""
 
@@ -137,6 +151,15 @@ class ProcedureConfig:
     geodesic distance [m] of the other shoulder goes to verification (Sec. III-B step 7), which
     estimates both held points and decides (an extension: a grasp holds a patch around its aim,
     so the aim alone says too little; the paper's test is the aim at the shoulder)."""
+    verify_model: str = "pair"
+    """How verification (Sec. III-B step 7) estimates the two held points: ``"pair"`` jointly,
+    cloth hanging between both grippers (:func:`clothfold.estimation.estimate_held_pair`, when
+    the estimator offers ``estimate_pair``), passed when the posterior probability that they are
+    two different shoulders (within ``shoulder_tolerance``) reaches ``verify_threshold``;
+    ``"single"``: one Sec. V estimate per gripper from the markers nearer to it, passed when both
+    are at different shoulders (an extension either way; the paper does not say how)."""
+    verify_threshold: float = 0.5
+    """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

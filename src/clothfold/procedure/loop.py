@@ -467,11 +467,31 @@ class FoldingProcedure:
         with ep.recorder.step("verify") as info:
             views = self.robot.present_for_verification()
             held: dict[str, int | None] = {}
-            for arm in ARMS:
-                est = self._estimate(ep, self.perceive(views, arm), arm) if views else None
-                held[arm] = None if est is None else int(est.vertex)
+            obs = {arm: self.perceive(views, arm) for arm in ARMS} if views else {}
+            pair = None
+            if (
+                obs
+                and self.config.verify_model == "pair"
+                and hasattr(self.estimate, "estimate_pair")
+            ):
+                pair = self.estimate.estimate_pair(obs["left"], obs["right"])
+            if pair is not None:
+                held = {"left": int(pair.vertices[0]), "right": int(pair.vertices[1])}
+                p_both = pair.mass_at(
+                    self.shoulders, self.geodesics, self.config.shoulder_tolerance
+                )
+                info["p_both"] = float(p_both)
+            else:
+                for arm in ARMS:
+                    est = self._estimate(ep, obs[arm], arm) if obs else None
+                    held[arm] = None if est is None else int(est.vertex)
             sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
-            ok = sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
+            if pair is not None:
+                ok = bool(info["p_both"] >= self.config.verify_threshold)
+            else:
+                ok = (
+                    sh["left"] is not None and sh["right"] is not None and sh["left"] != sh["right"]
+                )
             at = [a for a in ARMS if sh[a] is not None]
             keep: Arm = at[0] if len(at) == 1 else prefer
             truth = {a: self._truth_held(a) for a in ARMS} if self.truth is not None else None
