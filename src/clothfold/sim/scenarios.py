@@ -405,12 +405,20 @@ def _verification_specs(robot: SimRobot, D: NDArray[np.float64]) -> dict[str, li
     both: list[_Spec] = []
     near: list[_Spec] = []
     layers: list[_Spec] = []
-    for k in range(12):
-        for i, holder in enumerate(arms):
-            own, other = sh[i], sh[1 - i]  # the holder's shoulder is the one on its side
-            hang = around(own, 0.035)[k % len(around(own, 0.035))]
-            grasp = around(other, 0.035)[k % len(around(other, 0.035))]
-            both.append(_Spec(f"both_held_{holder}_{k:02d}", "both_held", holder, hang, grasp))
+    per_arm: list[list[_Spec]] = []
+    for i, holder in enumerate(arms):
+        own, other = sh[i], sh[1 - i]  # the holder's shoulder is the one on its side
+        hangs, grasps = around(own, 0.065), around(other, 0.065)
+        pairs = [(h, g) for h in hangs for g in grasps]
+        pairs.sort(key=lambda p: (D[own, p[0]] + D[other, p[1]], p))
+        per_arm.append(
+            [
+                _Spec(f"both_held_{holder}_{k:02d}", "both_held", holder, h, g)
+                for k, (h, g) in enumerate(pairs)
+            ]
+        )
+    for k in range(max(len(x) for x in per_arm)):  # the arms in turn
+        both.extend(x[k] for x in per_arm if k < len(x))
     ring = {
         i: sorted(
             (
@@ -449,11 +457,12 @@ def build_verification_set(
 
     Like :func:`build_state_library`, but many states per kind (:data:`VERIFICATION_KINDS`):
     ``both_held`` — each gripper at a different shoulder (hung from and grasped at vertices
-    within 3.5 cm of the shoulders, either arm holding first); ``near_miss`` — one gripper at its
+    within 6.5 cm of the shoulders, either arm holding first); ``near_miss`` — one gripper at its
     shoulder, the other ``near_range`` (geodesic, truth) from the other shoulder; ``two_layers``
     — one gripper at its shoulder, the other pinching the hem's two layers (the paper's one false
-    positive). Candidates are tried in a fixed order and every one whose truth is as labelled is
-    kept, until ``per_kind`` of the kind are; resumable: states already in ``out_dir``'s index
+    positive). Candidates are tried in a fixed order and every one whose truth is as labelled,
+    and whose held vertices differ from every state kept, is kept until ``per_kind`` of the kind
+    are; resumable: states already in ``out_dir``'s index
     are kept and not tried again.
 
     Parameters
@@ -517,6 +526,10 @@ def build_verification_set(
                 progress(spec.name)
             entry = _try_spec(robot, spec, D, tolerance, (lo, hi))
             tried.add(spec.name)
+            if entry is not None and any(
+                e["held"] == entry["held"] and e["holder"] == entry["holder"] for e in entries
+            ):
+                entry = None  # the same configuration as one kept already
             if entry is not None:
                 robot.save_state(out / entry["file"], name=spec.name, info=entry)
                 entries.append(entry)
