@@ -104,10 +104,15 @@ def main(argv: Sequence[str] | None = None) -> dict:
     )
     t4 = time.perf_counter()
     error = float(D[held, est.vertex])
+    top, prob = est.top(5)
     print(
         f"estimated vertex: {est.vertex} in {(t4 - t3) * 1e3:.2f} ms; next best: "
-        f"{est.best(5)[1:].tolist()}; posterior of the estimate: "
-        f"{est.posterior()[est.vertex]:.2f}"
+        f"{top[1:].tolist()}; posterior of the top 5: {np.round(prob, 2).tolist()}"
+    )
+    print(
+        f"posterior mass within one edge of the estimate: "
+        f"{est.mass_within(D, mesh.edge_length):.2f}; entropy {est.entropy:.2f} nats; the slack "
+        f"(shrink) at the estimate: {est.shrink:.3f}"
     )
     print(f"geodesic error: {error:.4f} m ({error / mesh.edge_length:.2f} edge lengths)")
     d_sh = D[est.vertex, list(mesh.shoulder_vertices)]
