@@ -3,8 +3,9 @@
 Runs folding episodes up to their first verification and prints one JSON object: per seed the
 verification's estimates, whether they passed, the vertices each gripper truly held and their
 geodesic distance to the nearest shoulder; a passed verification goes on to the fold and reports
-its quality. ``--hold-width`` sets ``SimConfig.hold_width`` (the grippers' spacing for
-verification and the fold; "none" keeps their spacing after the last grasp), so variants can be
+its quality. ``--hold-width`` sets ``SimConfig.hold_width`` (the grippers' spacing for the fold;
+"none" keeps their spacing after the last grasp; the presentation for verification spreads them
+to ``SimConfig.verify_hold_width``), so variants can be
 compared on the same seeds (the simulator is deterministic: up to the first verification both
 variants run the same episode):
 

@@ -12,7 +12,8 @@ the two-gripper model (``pair``, :func:`clothfold.estimation.estimate_held_pair`
 marker), passed when the posterior probability that the grippers hold different shoulders
 (:meth:`~clothfold.estimation.PairEstimate.mass_at` within ``--decision-tolerance``) is at least
 ``--threshold``; its probabilities per kind are reported for choosing the threshold.
-``--hold-width`` sets the grippers' spacing for the presentation (``SimConfig.hold_width``).
+``--verify-hold-width`` sets the grippers' spacing for the presentation
+(``SimConfig.verify_hold_width``).
 
 Against the truth at the start:
 
@@ -57,7 +58,7 @@ def _context(hold_width: float | None) -> dict[str, Any]:
         from clothfold.sim import SimConfig, SimRobot
         from clothfold.sim.calibration import marker_estimator
 
-        robot = SimRobot(SimConfig(hold_width=hold_width))
+        robot = SimRobot(SimConfig(verify_hold_width=hold_width))
         mesh = robot.scene.mesh
         D = mesh_geodesics(mesh)
         proc = build_procedure(
@@ -149,10 +150,10 @@ def main() -> None:
     ap.add_argument("--states", type=Path, default=None, help="state set (default data/states)")
     ap.add_argument("--tolerance", type=float, default=0.05, help="truth: shoulder within [m]")
     ap.add_argument(
-        "--hold-width",
-        type=float,
-        default=None,
-        help="SimConfig.hold_width: the grippers' spacing [m] (default: as they hold)",
+        "--verify-hold-width",
+        default="0.24",
+        help="SimConfig.verify_hold_width: the grippers' spacing for the presentation [m], or "
+        "'none' (the fold's spacing, as they hold the shirt); default 0.24",
     )
     ap.add_argument(
         "--decision-tolerance",
@@ -166,6 +167,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    vhw = args.verify_hold_width
+    args.hold_width = None if str(vhw).lower() == "none" else float(vhw)
     from clothfold.sim.scenarios import library_index
 
     index = library_index(args.states)
@@ -203,7 +206,11 @@ def main() -> None:
     truly = [r for r in rows if r["truly_at_shoulders"]]
     other = [r for r in rows if not r["truly_at_shoulders"]]
     kinds = sorted({r["kind"] for r in rows})
-    report: dict[str, Any] = {"states": str(d), "n": len(rows), "hold_width": args.hold_width}
+    report: dict[str, Any] = {
+        "states": str(d),
+        "n": len(rows),
+        "verify_hold_width": args.hold_width,
+    }
     for method in ("single", "pair"):
         errs = [e for r in rows for e in (r[method]["error_m"] or {}).values() if e is not None]
         arms = 2 * len(rows)

@@ -183,7 +183,9 @@ def episode(sim_config, hanging) -> Episode:
     if out.success:
         rec["edge"]["gripper"] = robot.gripper_pose(free)
         rec["edge"]["state"] = robot.save_state(name="both held", info={"seed": SEED})
+        spacing = robot.verification.hold_width()  # the fold's, before the presentation
         rec["verify"] = {"views": robot.present_for_verification(), "fault": robot.fault}
+        rec["verify"]["spacing"] = (spacing, robot.verification.hold_width())
         # the fold as a stage from the state before it, in this robot (its row is tested too)
         before_fold = robot.save_state(name="before fold", info={"seed": SEED})
         rec["fold_stage"] = run_stage("fold", [before_fold], robot=robot)[0]

@@ -199,11 +199,17 @@ def test_verification_views_show_both_grippers(episode):
         assert set(v.gripper_poses) == {"left", "right"}
         assert v.mask.sum() > 200
         d = np.linalg.norm(v.gripper_poses["left"][:3, 3] - v.gripper_poses["right"][:3, 3])
-        assert 0.07 < d < episode.robot.config.verify_width + 0.01
+        # spread to verify_hold_width (the grippers reach their targets to a few mm)
+        assert d == pytest.approx(episode.robot.config.verify_hold_width, abs=0.01)
+    # and back to the fold's spacing afterwards
+    before, after = rec["spacing"]
+    assert after == pytest.approx(before, abs=0.01)
 
 
 def test_hold_width_spreads_the_grippers(episode):
     import dataclasses
+
+    from clothfold.sim.verification import verify_hold_width
 
     robot = episode.robot
     cfg = robot.config
@@ -217,6 +223,14 @@ def test_hold_width_spreads_the_grippers(episode):
         assert robot.verification.hold_width() == pytest.approx(
             float(np.clip(d, 0.08, cfg.verify_width))
         )
+        # the presentation's own spacing: a number, clipped, or the fold's (None)
+        for want, got in (
+            (0.2, 0.2),
+            (0.5, cfg.verify_width),
+            (None, float(np.clip(d, 0.08, cfg.verify_width))),
+        ):
+            robot.config = dataclasses.replace(cfg, verify_hold_width=want)
+            assert verify_hold_width(robot.physics) == pytest.approx(got)
     finally:
         robot.config = cfg
 

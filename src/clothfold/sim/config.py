@@ -215,6 +215,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "verify_width": _positive,
     "verify_angles": _sequence,
     "hold_width": _positive_or_none,
+    "verify_hold_width": _positive_or_none,
     "fold_x": _positive,
     "fold_near_x": _positive,
     "fold_height": _positive,
@@ -415,12 +416,16 @@ class SkillConfig:
     verify_angles : tuple of float
         Yaw angles of the gripper pair at which verification views are taken [rad].
     hold_width : float or None
-        Gripper spacing for verification and the fold [m], clipped to ``[0.08, verify_width]``.
-        ``None`` (default) keeps the spacing the grippers have after the last grasp; a number
-        spreads the shirt between them (e.g. 0.9 × the mesh's shoulder distance, so that held
-        shoulders hang taut), the paper's "the grippers are rotated to ensure the T-shirt is
-        hanging correctly between both grippers" (Sec. III-B step 7). ``docs/simulator.md``
-        says why the default is ``None``.
+        Gripper spacing for the fold [m], clipped to ``[0.08, verify_width]``. ``None``
+        (default) keeps the spacing the grippers have after the last grasp (``docs/simulator.md``:
+        the fold lies flatter than when spread).
+    verify_hold_width : float or None
+        Gripper spacing while the shirt is presented for verification [m], clipped likewise;
+        afterwards the grippers return to the fold's spacing. The default 0.24 m (0.9 × the
+        default shirt's shoulder distance) spreads the shirt so that held shoulders hang taut
+        between the grippers — the paper's "the grippers are rotated to ensure the T-shirt is
+        hanging correctly between both grippers" (Sec. III-B step 7); ``None`` presents it at the
+        fold's spacing. ``docs/simulator.md`` has the measurement.
     fold_x, fold_near_x, fold_height, fold_hem_height : float
         The fold's far and near x, the grippers' height while the sides turn inwards, and their
         height above the table when the hem touches down [m] (see :meth:`SimRobot.fold`).
@@ -452,6 +457,7 @@ class SkillConfig:
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
     hold_width: float | None = None
+    verify_hold_width: float | None = 0.24
     fold_x: float = 0.72
     fold_near_x: float = 0.5
     fold_height: float = 1.2

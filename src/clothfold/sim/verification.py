@@ -1,10 +1,11 @@
 """Skill: present the shirt held by both grippers for verification (Sec. III-B step 7).
 
-The grippers go to ``SimConfig.verify_position``, side by side (their current distance or
-``SimConfig.hold_width``, at most ``SimConfig.verify_width``), pointing up, and the pair turns
-about the vertical through its middle by each angle of ``SimConfig.verify_angles``; the head
-camera captures one view at each. The paper turns the grippers "to ensure the T-shirt is hanging
-correctly between both grippers"; the angles and the spacing are clothfold's.
+The grippers go to ``SimConfig.verify_position``, side by side (``SimConfig.verify_hold_width``
+apart, or the fold's spacing :func:`hold_width`; at most ``SimConfig.verify_width``), pointing
+up, and the pair turns about the vertical through its middle by each angle of
+``SimConfig.verify_angles``; the head camera captures one view at each; then the grippers return
+to the fold's spacing. The paper turns the grippers "to ensure the T-shirt is hanging correctly
+between both grippers"; the angles and the spacing are clothfold's.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from .motion import Motion
 from .physics import Physics, Unreachable
 from .views import Cameras
 
-__all__ = ["Verification", "hold_width"]
+__all__ = ["Verification", "hold_width", "verify_hold_width"]
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -38,6 +39,18 @@ def hold_width(physics: Physics) -> float:
     return float(np.clip(want, 0.08, cfg.verify_width))
 
 
+def verify_hold_width(physics: Physics) -> float:
+    """Gripper spacing while the shirt is presented for verification [m].
+
+    ``SimConfig.verify_hold_width`` clipped to ``[0.08, SimConfig.verify_width]``, or the fold's
+    spacing (:func:`hold_width`) when it is ``None``.
+    """
+    cfg = physics.config
+    if cfg.verify_hold_width is None:
+        return hold_width(physics)
+    return float(np.clip(float(cfg.verify_hold_width), 0.08, cfg.verify_width))
+
+
 class Verification:
     """The verification presentation.
 
@@ -53,14 +66,15 @@ class Verification:
         self.cameras = cameras
 
     def hold_width(self) -> float:
-        """The gripper spacing the presentation and the fold use now [m] (:func:`hold_width`)."""
+        """The gripper spacing the fold uses now [m] (:func:`hold_width`)."""
         return hold_width(self.p)
 
     def present(self) -> list[View]:
         """Spread, turn and capture; the views (fewer when a motion is out of reach)."""
         ph, mo = self.p, self.motion
         cfg = ph.config
-        width = hold_width(ph)
+        back = hold_width(ph)  # the fold's spacing, where the grippers return
+        width = verify_hold_width(ph)
         centre = np.asarray(cfg.verify_position, float)
         R = {
             "left": frame_from_axes(_UP, [1.0, 0.0, 0.0]),
@@ -75,7 +89,7 @@ class Verification:
                 mo.execute(mo.pair_plans(centre, width, float(ang), R))
                 ph.settle(cfg.view_settle_time, min_time=cfg.view_settle_time)
                 views.append(self.cameras.view("head", arm="left"))
-            mo.execute(mo.pair_plans(centre, width, 0.0, R))
+            mo.execute(mo.pair_plans(centre, back, 0.0, R))
         except Unreachable:
             pass
         return views
