@@ -125,3 +125,30 @@ def test_library_labels_are_the_truth_of_its_states(library):
         else:
             assert entry["n_layers"][free] >= 2
     assert total < 3_000_000  # a few MB at most
+
+
+def test_verification_set_keeps_labelled_distinct_states_and_resumes(sim_config, tmp_path):
+    from clothfold.sim.scenarios import VERIFICATION_KINDS, build_verification_set
+
+    robot = SimRobot(sim_config)
+    tried: list[str] = []
+    want = {"both_held": 1, "near_miss": 0, "two_layers": 0}
+    entries = build_verification_set(tmp_path, robot=robot, per_kind=want, progress=tried.append)
+    assert [e["kind"] for e in entries] == ["both_held"] and entries[0]["truly_at_shoulders"]
+    assert tried and tried[-1] == entries[0]["name"]  # tried in order until one was kept
+    index = json.loads((tmp_path / "index.json").read_text())
+    assert index["fingerprint"] == robot.scene.fingerprint and set(index["tried"]) == set(tried)
+    state = SimState.load(tmp_path / entries[0]["file"])
+    robot.load_state(state)
+    assert robot.truth(markers=False)["held_vertices"] == entries[0]["held"]
+    # resumed: nothing is tried again
+    again: list[str] = []
+    assert build_verification_set(tmp_path, robot=robot, per_kind=want, progress=again.append) == (
+        entries
+    )
+    assert again == []
+    assert set(VERIFICATION_KINDS) <= set(LIBRARY_KINDS)
+    with pytest.raises(InvalidInputError, match="per_kind"):
+        build_verification_set(tmp_path, robot=robot, per_kind={"hanging": 1})
+    with pytest.raises(InvalidInputError, match="near_range"):
+        build_verification_set(tmp_path, robot=robot, near_range=(0.2, 0.1))
