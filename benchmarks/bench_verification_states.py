@@ -50,7 +50,7 @@ from clothfold.experiments import wilson_interval
 _CTX: dict[str, Any] = {}
 
 
-def _context(hold_width: float | None) -> dict[str, Any]:
+def _context(hold_width: float | None, angles: tuple[float, ...] | None) -> dict[str, Any]:
     """One simulator and procedure per process."""
     if not _CTX:
         from clothfold.geodesic import mesh_geodesics
@@ -58,7 +58,8 @@ def _context(hold_width: float | None) -> dict[str, Any]:
         from clothfold.sim import SimConfig, SimRobot
         from clothfold.sim.calibration import marker_estimator
 
-        robot = SimRobot(SimConfig(verify_hold_width=hold_width))
+        extra = {} if angles is None else {"verify_angles": angles}
+        robot = SimRobot(SimConfig(verify_hold_width=hold_width, **extra))
         mesh = robot.scene.mesh
         D = mesh_geodesics(mesh)
         proc = build_procedure(
@@ -74,6 +75,7 @@ def _verify(
     hold_width: float | None,
     decision_tolerance: float,
     threshold: float,
+    angles: tuple[float, ...] | None = None,
 ) -> dict[str, Any]:
     """Present the shirt from the state and verify."""
     from clothfold.estimation import estimate_held_pair
@@ -81,7 +83,7 @@ def _verify(
     from clothfold.sim import SimState
     from clothfold.transforms import transform_points
 
-    ctx = _context(hold_width)
+    ctx = _context(hold_width, angles)
     robot, mesh, D, proc = ctx["robot"], ctx["mesh"], ctx["D"], ctx["proc"]
     shoulders = [int(v) for v in mesh.shoulder_vertices]
     t0 = time.perf_counter()
@@ -164,11 +166,20 @@ def main() -> None:
     ap.add_argument(
         "--threshold", type=float, default=0.5, help="pair: pass when P(both) >= this (0.5)"
     )
+    ap.add_argument(
+        "--verify-angles",
+        type=float,
+        nargs="+",
+        default=None,
+        help="SimConfig.verify_angles: the pair's turns for the views [rad] (default: the config's)",
+    )
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     vhw = args.verify_hold_width
     args.hold_width = None if str(vhw).lower() == "none" else float(vhw)
+    if args.verify_angles is not None:
+        args.verify_angles = tuple(args.verify_angles)
     from clothfold.sim.scenarios import library_index
 
     index = library_index(args.states)
@@ -185,6 +196,7 @@ def main() -> None:
                 args.hold_width,
                 args.decision_tolerance,
                 args.threshold,
+                args.verify_angles,
             )
             for e in entries
         ]
@@ -210,6 +222,7 @@ def main() -> None:
         "states": str(d),
         "n": len(rows),
         "verify_hold_width": args.hold_width,
+        "verify_angles": args.verify_angles,
     }
     for method in ("single", "pair"):
         errs = [e for r in rows for e in (r[method]["error_m"] or {}).values() if e is not None]
