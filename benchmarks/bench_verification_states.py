@@ -171,7 +171,7 @@ def main() -> None:
         type=float,
         nargs="+",
         default=None,
-        help="SimConfig.verify_angles: the pair's turns for the views [rad] (default: the config's)",
+        help="SimConfig.verify_angles: the pair's turns for the views [rad] (default: config's)",
     )
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
