@@ -628,7 +628,7 @@ def test_verification_uses_the_pair_model_when_the_estimator_has_one():
             return self.p
 
     class Estimator:
-        p = 0.3
+        p = 0.03
 
         def __call__(self, obs, target_vertex=None):
             return single(obs, target_vertex)
@@ -641,7 +641,7 @@ def test_verification_uses_the_pair_model_when_the_estimator_has_one():
     proc.estimate = est
     robot.held = {"left": SHOULDERS[0], "right": SHOULDERS[1]}
     step = proc.verify()
-    assert calls == [("left", "right")] and step.info["p_both"] == 0.3 and not step.info["ok"]
+    assert calls == [("left", "right")] and step.info["p_both"] == 0.03 and not step.info["ok"]
     assert step.info["held"] == {"left": SHOULDERS[0], "right": SHOULDERS[1]}
     est.p = 0.8
     assert proc.verify().info["ok"]

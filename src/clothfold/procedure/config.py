@@ -158,8 +158,10 @@ class ProcedureConfig:
     two different shoulders (within ``shoulder_tolerance``) reaches ``verify_threshold``;
     ``"single"``: one Sec. V estimate per gripper from the markers nearer to it, passed when both
     are at different shoulders (an extension either way; the paper does not say how)."""
-    verify_threshold: float = 0.5
-    """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes."""
+    verify_threshold: float = 0.05
+    """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes.
+    Calibrated on labelled two-gripper states (``docs/procedure.md``): the posterior is sharp, a
+    near miss's probability is nearly always below 0.04, a truly held pair's spread over [0, 1]."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
