@@ -53,6 +53,8 @@ from .procedure import (
     build_procedure,
 )
 
+# The one version source: the build reads it from here (pyproject [tool.hatch.version]), and
+# `clothfold --version` and the run records print it.
 __version__ = "0.1.0"
 
 __all__ = [
