@@ -59,7 +59,6 @@ apart from the features) and :meth:`clothfold.grasping.GraspScorer.from_csv` fit
 from __future__ import annotations
 
 import csv
-import fcntl
 import os
 import sys
 import time
@@ -70,6 +69,7 @@ from typing import Any, cast
 import numpy as np
 from numpy.typing import NDArray
 
+from clothfold._lock import locked
 from clothfold._validation import check_choice, check_int, check_positive
 from clothfold.errors import InvalidInputError
 from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
@@ -353,14 +353,10 @@ def _cell(v: Any) -> str:
 
 def _append(path: Path, row: dict[str, Any]) -> None:
     """Append one row under an exclusive lock, flushed and synced (crash-safe)."""
-    with open(path, "a", newline="") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            csv.writer(fh).writerow([_cell(row[c]) for c in CSV_COLUMNS])
-            fh.flush()
-            os.fsync(fh.fileno())
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+    with open(path, "a", newline="") as fh, locked(fh):
+        csv.writer(fh).writerow([_cell(row[c]) for c in CSV_COLUMNS])
+        fh.flush()
+        os.fsync(fh.fileno())
 
 
 def _prepare(path: Path) -> tuple[int, set[int]]:
@@ -373,42 +369,38 @@ def _prepare(path: Path) -> tuple[int, set[int]]:
     ``<path>.cut`` (appended there, never lost) and removed from the CSV.
     """
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+", newline="", encoding="utf-8") as fh:
-        fcntl.flock(fh, fcntl.LOCK_EX)
-        try:
-            fh.seek(0)
-            text = fh.read()
-            if not text:
-                csv.writer(fh).writerow(CSV_COLUMNS)
-                fh.flush()
-                return 0, set()
-            complete = text.endswith("\n")
-            rows = list(csv.reader(text.splitlines()))
-            header = tuple(rows[0]) if rows else ()
-            if header != CSV_COLUMNS:
-                raise InvalidInputError(
-                    f"out: {path} is not a collection CSV of version {COLLECTION_VERSION}: "
-                    f"expected the columns {list(CSV_COLUMNS)}, got {list(header)}"
-                )
-            body = rows[1:]
-            partial = not complete and len(body) > 0 and len(body[-1]) < len(CSV_COLUMNS)
-            checked = body[:-1] if partial else body
-            for i, r in enumerate(checked):
-                if r and len(r) != len(CSV_COLUMNS):
-                    raise InvalidInputError(
-                        f"out: {path} row {i + 2} has {len(r)} fields, expected {len(CSV_COLUMNS)}"
-                    )
-            if partial:
-                cut = text.rfind("\n") + 1
-                with open(path.with_name(path.name + ".cut"), "a", encoding="utf-8") as keep:
-                    keep.write(text[cut:] + "\n")
-                fh.truncate(cut)
-            elif not complete:
-                fh.write("\n")
+    with open(path, "a+", newline="", encoding="utf-8") as fh, locked(fh):
+        fh.seek(0)
+        text = fh.read()
+        if not text:
+            csv.writer(fh).writerow(CSV_COLUMNS)
             fh.flush()
-            os.fsync(fh.fileno())
-        finally:
-            fcntl.flock(fh, fcntl.LOCK_UN)
+            return 0, set()
+        complete = text.endswith("\n")
+        rows = list(csv.reader(text.splitlines()))
+        header = tuple(rows[0]) if rows else ()
+        if header != CSV_COLUMNS:
+            raise InvalidInputError(
+                f"out: {path} is not a collection CSV of version {COLLECTION_VERSION}: "
+                f"expected the columns {list(CSV_COLUMNS)}, got {list(header)}"
+            )
+        body = rows[1:]
+        partial = not complete and len(body) > 0 and len(body[-1]) < len(CSV_COLUMNS)
+        checked = body[:-1] if partial else body
+        for i, r in enumerate(checked):
+            if r and len(r) != len(CSV_COLUMNS):
+                raise InvalidInputError(
+                    f"out: {path} row {i + 2} has {len(r)} fields, expected {len(CSV_COLUMNS)}"
+                )
+        if partial:
+            cut = text.rfind("\n") + 1
+            with open(path.with_name(path.name + ".cut"), "a", encoding="utf-8") as keep:
+                keep.write(text[cut:] + "\n")
+            fh.truncate(cut)
+        elif not complete:
+            fh.write("\n")
+        fh.flush()
+        os.fsync(fh.fileno())
     body = [r for r in checked if r]
     i_seed = CSV_COLUMNS.index("seed")
     return len(body), {int(r[i_seed]) for r in body}
