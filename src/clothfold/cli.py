@@ -9,7 +9,9 @@ Sub-commands::
     clothfold stage {verify,fold,scan,regrasp} STATE.npz ... # one stage from saved states
 
 Each prints a JSON summary on standard output; progress goes to standard error. Invalid input
-(e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2.
+(e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2. Every
+command runs on the core install: what needs the ``viz`` extra (``train-scorer``'s ROC figure,
+``fold --video``) is skipped with a one-line message on standard error when the extra is missing.
 """
 
 from __future__ import annotations
@@ -29,6 +31,21 @@ LIBRARY_KINDS = ("hanging", "both_held", "near_miss", "two_layers")
 """The state library's kinds (:data:`clothfold.sim.scenarios.LIBRARY_KINDS`)."""
 
 __all__ = ["main"]
+
+_VIZ_HINT = "pip install 'clothfold[viz]'"
+"""How to get the optional figure and video writers."""
+
+
+def _missing_extra(*modules: str) -> str | None:
+    """Why one of ``modules`` cannot be imported (``"ModuleNotFoundError: ..."``), or None."""
+    import importlib
+
+    for module in modules:
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            return f"{type(exc).__name__}: {exc}"
+    return None
 
 
 class _StepPrinter:
@@ -109,12 +126,22 @@ def _fold(args: argparse.Namespace) -> int:
             if args.scorer_csv
             else "default"
         )
+    video = bool(args.video)
+    if video:
+        why = _missing_extra("imageio.v2", "imageio_ffmpeg")
+        if why is not None:
+            print(
+                f"clothfold fold: --video skipped, writing MP4 needs imageio and imageio-ffmpeg "
+                f"({why}; {_VIZ_HINT})",
+                file=sys.stderr,
+            )
+            video = False
     episode = functools.partial(
         _fold_episode,
         sim_config=sim_config,
         config=config,
         scorer=scorer,
-        video_dir=args.out if args.video else None,
+        video_dir=args.out if video else None,
         video_seed=args.seed,
         steps=args.steps,
         states_dir=str(Path(args.out) / "states") if args.save_states else None,
@@ -252,7 +279,15 @@ def _train_scorer(args: argparse.Namespace) -> int:
     report = evaluate_scorer(data.X, data.y, n_splits=args.folds, rng=args.seed)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    plot_roc(report, path=out / "roc.png")
+    why = _missing_extra("matplotlib.figure")
+    if why is None:
+        plot_roc(report, path=out / "roc.png")
+    else:
+        print(
+            "clothfold train-scorer: figure skipped, roc.png needs matplotlib "
+            f"({why}; {_VIZ_HINT})",
+            file=sys.stderr,
+        )
     paper_share = PAPER_OPERATING_POINT["n_positive"] / PAPER_OPERATING_POINT["n_samples"]
     summary = {
         **report.summary(),
@@ -402,7 +437,10 @@ def main(argv: list[str] | None = None) -> int:
         "(ProcedureConfig.keep_shoulder=False)",
     )
     p.add_argument(
-        "--video", action="store_true", help="write OUT/episode_<seed>.mp4 of the first episode"
+        "--video",
+        action="store_true",
+        help="write OUT/episode_<seed>.mp4 of the first episode (needs the viz extra; skipped "
+        "with a message without it)",
     )
     p.add_argument(
         "--save-states",
@@ -471,7 +509,11 @@ def main(argv: list[str] | None = None) -> int:
 
     p = sub.add_parser("train-scorer", help="the paper's SVM protocol on a grasp CSV")
     p.add_argument("--csv", required=True, help="grasp attempts CSV (from collect-grasps)")
-    p.add_argument("--out", default="runs/scorer", help="directory for roc.png, scorer_report.json")
+    p.add_argument(
+        "--out",
+        default="runs/scorer",
+        help="directory for scorer_report.json and roc.png (the figure needs the viz extra)",
+    )
     p.add_argument("--folds", type=int, default=10, help="cross-validation folds")
     p.add_argument("--seed", type=int, default=0, help="seed of the folds and the SVM")
     _add_versions(p, "--versions", "only the rows of these versions")
