@@ -218,7 +218,7 @@ def _help_text(capsys, *argv):
 def test_every_option_has_help_and_shows_its_default(capsys):
     import re
 
-    for command in ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh"):
+    for command in ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh", "doctor"):
         text = _help_text(capsys, command)
         options = text.split("options:", 1)[1]
         # every "--flag METAVAR" line is followed by words on the same or the next line

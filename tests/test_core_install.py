@@ -12,7 +12,7 @@ import clothfold
 from clothfold.cli import main
 from clothfold.grasping import save_training_csv, synthetic_feature_table
 
-COMMANDS = ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh")
+COMMANDS = ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh", "doctor")
 OPTIONAL = ("matplotlib", "imageio", "imageio_ffmpeg", "pygeodesic", "hypothesis", "pytest")
 """Top-level modules of the optional extras (viz, test), none of which the core install has."""
 

@@ -7,11 +7,13 @@ Sub-commands::
     clothfold train-scorer --csv F --out DIR                 # the SVM protocol (Sec. VII-A)
     clothfold build-mesh --out DIR [--size M] [--edge-length 0.043]
     clothfold stage {verify,fold,scan,regrasp} STATE.npz ... # one stage from saved states
+    clothfold doctor [--json]                                # check this installation
 
-Each prints a JSON summary on standard output; progress goes to standard error. Invalid input
-(e.g. a CSV with too few grasps of a class for the folds) prints the error and exits with 2. Every
-command runs on the core install: what needs the ``viz`` extra (``train-scorer``'s ROC figure,
-``fold --video``) is skipped with a one-line message on standard error when the extra is missing.
+Each prints a JSON summary on standard output (``doctor``: one line per check, or ``--json``);
+progress goes to standard error. Invalid input (e.g. a CSV with too few grasps of a class for the
+folds) prints the error and exits with 2. Every command runs on the core install: what needs the
+``viz`` extra (``train-scorer``'s ROC figure, ``fold --video``) is skipped with a one-line message
+on standard error when the extra is missing.
 """
 
 from __future__ import annotations
@@ -310,6 +312,20 @@ def _build_mesh(args: argparse.Namespace) -> int:
     return 0
 
 
+def _doctor(args: argparse.Namespace) -> int:
+    from .doctor import format_report, run_checks
+
+    results = run_checks(timeout=args.timeout)
+    ok = all(r.ok for r in results)
+    if args.json:
+        import dataclasses
+
+        print(json.dumps({"ok": ok, "checks": [dataclasses.asdict(r) for r in results]}))
+    else:
+        print(format_report(results), flush=True)
+    return 0 if ok else 1
+
+
 def _stage(args: argparse.Namespace) -> int:
     from .sim import SimConfig
     from .sim.scenarios import library_states
@@ -550,6 +566,20 @@ def main(argv: list[str] | None = None) -> int:
         help=f"target triangle edge length [m], in [{MIN_EDGE_LENGTH}, {MAX_EDGE_LENGTH}]",
     )
     p.set_defaults(func=_build_mesh)
+
+    p = sub.add_parser(
+        "doctor",
+        help="check this installation (versions, headless rendering, packaged data); "
+        "exit 1 if a check fails",
+    )
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=120.0,
+        help="seconds each child-process probe (rendering, state library) may take",
+    )
+    p.add_argument("--json", action="store_true", help="print the checks as one JSON object")
+    p.set_defaults(func=_doctor)
 
     args = parser.parse_args(argv)
     import signal
