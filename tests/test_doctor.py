@@ -72,7 +72,9 @@ def test_declared_requirements_are_the_pyproject_ranges():
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     declared = declared_requirements()
     assert declared.python == project["requires-python"]
-    assert list(declared.packages)[:3] == ["numpy", "scipy", "trimesh"]
+    # the installed metadata's order is not pyproject's (a wheel may sort it): compare as sets
+    names = {re.split(r"[<>=!~ ;\[]", d, maxsplit=1)[0].lower() for d in project["dependencies"]}
+    assert set(declared.packages) == names
     assert declared.packages["mujoco"] == ">=4.1,<4.2"
     assert len(declared.packages) == len(project["dependencies"])  # no extras
     for name in ("numpy", "scipy", "mujoco", "opencv-python-headless", "trimesh"):
@@ -261,7 +263,7 @@ def test_doctor_exits_0_when_every_check_passes(monkeypatch, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert all(LINE.match(line) for line in lines[:-1]), lines
     names = [line.split(":")[0].split()[1] for line in lines[:-1]]
-    assert names[:3] == ["clothfold", "python", "numpy"]
+    assert names[:2] == ["clothfold", "python"]
     assert names[-4:] == ["rendering", "mesh", "scorer", "states"]
     assert {"mujoco", "scipy", "opencv-python-headless", "trimesh", "potpourri3d"} <= set(names)
     assert "scikit-learn" in names

@@ -21,7 +21,8 @@ def test_the_version_has_one_source():
     project = PYPROJECT["project"]
     assert "version" not in project and "version" in project["dynamic"]
     source = ROOT / PYPROJECT["tool"]["hatch"]["version"]["path"]
-    assert source.resolve() == Path(clothfold.__file__).resolve()
+    # the file hatchling reads (the tests may import an installed copy of it, not this one)
+    assert source.is_file() and source.name == "__init__.py" and source.parent.name == "clothfold"
     # hatchling's default pattern reads exactly one assignment from that file
     found = re.findall(r"(?m)^__version__ *= *([\"'])v?(.+?)\1", source.read_text())
     assert [v for _, v in found] == [clothfold.__version__]
