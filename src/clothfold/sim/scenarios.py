@@ -287,6 +287,18 @@ def _as_labelled(
     return (labels["n_layers"][free] or 0) >= 2  # two_layers
 
 
+def _library_setup(
+    out_dir: str | os.PathLike[str], robot: SimRobot | None
+) -> tuple[Path, SimRobot, NDArray[np.float64]]:
+    """The output directory (created), the simulator (default ``SimRobot()``) and its table."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    robot = SimRobot() if robot is None else robot
+    if not isinstance(robot, SimRobot):
+        raise InvalidInputError(f"robot: expected a SimRobot or None, got {type(robot).__name__}")
+    return out, robot, mesh_geodesics(robot.scene.mesh)
+
+
 def build_state_library(
     out_dir: str | os.PathLike[str],
     *,
@@ -323,12 +335,7 @@ def build_state_library(
     list of dict
         The index entries (also written to ``index.json``).
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    robot = SimRobot() if robot is None else robot
-    if not isinstance(robot, SimRobot):
-        raise InvalidInputError(f"robot: expected a SimRobot or None, got {type(robot).__name__}")
-    D = mesh_geodesics(robot.scene.mesh)
+    out, robot, D = _library_setup(out_dir, robot)
     entries = []
     for group in _library_specs(robot, D):
         for spec in group:
@@ -496,12 +503,7 @@ def build_verification_set(
     lo, hi = (float(x) for x in near_range)
     if not 0 <= lo <= hi:
         raise InvalidInputError(f"near_range: expected 0 <= lo <= hi, got {near_range!r}")
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    robot = SimRobot() if robot is None else robot
-    if not isinstance(robot, SimRobot):
-        raise InvalidInputError(f"robot: expected a SimRobot or None, got {type(robot).__name__}")
-    D = mesh_geodesics(robot.scene.mesh)
+    out, robot, D = _library_setup(out_dir, robot)
     entries: list[dict[str, Any]] = []
     tried: set[str] = set()
     if (out / "index.json").is_file():
