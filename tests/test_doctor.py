@@ -75,7 +75,7 @@ def test_declared_requirements_are_the_pyproject_ranges():
     # the installed metadata's order is not pyproject's (a wheel may sort it): compare as sets
     names = {re.split(r"[<>=!~ ;\[]", d, maxsplit=1)[0].lower() for d in project["dependencies"]}
     assert set(declared.packages) == names
-    assert declared.packages["mujoco"] == ">=4.1,<4.2"
+    assert set(declared.packages["mujoco"].split(",")) == {">=4.1", "<4.2"}  # any order
     assert len(declared.packages) == len(project["dependencies"])  # no extras
     for name in ("numpy", "scipy", "mujoco", "opencv-python-headless", "trimesh"):
         assert name in declared.packages
