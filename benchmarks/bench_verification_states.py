@@ -1,9 +1,10 @@
 """Verification (paper Sec. III-B step 7) on labelled two-gripper states: TPR and FPR.
 
-From every state of a labelled set whose index says what each gripper truly holds — the
-shipped library (``data/states``) or a larger set from
-:func:`clothfold.sim.scenarios.build_verification_set`
-(``benchmarks/build_state_library.py --verification``), the robot presents the shirt held by
+From every state of a labelled set whose index says what each gripper truly holds — by default
+the packaged verification set (``data/verification_states``: 42 states from
+:func:`clothfold.sim.scenarios.build_verification_set`, rebuilt with
+``benchmarks/build_state_library.py --verification``), or the library (``--states states``) or
+any set's directory, the robot presents the shirt held by
 both grippers (``SimRobot.present_for_verification``) and two verifications decide on the same
 views, as the procedure's verification (:meth:`clothfold.procedure.FoldingProcedure.verify`):
 each gripper's markers (those nearer to it), the one-gripper estimate of Sec. V, passed when both
@@ -26,7 +27,7 @@ the estimated vertex to the nearest vertex it truly holds). Prints one JSON obje
 to ``--out``; ``--jobs`` runs states in parallel processes.
 
     OMP_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/bench_verification_states.py \\
-        --states runs/vset --jobs 2 --out runs/verify_states.json
+        --jobs 2 --out runs/verify_states.json
 """
 
 from __future__ import annotations
@@ -149,7 +150,12 @@ def _rate(k: int, n: int) -> dict[str, Any]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    ap.add_argument("--states", type=Path, default=None, help="state set (default data/states)")
+    ap.add_argument(
+        "--states",
+        default="verification_states",
+        help="a state set's directory, or 'verification_states' (the packaged labelled set, "
+        "default) or 'states' (the packaged library)",
+    )
     ap.add_argument("--tolerance", type=float, default=0.05, help="truth: shoulder within [m]")
     ap.add_argument(
         "--verify-hold-width",
@@ -182,7 +188,7 @@ def main() -> None:
         args.verify_angles = tuple(args.verify_angles)
     from clothfold.sim.scenarios import library_index
 
-    index = library_index(args.states)
+    index = library_index(None if args.states == "states" else args.states)
     d = Path(index["directory"])
     entries = [e for e in index["states"] if sum(bool(h) for h in e["held"].values()) == 2]
     t0 = time.perf_counter()

@@ -152,3 +152,35 @@ def test_verification_set_keeps_labelled_distinct_states_and_resumes(sim_config,
         build_verification_set(tmp_path, robot=robot, per_kind={"hanging": 1})
     with pytest.raises(InvalidInputError, match="near_range"):
         build_verification_set(tmp_path, robot=robot, near_range=(0.2, 0.1))
+
+
+def test_packaged_verification_set_is_of_the_default_scene_and_labelled_by_its_truth():
+    from pathlib import Path
+
+    from clothfold.sim.scenarios import VERIFICATION_KINDS, VERIFICATION_SET
+
+    index = library_index(VERIFICATION_SET)
+    assert index["fingerprint"] == build_scene().fingerprint  # rebuild it when the scene changes
+    entries = index["states"]
+    kinds = [e["kind"] for e in entries]
+    assert len(kinds) >= 40 and set(kinds) == set(VERIFICATION_KINDS)
+    assert kinds.count("both_held") >= 20 and kinds.count("near_miss") >= 20
+    held = [json.dumps(e["held"], sort_keys=True) for e in entries]
+    assert len(set(held)) == len(held)  # distinct configurations
+    for e in entries:
+        assert all(e["held"][a] for a in ("left", "right"))  # both grippers hold
+        free = "right" if e["holder"] == "left" else "left"
+        if e["kind"] == "both_held":
+            assert e["truly_at_shoulders"]
+        elif e["kind"] == "two_layers":
+            assert e["n_layers"][free] >= 2
+        else:  # a near miss: the free gripper 5-20 cm from the shoulder the holder does not hold
+            k = int(np.argmin(e["shoulder_distance_m"][e["holder"]]))
+            assert 0.05 <= e["shoulder_distance_m"][free][1 - k] <= 0.20
+    paths = library_states(directory=VERIFICATION_SET)
+    assert len(paths) == len(entries) and all(p.is_file() for p in paths)
+    robot = SimRobot()
+    d = Path(index["directory"])
+    for e in entries[:: max(1, len(entries) // 4)]:  # a few: each file holds what it says
+        robot.load_state(SimState.load(d / e["file"]))
+        assert robot.truth(markers=False)["held_vertices"] == e["held"]

@@ -40,6 +40,7 @@ __all__ = [
     "LIBRARY_KINDS",
     "TruthGraspPose",
     "VERIFICATION_KINDS",
+    "VERIFICATION_SET",
     "build_state_library",
     "build_verification_set",
     "grasp_vertex",
@@ -540,13 +541,25 @@ def build_verification_set(
     return entries
 
 
+VERIFICATION_SET = "verification_states"
+"""Name of the packaged labelled two-gripper set (``data/verification_states``, built by
+:func:`build_verification_set`): pass it as ``directory`` to :func:`library_index` and
+:func:`library_states`."""
+
+
 def library_index(directory: str | os.PathLike[str] | None = None) -> dict[str, Any]:
-    """The state library's index (default: the packaged ``data/states``)."""
+    """The state library's index (default: the packaged ``data/states``).
+
+    ``directory`` is a library directory, or :data:`VERIFICATION_SET` for the packaged
+    verification set.
+    """
     from clothfold._resources import data_dirs
 
-    dirs: Sequence[Path] = (
-        [Path(directory)] if directory is not None else [d / "states" for d in data_dirs()]
-    )
+    if directory is None or str(directory) == VERIFICATION_SET:
+        name = "states" if directory is None else VERIFICATION_SET
+        dirs: Sequence[Path] = [d / name for d in data_dirs()]
+    else:
+        dirs = [Path(directory)]
     for d in dirs:
         f = d / "index.json"
         if f.is_file():
