@@ -405,6 +405,20 @@ def shrink_grid(shrink: Any) -> NDArray[np.float64]:
     return np.array([c])
 
 
+def _marginalise(
+    per_c: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``−log mean_c exp(−per_c)`` over axis 0 (the shrink grid), computed stably.
+
+    Also returns the unnormalised weights ``exp(−(per_c − min))`` (the cost is inf where every
+    value is inf).
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = per_c.min(axis=0)
+        w = np.exp(-(per_c - np.where(np.isfinite(m), m, 0.0)))
+        return m - np.log(w.mean(axis=0)), w
+
+
 def _cost(
     X: NDArray[np.float64],
     xg: NDArray[np.float64],
@@ -429,14 +443,12 @@ def _cost(
             cost = per_c[0]
             c_hat = np.full(cost.shape, c[0])
         else:
-            m = per_c.min(axis=0)
-            w = np.exp(-(per_c - np.where(np.isfinite(m), m, 0.0)))
+            cost, w = _marginalise(per_c)
             total = w.sum(axis=0)
-            cost = m - np.log(total / len(c))
             c_hat = np.divide(
                 (c[:, None] * w).sum(axis=0),
                 total,
-                out=np.full(m.shape, c.mean()),
+                out=np.full(cost.shape, c.mean()),
                 where=total > 0,
             )
         if log_sigma_term:
@@ -1077,9 +1089,7 @@ def estimate_held_pair(
             tb = 0.5 * (eb[:, :, None, :] ** 2 + xb_a[None, :, lo:hi, None])  # (S, kb, Ca, V)
             per_c = np.minimum(ta, cap).sum(axis=1) + np.minimum(tb, cap).sum(axis=1)
             per_c = np.where(np.isnan(per_c), np.inf, per_c)
-            m = per_c.min(axis=0)
-            w = np.exp(-(per_c - np.where(np.isfinite(m), m, 0.0)))
-            cost[lo:hi] = m - np.log(w.mean(axis=0))
+            cost[lo:hi] = _marginalise(per_c)[0]
         cost += 0.5 * (np.maximum(spacing - D, 0.0) / ss) ** 2  # the grippers' spacing
     cost = np.where(np.isnan(cost), np.inf, cost)
     if not np.isfinite(cost).any():
