@@ -213,6 +213,38 @@ def _grid(w, h, n=20, z=0.75, angle=0.0, shift=(0.0, 0.0)):
     return np.c_[P, np.full(len(P), z)], F
 
 
+def test_fold_outline_fit_is_the_cloths_rectangle():
+    from clothfold.experiments import fold_outline_fit
+
+    # a 0.5 x 0.37 sheet turned by 0.7 rad and moved: the fit is its own corners
+    V, F = _grid(0.5, 0.37, angle=0.7, shift=(0.3, -0.2))
+    fit = fold_outline_fit(V, F, table_height=0.75, outline_size=(0.5, 0.37))
+    assert fit is not None and fit.shape == (4, 2)
+    corners = V[[0, 19, 399, 380], :2]
+    # each fitted corner is one of the sheet's corners (within two pixels)
+    d = np.linalg.norm(fit[:, None] - corners[None], axis=2)
+    assert d.min(axis=1).max() < 0.01
+    assert np.mean(fit, axis=0) == pytest.approx(V[:, :2].mean(axis=0), abs=0.005)
+    # nothing on the table: no fit
+    V4, _ = _grid(0.5, 0.37, z=1.2)
+    assert fold_outline_fit(V4, F, table_height=0.75, outline_size=(0.5, 0.37)) is None
+
+
+def test_fold_top_view_draws_the_fitted_outline(tmp_path):
+    pytest.importorskip("matplotlib")
+    from clothfold.experiments import fold_outline_fit, fold_top_view
+
+    V, F = _grid(0.5, 0.37, angle=0.3)
+    out = tmp_path / "top.png"
+    fig = fold_top_view(V, F, table_height=0.75, outline_size=(0.5, 0.37), path=out, title="t")
+    assert out.stat().st_size > 1000
+    (line,) = [ln for ln in fig.axes[0].lines if ln.get_label() == "ideal folded outline"]
+    fit = fold_outline_fit(V, F, table_height=0.75, outline_size=(0.5, 0.37))
+    np.testing.assert_allclose(np.c_[line.get_xdata(), line.get_ydata()][:4], fit)
+    # every triangle is drawn
+    assert len(fig.axes[0].collections[0].get_paths()) == len(F)
+
+
 def test_fold_quality_known_answers():
     from clothfold.experiments import fold_quality
 

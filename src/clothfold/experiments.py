@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -44,6 +45,8 @@ __all__ = [
     "load_saved_episode",
     "RECORD_FIELDS",
     "fold_quality",
+    "fold_outline_fit",
+    "fold_top_view",
     "held_at_shoulders",
 ]
 
@@ -137,6 +140,108 @@ def fold_quality(
         ``iou``, ``coverage`` (share of the ideal outline covered), ``area`` (cloth area on the
         table, top view) [m²] and ``on_table`` (share of vertices on the table).
     """
+    return _fold_fit(vertices, faces, table_height, outline_size, max_height, resolution)[0]
+
+
+def fold_outline_fit(
+    vertices: NDArray[np.floating],
+    faces: NDArray[np.integer],
+    *,
+    table_height: float,
+    outline_size: tuple[float, float],
+    max_height: float = 0.06,
+    resolution: float = 0.004,
+) -> NDArray[np.float64] | None:
+    """The ideal folded outline as :func:`fold_quality` places it: (4, 2) corners [m], or None.
+
+    The rectangle of ``outline_size`` at the centroid of the cloth on the table along its
+    principal axes, the better of the two ways round; None when no cloth lies on the table.
+    Parameters as :func:`fold_quality`.
+    """
+    return _fold_fit(vertices, faces, table_height, outline_size, max_height, resolution)[1]
+
+
+def fold_top_view(
+    vertices: NDArray[np.floating],
+    faces: NDArray[np.integer],
+    *,
+    table_height: float,
+    outline_size: tuple[float, float],
+    path: str | os.PathLike[str] | None = None,
+    title: str | None = None,
+    ax: Any = None,
+) -> Any:
+    """Draw the cloth from above with the ideal folded outline; the matplotlib figure.
+
+    Parameters
+    ----------
+    vertices : (V, 3) array_like of float
+        Cloth vertices, world frame (z up) [m].
+    faces : (F, 3) array_like of int
+    table_height : float
+        z of the table top [m]; triangles are shaded by their height above it (cloth more than
+        6 cm above, not on the table by the fold check, is drawn pale).
+    outline_size : (2,) float
+        Width and length of the ideal folded shirt [m] (:func:`clothfold.sim.ideal_fold_outline`).
+    path : str or path-like, optional
+        Also save the figure there (PNG) and close it.
+    title : str, optional
+    ax : matplotlib Axes, optional
+        Draw into these instead of a new figure.
+    """
+    try:
+        import matplotlib
+
+        if ax is None:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        from matplotlib.collections import PolyCollection
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise ImportError("fold_top_view needs matplotlib: pip install 'clothfold[viz]'") from exc
+    from ._validation import as_points
+
+    V = as_points(vertices, "vertices")
+    F = as_array(faces, "faces", (None, 3), dtype=np.int64)
+    as_indices(F.ravel(), "faces", len(V))
+    top = check_finite(table_height, "table_height")
+    fit = fold_outline_fit(V, F, table_height=top, outline_size=outline_size)
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(4.5, 4.5))
+    else:
+        fig = ax.figure
+    z = V[F].mean(axis=1)[:, 2] - top
+    order = np.argsort(z)
+    cmap = plt.get_cmap("viridis")
+    colours = cmap(np.clip(z[order] / 0.06, 0.0, 1.0))
+    colours[z[order] > 0.06, 3] = 0.25
+    ax.add_collection(PolyCollection(V[F[order]][:, :, :2], facecolors=colours, edgecolors="none"))
+    if fit is not None:
+        ax.plot(*np.vstack([fit, fit[:1]]).T, "r-", lw=1.5, label="ideal folded outline")
+        ax.legend(loc="upper right", fontsize=7)
+    lo, hi = V[:, :2].min(axis=0), V[:, :2].max(axis=0)
+    pad = 0.05
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m] (away from the robot)")
+    ax.set_ylabel("y [m]")
+    if title:
+        ax.set_title(title, fontsize=9)
+    if path is not None:
+        fig.tight_layout()
+        fig.savefig(os.fspath(path), dpi=110)
+        plt.close(fig)
+    return fig
+
+
+def _fold_fit(
+    vertices: NDArray[np.floating],
+    faces: NDArray[np.integer],
+    table_height: float,
+    outline_size: tuple[float, float],
+    max_height: float,
+    resolution: float,
+) -> tuple[dict[str, float], NDArray[np.float64] | None]:
     import cv2
 
     from ._validation import as_points
@@ -159,7 +264,7 @@ def fold_quality(
     tri = F[on[F].all(axis=1)]
     empty = {"iou": 0.0, "coverage": 0.0, "area": 0.0, "on_table": float(on.mean())}
     if len(tri) == 0:
-        return empty
+        return empty, None
     xy = V[:, :2]
     lo = xy[on].min(axis=0) - max(w, h)
     extent = (xy[on].max(axis=0) + max(w, h) - lo) / res
@@ -180,7 +285,8 @@ def fold_quality(
     c = pts.mean(axis=0)
     evals, evecs = np.linalg.eigh(np.cov((pts - c).T) if len(pts) > 2 else np.eye(2))
     major = evecs[:, int(np.argmax(evals))]
-    best = (0.0, 0.0)
+    best: tuple[float, float] = (0.0, 0.0)
+    best_quad = None
     for along, across in ((w, h), (h, w)):
         u = major * along / 2 / res
         v = np.array([-major[1], major[0]]) * across / 2 / res
@@ -190,8 +296,10 @@ def fold_quality(
         inter = float(np.logical_and(mask, ideal).sum())
         union = float(np.logical_or(mask, ideal).sum())
         cand = (inter / union, inter / max(float(ideal.sum()), 1.0))
-        best = max(best, cand)
-    return {"iou": best[0], "coverage": best[1], "area": area, "on_table": float(on.mean())}
+        if best_quad is None or cand > best:
+            best, best_quad = cand, quad * res + lo
+    quality = {"iou": best[0], "coverage": best[1], "area": area, "on_table": float(on.mean())}
+    return quality, best_quad
 
 
 def _stats(values: Sequence[float]) -> dict[str, float | None]:
