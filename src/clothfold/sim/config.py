@@ -250,10 +250,11 @@ class SceneConfig:
 
     Parameters
     ----------
-    mesh : TshirtMesh or None
+    mesh : TshirtMesh, str, path-like or None
         A custom shirt mesh (anything with ``vertices`` (V,3), ``faces`` (F,3), ``uv`` (T,2),
-        ``face_uv`` (F,3) and ``texture`` (H,W,3) uint8). ``None``: the packaged default, or a
-        mesh built with ``edge_length``.
+        ``face_uv`` (F,3) and ``texture`` (H,W,3) uint8), or the directory of one written by
+        :func:`clothfold.garment.write_tshirt_mesh` (read when the scene is built; what a config
+        file gives). ``None``: the packaged default, or a mesh built with ``edge_length``.
     edge_length : float or None
         Build the shirt with ``clothfold.build_tshirt_mesh(edge_length=...)`` (coarser is faster;
         0.06 for tests).

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.resources
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Any
@@ -126,11 +127,13 @@ class Scene:
 
 def resolve_mesh(config: SimConfig) -> Any:
     """The T-shirt mesh a config asks for (custom, built at ``edge_length``, or packaged)."""
-    if config.mesh is not None:
+    from clothfold import garment
+
+    if isinstance(config.mesh, str | os.PathLike):  # a mesh directory (e.g. from a config file)
+        mesh = garment.read_tshirt_mesh(config.mesh)
+    elif config.mesh is not None:
         mesh = config.mesh
     else:
-        from clothfold import garment
-
         if config.edge_length is not None:
             mesh = garment.build_tshirt_mesh(edge_length=float(config.edge_length))
         else:
