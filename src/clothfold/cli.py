@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ._run_options import RUN_OPTIONS
 from .errors import InvalidInputError
 
 STAGE_NAMES = ("verify", "fold", "scan", "regrasp")
@@ -102,6 +103,7 @@ def _fold_episode(
 
 def _fold(args: argparse.Namespace) -> int:
     from ._atomic import write_text_atomic
+    from .config_file import dump_config, to_toml
     from .errors import EpisodesFailed
     from .experiments import (
         format_report_markdown,
@@ -112,14 +114,14 @@ def _fold(args: argparse.Namespace) -> int:
     )
     from .geodesic import mesh_geodesics
     from .grasping import GraspScorer
-    from .procedure import ProcedureConfig
-    from .sim import SimConfig
     from .sim.scene import resolve_mesh
 
-    sim_config = SimConfig(edge_length=args.edge_length)  # None: the packaged mesh
-    config = ProcedureConfig(
-        max_grasps=args.max_grasps, n_views=args.views, keep_shoulder=not args.paper_release
-    )
+    resolved = _resolve(args, "fold")  # --config, then the flags given
+    if args.print_config:
+        print(to_toml(resolved), end="")
+        return 0
+    sim_config = resolved.sim
+    config = resolved.procedure
     if args.no_scorer:
         scorer = None
     else:
@@ -166,6 +168,7 @@ def _fold(args: argparse.Namespace) -> int:
                 done[s] = record
     if done and not args.quiet:
         print(f"resuming: {len(done)} of {len(seeds)} episodes already in {saved}", file=sys.stderr)
+    config_path = dump_config(resolved, Path(args.out) / "config.toml")  # after the resume check
 
     def save(seed: int, record: Any) -> None:
         write_text_atomic(
@@ -192,7 +195,11 @@ def _fold(args: argparse.Namespace) -> int:
     summary = summarise_episodes(
         records, geodesics=mesh_geodesics(mesh), shoulders=mesh.shoulder_vertices
     )
-    paths = write_report(summary, records, args.out)
+    report_config = {**run_config, "run": dict(resolved.run)}
+    paths = {
+        **write_report(summary, records, args.out, config=report_config),
+        "config": config_path,
+    }
     if not args.quiet:
         print(format_report_markdown(summary), file=sys.stderr)
     print(json.dumps({"report": {k: str(v) for k, v in paths.items()}, "summary": summary}))
@@ -201,17 +208,11 @@ def _fold(args: argparse.Namespace) -> int:
 
 def _run_config(args: argparse.Namespace, sim_config: Any, config: Any) -> dict[str, Any]:
     """What a ``clothfold fold`` record depends on (stored in it; a resume must match it)."""
-    import dataclasses
-
     from . import __version__
+    from .config_file import RunConfig, config_to_dict
     from .procedure.records import jsonable
 
-    sim = {}
-    for part in ("scene", "cameras", "skills"):
-        fields = dataclasses.asdict(getattr(sim_config, part))
-        if part == "scene":
-            fields["mesh"] = None if sim_config.mesh is None else "custom"
-        sim[part] = fields
+    tables = config_to_dict(RunConfig(sim=sim_config, procedure=config))  # every field
     if args.no_scorer:
         scorer: Any = None
     elif args.scorer_csv:
@@ -221,55 +222,121 @@ def _run_config(args: argparse.Namespace, sim_config: Any, config: Any) -> dict[
     out = {
         "clothfold": __version__,
         "scorer": scorer,
-        "procedure": dataclasses.asdict(config),
-        "sim": sim,
+        "procedure": tables["procedure"],
+        "sim": tables["sim"],
     }
     return dict(json.loads(json.dumps(jsonable(out), default=str)))
 
 
 def _collect_grasps(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from .config_file import RunConfig, config_to_dict, to_toml
+    from .grasping import GraspScorer
     from .sim import SimConfig
     from .sim.collect import collect_grasps
 
-    options = {}
-    if args.edge_length is not None:
-        options["edge_length"] = args.edge_length
-    if args.image_size:
-        try:
-            w, h = (int(v) for v in args.image_size.lower().split("x"))
-        except ValueError:
-            raise InvalidInputError(
-                f"--image-size: expected WIDTHxHEIGHT (e.g. 320x240), got {args.image_size!r}"
-            ) from None
-        options.update(image_width=w, image_height=h)
-    if args.scan_rate is not None:
-        options["scan_rate"] = args.scan_rate
-    from .grasping import GraspScorer
-
+    resolved = _resolve(args, "collect-grasps")  # --config, then the flags given
+    if args.print_config:
+        print(to_toml(resolved), end="")
+        return 0
     scorer = (
         GraspScorer.from_csv(args.scorer_csv, rng=0, versions=args.scorer_versions)
         if args.scorer_csv
         else None
     )
-    shown = dict(options)
-    if "edge_length" in options:  # build the mesh once, not in every episode
+    sim_config = resolved.sim
+    if isinstance(sim_config.mesh, str):  # read the mesh once, not in every episode
+        from .garment import read_tshirt_mesh
+
+        once: dict[str, Any] = {"mesh": read_tshirt_mesh(sim_config.mesh)}
+        sim_config = dataclasses.replace(sim_config, **once)
+    elif sim_config.mesh is None and sim_config.edge_length is not None:  # build it once
         from .garment import build_tshirt_mesh
 
-        options["mesh"] = build_tshirt_mesh(edge_length=options.pop("edge_length"))
+        once = {"mesh": build_tshirt_mesh(edge_length=sim_config.edge_length), "edge_length": None}
+        sim_config = dataclasses.replace(sim_config, **once)
     summary = collect_grasps(
         args.n,
         args.out,
         seed=args.seed,
         jobs=args.jobs,
         attempts_per_episode=args.per_episode,
-        sim_config=SimConfig(**options) if options else None,
+        sim_config=sim_config,
         n_views=args.views,
         scorer=scorer,
         selection=args.selection,
         progress=not args.quiet,
     )
-    print(json.dumps({**summary, "sim_config": shown, "scorer_csv": args.scorer_csv}))
+    tables = config_to_dict(resolved)
+    default = config_to_dict(RunConfig(sim=SimConfig(), procedure=None))["sim"]
+    changed = {  # the simulator's fields that differ from the defaults
+        k: v
+        for part, fields in tables["sim"].items()
+        for k, v in fields.items()
+        if v != default[part][k]
+    }
+    print(
+        json.dumps(
+            {**summary, "sim_config": changed, "scorer_csv": args.scorer_csv, "config": tables}
+        )
+    )
     return 0 if summary["rows"] >= args.n else 1
+
+
+def _resolve(args: argparse.Namespace, command: str) -> Any:
+    """The command's :class:`~clothfold.config_file.RunConfig`: ``--config``, then the flags.
+
+    Every flag that was given (not None) overrides the file; the options end up on ``args``
+    (``args.seed`` etc.), checked.
+    """
+    import dataclasses
+
+    from .config_file import RunConfig, load_config
+    from .procedure import ProcedureConfig
+
+    if args.config is not None:
+        file = load_config(args.config, command=command)
+    else:
+        file = RunConfig(procedure=None if command == "collect-grasps" else ProcedureConfig())
+    given = {k: getattr(args, k) for k in RUN_OPTIONS[command] if getattr(args, k) is not None}
+    run = {**RUN_OPTIONS[command], **file.run}
+    if given.get("no_scorer"):  # a scorer choice on the command line replaces the file's
+        run.update(scorer_csv=None, scorer_versions=None)
+    if "scorer_csv" in given and "no_scorer" in run:
+        run["no_scorer"] = False
+    run.update(given)
+    if run.get("n", 0) is None:
+        raise InvalidInputError("--n: required (on the command line or as n in [run] of --config)")
+    for k, v in run.items():
+        setattr(args, k, v)
+    _check_combinations(args)
+    sim_changes: dict[str, Any] = {}
+    if args.edge_length is not None:
+        sim_changes["edge_length"] = args.edge_length
+    if command == "collect-grasps":
+        if args.image_size:
+            try:
+                w, h = (int(v) for v in args.image_size.lower().split("x"))
+            except ValueError:
+                raise InvalidInputError(
+                    f"--image-size: expected WIDTHxHEIGHT (e.g. 320x240), got {args.image_size!r}"
+                ) from None
+            sim_changes.update(image_width=w, image_height=h)
+        if args.scan_rate is not None:
+            sim_changes["scan_rate"] = args.scan_rate
+    sim = dataclasses.replace(file.sim, **sim_changes)
+    if command == "collect-grasps":
+        return RunConfig(sim=sim, procedure=None, run=run)
+    changes: dict[str, Any] = {}
+    if args.max_grasps is not None:
+        changes["max_grasps"] = args.max_grasps
+    if args.views is not None:
+        changes["n_views"] = args.views
+    if args.paper_release:
+        changes["keep_shoulder"] = False
+    procedure = dataclasses.replace(file.procedure or ProcedureConfig(), **changes)
+    return RunConfig(sim=sim, procedure=procedure, run=run)
 
 
 def _train_scorer(args: argparse.Namespace) -> int:
@@ -383,12 +450,16 @@ _MINIMA = {  # integer options and their least value
 
 
 def _check_args(args: argparse.Namespace) -> None:
-    """Refuse out-of-range integers and flags that need another flag (InvalidInputError)."""
+    """Refuse out-of-range integers (InvalidInputError)."""
     for name, least in _MINIMA.items():
         value = getattr(args, name, None)
         if value is not None and value < least:
             flag = "--" + name.replace("_", "-")
             raise InvalidInputError(f"{flag}: expected an integer >= {least}, got {value}")
+
+
+def _check_combinations(args: argparse.Namespace) -> None:
+    """Refuse options that need another one (InvalidInputError), after ``--config`` is read."""
     if getattr(args, "scorer_versions", None) and not getattr(args, "scorer_csv", None):
         raise InvalidInputError("--scorer-versions: needs --scorer-csv (the CSV to select from)")
     if getattr(args, "no_scorer", False) and getattr(args, "scorer_csv", None):
@@ -398,6 +469,33 @@ def _check_args(args: argparse.Namespace) -> None:
 def _add_edge_length(p: argparse.ArgumentParser, text: str) -> None:
     """The ``--edge-length`` option (``SimConfig.edge_length``; None: the packaged mesh)."""
     p.add_argument("--edge-length", type=float, default=None, help=text)
+
+
+def _add_config(p: argparse.ArgumentParser, command: str) -> None:
+    """``--config FILE`` and ``--print-config`` (:mod:`clothfold.config_file`)."""
+    tables = "[sim] and [run]" if command == "collect-grasps" else "[sim], [procedure] and [run]"
+    p.add_argument(
+        "--config",
+        default=None,
+        metavar="FILE",
+        help=f"TOML config file: {tables} tables (README, 'Config files'); flags given "
+        "explicitly override it",
+    )
+    p.add_argument(
+        "--print-config",
+        action="store_true",
+        help="print the resolved config (every field, as TOML for --config) and exit",
+    )
+
+
+def _add_int(p: argparse.ArgumentParser, flag: str, text: str, default: int) -> None:
+    """An integer option whose default is applied after ``--config`` (None: not given)."""
+    p.add_argument(flag, type=int, default=None, help=f"{text} (default: {default})")
+
+
+def _add_flag(p: argparse.ArgumentParser, flag: str, text: str) -> None:
+    """A switch; None when not given, so that ``--config`` may set it."""
+    p.add_argument(flag, action="store_true", default=None, help=text)
 
 
 def _add_versions(p: argparse.ArgumentParser, flag: str, what: str) -> None:
@@ -428,57 +526,67 @@ def main(argv: list[str] | None = None) -> int:
 
     sub.add_parser = add_parser  # type: ignore[method-assign]
 
+    fold = RUN_OPTIONS["fold"]
     p = sub.add_parser("fold", help="run folding episodes in the simulator, write the report")
-    p.add_argument("--episodes", type=int, default=1, help="episodes (seeds) to run")
-    p.add_argument("--seed", type=int, default=0, help="first seed; episode i uses seed + i")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
+    _add_config(p, "fold")
+    _add_int(p, "--episodes", "episodes (seeds) to run", fold["episodes"])
+    _add_int(p, "--seed", "first seed; episode i uses seed + i", fold["seed"])
+    _add_int(p, "--jobs", "parallel processes", fold["jobs"])
     p.add_argument(
         "--out",
-        default="runs/fold",
-        help="report directory; episodes already saved in OUT/episodes are not run again",
+        default=None,
+        help="report directory; episodes already saved in OUT/episodes are not run again "
+        f"(default: {fold['out']})",
     )
-    p.add_argument("--views", type=int, default=8, help="views per 360° scan")
-    p.add_argument("--max-grasps", type=int, default=20, help="grasp budget per episode")
+    _add_int(p, "--views", "views per 360° scan ([procedure] n_views)", 8)
+    _add_int(p, "--max-grasps", "grasp budget per episode", 20)
     _add_edge_length(p, "shirt mesh edge [m] (default: the packaged mesh)")
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
     )
     _add_versions(p, "--scorer-versions", "fit on the rows of these versions only (--scorer-csv)")
-    p.add_argument("--no-scorer", action="store_true", help="no SVM: keep the sampler's order")
-    p.add_argument("--steps", action="store_true", help="print every step as it ends (stderr)")
-    p.add_argument(
+    _add_flag(p, "--no-scorer", "no SVM: keep the sampler's order")
+    _add_flag(p, "--steps", "print every step as it ends (stderr)")
+    _add_flag(
+        p,
         "--paper-release",
-        action="store_true",
-        help="the paper's rule: after any grasp not at the other shoulder release the held one "
+        "the paper's rule: after any grasp not at the other shoulder release the held one "
         "(ProcedureConfig.keep_shoulder=False)",
     )
-    p.add_argument(
+    _add_flag(
+        p,
         "--video",
-        action="store_true",
-        help="write OUT/episode_<seed>.mp4 of the first episode (needs the viz extra; skipped "
+        "write OUT/episode_<seed>.mp4 of the first episode (needs the viz extra; skipped "
         "with a message without it)",
     )
-    p.add_argument(
+    _add_flag(
+        p,
         "--save-states",
-        action="store_true",
-        help="save the simulator state after every step as OUT/states/seed_<seed>/<k>_<kind>.npz "
+        "save the simulator state after every step as OUT/states/seed_<seed>/<k>_<kind>.npz "
         "(SimRobot.load_state continues from it)",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar or report on stderr")
+    _add_flag(p, "--quiet", "no progress bar or report on stderr")
     p.set_defaults(func=_fold)
 
+    grasps = RUN_OPTIONS["collect-grasps"]
     p = sub.add_parser(
         "collect-grasps",
         help="grasp random points of the hanging shirt in the simulator, append labelled rows",
     )
-    p.add_argument("--n", type=int, required=True, help="attempts the CSV should hold")
-    p.add_argument("--seed", type=int, default=0, help="first episode seed")
-    p.add_argument("--jobs", type=int, default=1, help="parallel processes")
-    p.add_argument("--out", default="data/grasp_attempts.csv", help="collection CSV (appended)")
-    p.add_argument("--per-episode", type=int, default=10, help="attempts per episode (seed)")
+    _add_config(p, "collect-grasps")
     p.add_argument(
-        "--views", type=int, default=4, help="random turn before each view: one of VIEWS stops"
+        "--n",
+        type=int,
+        default=None,
+        help="attempts the CSV should hold (required, or in --config)",
     )
+    _add_int(p, "--seed", "first episode seed", grasps["seed"])
+    _add_int(p, "--jobs", "parallel processes", grasps["jobs"])
+    p.add_argument(
+        "--out", default=None, help=f"collection CSV (appended) (default: {grasps['out']})"
+    )
+    _add_int(p, "--per-episode", "attempts per episode (seed)", grasps["per_episode"])
+    _add_int(p, "--views", "random turn before each view: one of VIEWS stops", grasps["views"])
     _add_edge_length(p, "shirt mesh edge [m] (default: the packaged mesh)")
     p.add_argument(
         "--image-size", default=None, help="camera images, WIDTHxHEIGHT (default: SimConfig's)"
@@ -494,10 +602,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--selection",
         choices=("random", "best"),
-        default="random",
-        help="try valid poses in random order (training) or best-scored first (needs a scorer)",
+        default=None,
+        help="try valid poses in random order (training) or best-scored first (needs a scorer) "
+        f"(default: {grasps['selection']})",
     )
-    p.add_argument("--quiet", action="store_true", help="no progress bar or report on stderr")
+    _add_flag(p, "--quiet", "no progress bar or report on stderr")
     p.set_defaults(func=_collect_grasps)
 
     p = sub.add_parser(

@@ -39,7 +39,7 @@ import json
 import math
 import os
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -47,7 +47,8 @@ from typing import Any
 import numpy as np
 
 from ._atomic import write_text_atomic
-from ._validation import check_bool, check_choice, check_int, check_positive
+from ._run_options import _RUN_RULES, NONE, RUN_OPTIONS
+from ._validation import check_choice, check_positive
 from .errors import InvalidInputError
 from .procedure.config import ProcedureConfig
 from .sim.cameras import DepthNoise
@@ -67,93 +68,6 @@ __all__ = [
 
 COMMANDS = ("fold", "collect-grasps")
 """The commands that read config files."""
-
-NONE = "none"
-"""How a config file writes None (TOML has no null)."""
-
-
-# ------------------------------------------------------------------------------ run options
-
-
-def _int_at_least(least: int) -> Callable[[Any, str], Any]:
-    def check(v: Any, name: str) -> int:
-        return check_int(v, name, least)
-
-    return check
-
-
-def _text(v: Any, name: str) -> str:
-    if not isinstance(v, str) or not v:
-        raise InvalidInputError(f"{name}: expected a non-empty string (a path), got {v!r}")
-    return v
-
-
-def _text_or_none(v: Any, name: str) -> str | None:
-    return None if v is None or v == NONE else _text(v, name)
-
-
-def _versions(v: Any, name: str) -> list[int] | None:
-    if v is None or v == NONE:
-        return None
-    if not isinstance(v, list | tuple) or not v:
-        raise InvalidInputError(f"{name}: expected a non-empty array of integers, got {v!r}")
-    return [check_int(x, f"{name}[{i}]") for i, x in enumerate(v)]
-
-
-def _selection(v: Any, name: str) -> str:
-    return str(check_choice(v, name, ("random", "best")))
-
-
-_RUN_RULES: dict[str, Callable[[Any, str], Any]] = {
-    "episodes": _int_at_least(1),
-    "n": _int_at_least(1),
-    "seed": _int_at_least(0),
-    "jobs": _int_at_least(1),
-    "out": _text,
-    "per_episode": _int_at_least(1),
-    "views": _int_at_least(1),
-    "scorer_csv": _text_or_none,
-    "scorer_versions": _versions,
-    "no_scorer": check_bool,
-    "selection": _selection,
-    "steps": check_bool,
-    "video": check_bool,
-    "save_states": check_bool,
-    "quiet": check_bool,
-}
-
-RUN_OPTIONS: dict[str, dict[str, Any]] = {
-    "fold": {
-        "episodes": 1,
-        "seed": 0,
-        "jobs": 1,
-        "out": "runs/fold",
-        "scorer_csv": None,
-        "scorer_versions": None,
-        "no_scorer": False,
-        "steps": False,
-        "video": False,
-        "save_states": False,
-        "quiet": False,
-    },
-    "collect-grasps": {
-        "n": None,
-        "seed": 0,
-        "jobs": 1,
-        "out": "data/grasp_attempts.csv",
-        "per_episode": 10,
-        "views": 4,
-        "scorer_csv": None,
-        "scorer_versions": None,
-        "selection": "random",
-        "quiet": False,
-    },
-}
-"""The options of each command that ``[run]`` may set, with the command's defaults (the
-command-line flags of the same name with ``_`` for ``-``; a flag given explicitly wins). The other
-flags set config fields: ``fold --max-grasps`` / ``--views`` / ``--paper-release`` are
-``[procedure]`` ``max_grasps`` / ``n_views`` / ``keep_shoulder = false``, ``--edge-length``,
-``collect-grasps --image-size`` and ``--scan-rate`` are ``[sim]`` fields."""
 
 _ELSEWHERE = {  # [run] keys that are config fields: where they belong
     "max_grasps": "[procedure] max_grasps",

@@ -523,13 +523,24 @@ def write_report(
     out_dir: str | Path,
     *,
     title: str = "clothfold",
+    config: Mapping[str, Any] | None = None,
 ) -> dict[str, Path]:
-    """Write ``report.json`` (summary + every episode) and ``report.md`` into ``out_dir``."""
+    """Write ``report.json`` (summary + every episode) and ``report.md`` into ``out_dir``.
+
+    ``config`` (JSON-ready, e.g. the run's resolved configuration, every field) is stored in
+    ``report.json`` under ``"config"``, between the summary and the episodes.
+    """
+    if config is not None and not isinstance(config, Mapping):
+        raise InvalidInputError(f"config: expected a mapping or None, got {type(config).__name__}")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     recs = [_as_record(r) for r in records]
     paths = {"json": out / "report.json", "markdown": out / "report.md"}
-    write_text_atomic(paths["json"], json.dumps({"summary": summary, "episodes": recs}, indent=1))
+    report: dict[str, Any] = {"summary": summary}
+    if config is not None:
+        report["config"] = dict(config)
+    report["episodes"] = recs
+    write_text_atomic(paths["json"], json.dumps(report, indent=1))
     write_text_atomic(paths["markdown"], format_report_markdown(summary, title=title))
     return paths
 
@@ -622,6 +633,20 @@ RECORD_FIELDS: dict[str, type | tuple[type, ...]] = {
 """The fields (and their JSON types) a saved episode record must have to be reused."""
 
 
+_MISSING = "<missing>"
+
+
+def _differences(have: Any, want: Any, path: str = "") -> list[tuple[str, Any, Any]]:
+    """The leaves (``"sim.scene.timestep"``) in which two JSON-like dicts differ."""
+    if isinstance(have, dict) and isinstance(want, dict):
+        out = []
+        for k in sorted(set(have) | set(want), key=str):
+            sub = f"{path}.{k}" if path else str(k)
+            out += _differences(have.get(k, _MISSING), want.get(k, _MISSING), sub)
+        return out
+    return [] if have == want else [(path, have, want)]
+
+
 def load_saved_episode(
     path: str | Path, seed: int, config: Mapping[str, Any] | None = None
 ) -> dict[str, Any] | None:
@@ -672,9 +697,11 @@ def load_saved_episode(
                     "one without a stored configuration; use another --out or remove the file"
                 )
             diff = sorted(k for k in set(want) | set(have) if want.get(k) != have.get(k))
+            leaves = "; ".join(
+                f"{k}: {h!r} in the record, {w!r} now" for k, h, w in _differences(have, want)
+            )
             raise InvalidInputError(
                 f"{p}: expected an episode record made with this run's configuration, got one "
-                f"that differs in {diff} ({ {k: have.get(k) for k in diff} } vs "
-                f"{ {k: want.get(k) for k in diff} }); use another --out or remove the file"
+                f"that differs in {diff} ({leaves}); use another --out or remove the file"
             )
     return dict(record)
