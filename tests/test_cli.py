@@ -344,3 +344,166 @@ def test_fold_resume_refuses_another_configuration_and_reruns_bad_records(
     assert "seed_2.json: not a record of seed 2" in capsys.readouterr().err
     summary = json.loads((out / "report.json").read_text())["summary"]
     assert summary["episodes"] == 3
+
+
+def _fake_fold(monkeypatch):
+    """``run_episode`` replaced: records each call's seed and configs, returns at once."""
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord
+
+    calls = []
+
+    def fake_run_episode(seed, *, video=None, config=None, sim_config=None, **kw):
+        calls.append((seed, config, sim_config))
+        return EpisodeRecord(reason="grasp budget exhausted", grasps=config.max_grasps, seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    return calls
+
+
+RUN_TOML = """
+[sim.cameras]
+image_width = 320
+image_height = 240
+[procedure]
+max_grasps = 3
+n_views = 6
+[run]
+episodes = 2
+seed = 10
+quiet = true
+"""
+
+
+def test_fold_reads_a_config_file_and_flags_given_override_it(tmp_path, capsys, monkeypatch):
+    from clothfold.config_file import load_config
+
+    calls = _fake_fold(monkeypatch)
+    config = tmp_path / "run.toml"
+    config.write_text(RUN_TOML)
+    out = tmp_path / "fold"
+    argv = ["fold", "--config", str(config), "--out", str(out)]
+    assert main([*argv, "--max-grasps", "5", "--seed", "20"]) == 0
+    assert [s for s, _, _ in calls] == [20, 21]  # episodes from the file, seed from the flag
+    _, procedure, sim = calls[0]
+    assert procedure.max_grasps == 5 and procedure.n_views == 6  # flag over file, file over default
+    assert sim.image_width == 320 and sim.image_height == 240
+    # --print-config prints the same resolution, every field, as a file --config reads
+    capsys.readouterr()
+    assert main([*argv, "--max-grasps", "5", "--seed", "20", "--print-config"]) == 0
+    printed = tmp_path / "printed.toml"
+    printed.write_text(capsys.readouterr().out)
+    again = load_config(printed, command="fold")
+    assert again.procedure == procedure and again.sim == sim
+    assert again.run["seed"] == 20 and again.run["episodes"] == 2 and again.run["quiet"] is True
+    assert again.run["out"] == str(out) and again.run["jobs"] == 1  # defaults written too
+    assert len(calls) == 2  # printing ran nothing
+
+
+def test_fold_writes_the_resolved_config_into_the_records_and_the_report(
+    tmp_path, capsys, monkeypatch
+):
+    import dataclasses
+
+    from clothfold.config_file import load_config
+    from clothfold.procedure import ProcedureConfig
+    from clothfold.sim import SimConfig
+
+    calls = _fake_fold(monkeypatch)
+    config = tmp_path / "run.toml"
+    config.write_text(RUN_TOML)
+    out = tmp_path / "fold"
+    assert main(["fold", "--config", str(config), "--out", str(out)]) == 0
+    paths = json.loads(capsys.readouterr().out)["report"]
+    assert paths["config"] == str(out / "config.toml")
+    written = load_config(out / "config.toml", command="fold")
+    assert written.sim == calls[0][2] and written.procedure == calls[0][1]
+    assert written.run["episodes"] == 2 and written.run["out"] == str(out)
+    report = json.loads((out / "report.json").read_text())
+    record = json.loads((out / "episodes" / "seed_10.json").read_text())
+    for stored in (report["config"], record["config"]):
+        scene = stored["sim"]["scene"]
+        assert set(scene) == {f.name for f in dataclasses.fields(SimConfig().scene)}
+        assert stored["sim"]["cameras"]["image_width"] == 320
+        assert set(stored["procedure"]) == {f.name for f in dataclasses.fields(ProcedureConfig)}
+        assert stored["procedure"]["max_grasps"] == 3 and stored["scorer"] == "default"
+    assert report["config"]["run"]["seed"] == 10 and "run" not in record["config"]
+
+
+def test_fold_resume_refuses_a_changed_config_file_and_resumes_the_same(
+    tmp_path, capsys, monkeypatch
+):
+    calls = _fake_fold(monkeypatch)
+    config = tmp_path / "run.toml"
+    config.write_text(RUN_TOML)
+    out = tmp_path / "fold"
+    argv = ["fold", "--config", str(config), "--out", str(out)]
+    assert main(argv) == 0 and len(calls) == 2
+    before = (out / "config.toml").read_text()
+    config.write_text(RUN_TOML.replace("image_width = 320", "image_width = 400"))
+    capsys.readouterr()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "seed_10.json: expected an episode record made with this run's configuration" in err
+    assert "sim.cameras.image_width: 320 in the record, 400 now" in err
+    assert len(calls) == 2 and (out / "config.toml").read_text() == before  # nothing changed
+    config.write_text(RUN_TOML.replace("episodes = 2", "episodes = 3"))  # same config, one more
+    assert main(argv) == 0
+    assert [s for s, _, _ in calls] == [10, 11, 12]
+
+
+def test_a_bad_config_file_is_a_message(tmp_path, capsys):
+    config = tmp_path / "run.toml"
+    config.write_text("[sim]\ntimestp = 0.1\n")
+    assert main(["fold", "--config", str(config), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert f"clothfold fold: error: {config}: sim.timestp: unknown key in [sim]" in err
+    assert "timestep" in err and "Traceback" not in err
+    config.write_text("[run]\nepisodes = 2\n")
+    assert main(["collect-grasps", "--config", str(config)]) == 2
+    assert "run.episodes: unknown key in [run] (not an option of clothfold collect-grasps)" in (
+        capsys.readouterr().err
+    )
+    assert main(["collect-grasps", "--out", str(tmp_path / "g.csv")]) == 2
+    assert "--n: required (on the command line or as n in [run] of --config)" in (
+        capsys.readouterr().err
+    )
+    assert main(["fold", "--config", str(tmp_path / "missing.toml")]) == 2
+    assert "missing.toml" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_collect_grasps_reads_a_config_file(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("mujoco")
+    from clothfold.config_file import load_config
+    from clothfold.sim import collect
+
+    seen = []
+
+    def fake(seed, n_attempts, *, sim_config=None, n_views=4, **kw):
+        seen.append((seed, n_attempts, sim_config.image_width, sim_config.scan_rate, n_views))
+        for k in range(n_attempts):
+            row = dict.fromkeys(collect.CSV_COLUMNS, 0)
+            row.update(space_points=20.0 + k, label=1, seed=seed, attempt=k, arm="left")
+            row.update(reason="", version=collect.COLLECTION_VERSION, wall_time=30.0)
+            yield row
+
+    monkeypatch.setattr(collect, "grasp_attempts", fake)
+    config = tmp_path / "collect.toml"
+    out = tmp_path / "g.csv"
+    config.write_text(
+        f"[sim]\nimage_width = 160\nimage_height = 120\nscan_rate = 2.0\n[run]\nn = 3\n"
+        f'per_episode = 2\nviews = 3\nquiet = true\nout = "{out}"\n'
+    )
+    assert main(["collect-grasps", "--config", str(config), "--scan-rate", "3.0"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert seen == [(0, 2, 160, 3.0, 3), (1, 1, 160, 3.0, 3)]
+    assert info["rows"] == 3 and info["config"]["run"]["n"] == 3
+    assert info["config"]["sim"]["skills"]["scan_rate"] == 3.0  # every field, the flag's value
+    assert len(info["config"]["sim"]["skills"]) > 20 and "procedure" not in info["config"]
+    assert info["sim_config"] == {"image_width": 160, "image_height": 120, "scan_rate": 3.0}
+    assert main(["collect-grasps", "--config", str(config), "--print-config"]) == 0
+    printed = tmp_path / "printed.toml"
+    printed.write_text(capsys.readouterr().out)
+    again = load_config(printed, command="collect-grasps")
+    assert again.sim.scan_rate == 2.0 and again.run["per_episode"] == 2 and again.procedure is None

@@ -215,26 +215,22 @@ def _field_value(name: str, v: Any, where: str) -> Any:
     return v
 
 
-def _sim_from_table(table: Any, source: str) -> SimConfig:
+def _sim_from_table(table: Any) -> SimConfig:
     if not isinstance(table, Mapping):
-        raise InvalidInputError(f"{source}: sim: expected a table [sim], got {table!r}")
+        raise InvalidInputError(f"sim: expected a table [sim], got {table!r}")
     values: dict[str, Any] = {}
     where_of: dict[str, str] = {}
 
     def add(name: str, value: Any, where: str) -> None:
         if name in values:
-            raise InvalidInputError(
-                f"{source}: {where}.{name}: given twice (also in [{where_of[name]}])"
-            )
+            raise InvalidInputError(f"{where}.{name}: given twice (also in [{where_of[name]}])")
         values[name], where_of[name] = _field_value(name, value, where), where
 
     for key, value in table.items():
         if key in _PART_FIELDS:
             where = f"sim.{key}"
             if not isinstance(value, Mapping):
-                raise InvalidInputError(
-                    f"{source}: {where}: expected a table [{where}], got {value!r}"
-                )
+                raise InvalidInputError(f"{where}: expected a table [{where}], got {value!r}")
             for name, v in value.items():
                 if name not in _PART_FIELDS[key]:
                     other = _PART_OF.get(name)
@@ -249,13 +245,13 @@ def _sim_from_table(table: Any, source: str) -> SimConfig:
         try:
             SimConfig(**{name: v})
         except InvalidInputError as exc:
-            raise InvalidInputError(f"{source}: [{where_of[name]}] {exc}") from None
+            raise InvalidInputError(f"[{where_of[name]}] {exc}") from None
     return SimConfig(**values)
 
 
-def _procedure_from_table(table: Any, source: str) -> ProcedureConfig:
+def _procedure_from_table(table: Any) -> ProcedureConfig:
     if not isinstance(table, Mapping):
-        raise InvalidInputError(f"{source}: procedure: expected a table [procedure], got {table!r}")
+        raise InvalidInputError(f"procedure: expected a table [procedure], got {table!r}")
     names = [f.name for f in dataclasses.fields(ProcedureConfig)]
     values: dict[str, Any] = {}
     for key, value in table.items():
@@ -265,7 +261,7 @@ def _procedure_from_table(table: Any, source: str) -> ProcedureConfig:
         try:
             ProcedureConfig(**{key: v})
         except InvalidInputError as exc:
-            raise InvalidInputError(f"{source}: [procedure] {exc}") from None
+            raise InvalidInputError(f"[procedure] {exc}") from None
         values[key] = v
     return ProcedureConfig(**values)
 
@@ -308,25 +304,28 @@ def config_from_dict(
         raise InvalidInputError(f"source: expected a string, got {type(source).__name__}")
     if not isinstance(data, Mapping):
         raise InvalidInputError(f"data: expected a mapping of tables, got {type(data).__name__}")
+    try:
+        return _from_tables(data, command)
+    except InvalidInputError as exc:
+        raise InvalidInputError(f"{source}: {exc}") from None
+
+
+def _from_tables(data: Mapping[str, Any], command: str | None) -> RunConfig:
     tables = ("sim", "run") if command == "collect-grasps" else ("sim", "procedure", "run")
     for key in data:
         if key not in tables:
             hint = " (collect-grasps runs no folding procedure)" if key == "procedure" else ""
             raise InvalidInputError(
-                f"{source}: {key}: unknown table{hint}; expected one of: {_valid(tables)}"
+                f"{key}: unknown table{hint}; expected one of: {_valid(tables)}"
             )
-    sim = _sim_from_table(data.get("sim", {}), source)
+    sim = _sim_from_table(data.get("sim", {}))
     procedure = None
     if "procedure" in tables:
-        procedure = _procedure_from_table(data.get("procedure", {}), source)
+        procedure = _procedure_from_table(data.get("procedure", {}))
     run_table = data.get("run", {})
     if not isinstance(run_table, Mapping):
-        raise InvalidInputError(f"{source}: run: expected a table [run], got {run_table!r}")
-    try:
-        run = _check_run(run_table, command, "run")
-    except InvalidInputError as exc:
-        raise InvalidInputError(f"{source}: {exc}") from None
-    return RunConfig(sim=sim, procedure=procedure, run=run)
+        raise InvalidInputError(f"run: expected a table [run], got {run_table!r}")
+    return RunConfig(sim=sim, procedure=procedure, run=_check_run(run_table, command, "run"))
 
 
 def parse_config(text: str, *, command: str | None = None, source: str = "<string>") -> RunConfig:
