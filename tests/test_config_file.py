@@ -209,3 +209,17 @@ def test_a_mesh_object_cannot_be_written():
     config = RunConfig(sim=SimConfig(mesh=load_tshirt_mesh()))
     with pytest.raises(InvalidInputError, match=r"sim\.mesh: expected None or a mesh directory"):
         to_toml(config)
+
+
+def test_a_mesh_directory_is_read_when_the_scene_is_built(tmp_path):
+    import numpy as np
+
+    from clothfold.garment import load_tshirt_mesh, write_tshirt_mesh
+    from clothfold.sim.scene import resolve_mesh
+
+    mesh = load_tshirt_mesh()
+    write_tshirt_mesh(mesh, tmp_path / "mesh")
+    config = parse_config(f'[sim]\nmesh = "{tmp_path / "mesh"}"\n')
+    assert config.sim.mesh == str(tmp_path / "mesh")
+    assert np.array_equal(resolve_mesh(config.sim).faces, mesh.faces)
+    assert load_config(dump_config(config, tmp_path / "run.toml")) == config

@@ -237,3 +237,24 @@ def test_fold_quality_known_answers():
         fold_quality(V, F, table_height=0.75, outline_size=(0.5, -1))
     with pytest.raises(InvalidInputError, match="faces"):
         fold_quality(V, F + 10_000, table_height=0.75, outline_size=(0.5, 0.37))
+
+
+def test_report_stores_the_config_and_a_refusal_names_the_differing_leaves(tmp_path):
+    from clothfold.experiments import load_saved_episode
+
+    recs = [EpisodeRecord(success=True, reason="folded", grasps=2, seed=0)]
+    config = {"sim": {"scene": {"timestep": 0.005}}, "procedure": {"max_grasps": 3}}
+    write_report(summarise_episodes(recs), recs, tmp_path, config=config)
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert list(report) == ["summary", "config", "episodes"] and report["config"] == config
+    with pytest.raises(InvalidInputError, match="config: expected a mapping or None, got list"):
+        write_report(summarise_episodes(recs), recs, tmp_path, config=[1])
+    f = tmp_path / "seed_0.json"
+    f.write_text(json.dumps({**recs[0].to_dict(), "config": config}))
+    other = {"sim": {"scene": {"timestep": 0.001}}, "procedure": {"max_grasps": 3, "n_views": 4}}
+    with pytest.raises(InvalidInputError) as exc:
+        load_saved_episode(f, 0, other)
+    text = str(exc.value)
+    assert "differs in ['procedure', 'sim']" in text
+    assert "procedure.n_views: '<missing>' in the record, 4 now" in text
+    assert "sim.scene.timestep: 0.005 in the record, 0.001 now" in text

@@ -83,6 +83,7 @@ def _report(out: Path) -> dict:
     data = json.loads((out / "report.json").read_text())
     for e in data["episodes"]:
         e.pop("config", None)
+    assert data["config"]["run"].pop("out") == str(out)  # the rest of the config is the same
     return data
 
 
