@@ -9,6 +9,10 @@ Sub-commands::
     clothfold stage {verify,fold,scan,regrasp} STATE.npz ... # one stage from saved states
     clothfold doctor [--json]                                # check this installation
 
+``fold`` and ``collect-grasps`` also read their options and every simulator (and procedure)
+setting from a TOML file, ``--config FILE`` (:mod:`clothfold.config_file`; flags given explicitly
+override it), and ``--print-config`` prints the resolved config instead of running.
+
 Each prints a JSON summary on standard output (``doctor``: one line per check, or ``--json``);
 progress goes to standard error. Invalid input (e.g. a CSV with too few grasps of a class for the
 folds) prints the error and exits with 2. Every command runs on the core install: what needs the
@@ -538,8 +542,11 @@ def main(argv: list[str] | None = None) -> int:
         help="report directory; episodes already saved in OUT/episodes are not run again "
         f"(default: {fold['out']})",
     )
-    _add_int(p, "--views", "views per 360° scan ([procedure] n_views)", 8)
-    _add_int(p, "--max-grasps", "grasp budget per episode", 20)
+    from .procedure.config import ProcedureConfig
+
+    procedure = ProcedureConfig()
+    _add_int(p, "--views", "views per 360° scan ([procedure] n_views)", procedure.n_views)
+    _add_int(p, "--max-grasps", "grasp budget per episode", procedure.max_grasps)
     _add_edge_length(p, "shirt mesh edge [m] (default: the packaged mesh)")
     p.add_argument(
         "--scorer-csv", default=None, help="fit the SVM scorer on this CSV (default: shipped data)"
