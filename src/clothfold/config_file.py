@@ -154,7 +154,12 @@ _PART_CLASSES: dict[str, type[Any]] = {
 _PART_FIELDS = {p: tuple(f.name for f in dataclasses.fields(c)) for p, c in _PART_CLASSES.items()}
 _PART_OF = {name: part for part, names in _PART_FIELDS.items() for name in names}
 _DEFAULT_GRIPPER = SceneConfig().gripper
-_NULLABLE = {"mesh", "edge_length", "hold_width", "verify_hold_width", "depth_noise"}
+_NULLABLE = {"mesh"} | {  # the fields that may be None (annotated "... | None")
+    f.name
+    for cls in (*_PART_CLASSES.values(), ProcedureConfig)
+    for f in dataclasses.fields(cls)
+    if "None" in str(f.type)
+}
 _FLOAT_FIELDS = {
     f.name
     for cls in (*_PART_CLASSES.values(), ProcedureConfig)
