@@ -62,6 +62,7 @@ _RUN_RULES: dict[str, Callable[[Any, str], Any]] = {
     "steps": check_bool,
     "video": check_bool,
     "save_states": check_bool,
+    "save_views": _text_or_none,
     "quiet": check_bool,
 }
 
@@ -77,6 +78,7 @@ RUN_OPTIONS: dict[str, dict[str, Any]] = {
         "steps": False,
         "video": False,
         "save_states": False,
+        "save_views": None,
         "quiet": False,
     },
     "collect-grasps": {

@@ -92,17 +92,24 @@ def _fold_episode(
     video_seed: int = -1,
     steps: bool = False,
     states_dir: str | None = None,
+    views_dir: str | None = None,
     **kw,
 ):
-    """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``."""
+    """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``.
+
+    ``states_dir`` / ``views_dir``: save the states / views under ``<dir>/seed_<seed>``.
+    """
     from .sim.episode import run_episode
 
     video = None
     if video_dir is not None and seed == video_seed:
         video = Path(video_dir) / f"episode_{seed}.mp4"
     states = None if states_dir is None else Path(states_dir) / f"seed_{seed}"
+    views = None if views_dir is None else Path(views_dir) / f"seed_{seed}"
     on_step = _StepPrinter(seed) if steps else None
-    return run_episode(seed, video=video, on_step=on_step, save_states=states, **kw)
+    return run_episode(
+        seed, video=video, on_step=on_step, save_states=states, save_views=views, **kw
+    )
 
 
 def _fold(args: argparse.Namespace) -> int:
@@ -153,6 +160,7 @@ def _fold(args: argparse.Namespace) -> int:
         video_seed=args.seed,
         steps=args.steps,
         states_dir=str(Path(args.out) / "states") if args.save_states else None,
+        views_dir=args.save_views,
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
     run_config = _run_config(args, sim_config, config)
@@ -571,6 +579,14 @@ def main(argv: list[str] | None = None) -> int:
         "--save-states",
         "save the simulator state after every step as OUT/states/seed_<seed>/<k>_<kind>.npz "
         "(SimRobot.load_state continues from it)",
+    )
+    p.add_argument(
+        "--save-views",
+        default=None,
+        metavar="DIR",
+        help="save every view the robot captures (scan stops, verification: RGB, depth, mask, "
+        "camera and gripper poses, point cloud) as DIR/seed_<seed>/view_<k>_<kind>/ with an "
+        "index.json (clothfold.views_io.load_views reads them; docs/real-robot.md)",
     )
     _add_flag(p, "--quiet", "no progress bar or report on stderr")
     p.set_defaults(func=_fold)

@@ -28,6 +28,7 @@ from clothfold.sim.backend import SimRobot
 from clothfold.sim.calibration import marker_estimator
 from clothfold.sim.scene import SimConfig
 from clothfold.sim.video import EpisodeVideo
+from clothfold.views_io import ViewRecorder
 
 __all__ = ["run_episode", "ideal_fold_outline"]
 
@@ -78,6 +79,7 @@ def run_episode(
     video: str | os.PathLike[str] | None = None,
     on_step: Callable[[StepRecord], None] | None = None,
     save_states: str | os.PathLike[str] | None = None,
+    save_views: str | os.PathLike[str] | None = None,
 ) -> EpisodeRecord:
     """Run one episode on a fresh simulator and return its record.
 
@@ -106,6 +108,12 @@ def run_episode(
         step before it), before each verification (the ``grasp`` step before it) and before the
         fold (the ``verify`` step). ``SimRobot.load_state`` continues from any of them
         bit-identically. Saving does not change the run.
+    save_views : str or path-like, optional
+        Directory: save every view the robot captures (scan stops, one-stop looks,
+        verification) as ``view_<k:04d>_<kind>/`` plus ``index.json``
+        (:class:`clothfold.views_io.ViewRecorder`, ``meta`` ``{"seed": seed}``; read them with
+        :func:`clothfold.views_io.load_views`). Views carry no ground truth. Saving does not
+        change the run.
 
     Returns
     -------
@@ -115,9 +123,14 @@ def run_episode(
     robot = SimRobot(sim_config, seed=int(seed))
     mesh = robot.scene.mesh
     recorder = EpisodeVideo(robot, video) if video is not None else None
+    views = None
     try:
+        driven: Any = robot if recorder is None else recorder.narrated
+        if save_views is not None:
+            views = ViewRecorder(driven, save_views, meta={"seed": int(seed)})
+            driven = views.robot
         proc = build_procedure(
-            robot if recorder is None else recorder.narrated,
+            driven,
             mesh,
             scorer=scorer,
             policy=policy,
@@ -128,8 +141,13 @@ def run_episode(
         step_hook = on_step
         if save_states is not None:
             step_hook = _StateSaver(robot, Path(save_states), int(seed), on_step)
+        if views is not None:
+            views.then = step_hook
+            step_hook = views
         record = proc.run(rng=int(seed), on_step=step_hook)
     finally:
+        if views is not None:
+            views.close()
         if recorder is not None:
             recorder.close()
     record.seed = int(seed)
