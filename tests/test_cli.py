@@ -507,3 +507,64 @@ def test_collect_grasps_reads_a_config_file(tmp_path, capsys, monkeypatch):
     printed.write_text(capsys.readouterr().out)
     again = load_config(printed, command="collect-grasps")
     assert again.sim.scan_rate == 2.0 and again.run["per_episode"] == 2 and again.procedure is None
+
+
+def test_fold_save_views_writes_each_episodes_views_and_load_views_reads_them(
+    tmp_path, capsys, monkeypatch
+):
+    import clothfold.sim.episode as episode_module
+    from clothfold.procedure import EpisodeRecord, StepRecord
+    from clothfold.views_io import ViewRecorder, load_views
+    from view_helpers import Camera, assert_views_equal
+
+    captured = {}
+
+    def fake_run_episode(seed, *, save_views=None, on_step=None, **kw):
+        # what run_episode does with save_views, on a stand-in robot: scan, look, verify
+        rec = EpisodeRecord(reason="grasp budget exhausted", seed=seed)
+        views = ViewRecorder(Camera(), save_views, meta={"seed": seed}, then=on_step)
+        captured[seed] = []
+        for kind, take in (
+            ("pickup", lambda: []),
+            ("scan", lambda: views.robot.scan("left", 2)),
+            ("look", lambda: views.robot.scan("left", 1)),
+            ("verify", views.robot.present_for_verification),
+        ):
+            captured[seed] += take()
+            step = StepRecord(kind, 1.0, 1.0)
+            rec.steps.append(step)
+            views(step)
+        views.close()
+        return rec
+
+    monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
+    out, saved = tmp_path / "fold", tmp_path / "views"
+    argv = ["fold", "--episodes", "2", "--seed", "3", "--quiet"]
+    assert main([*argv, "--out", str(out), "--max-grasps", "1", "--save-views", str(saved)]) == 0
+    assert sorted(p.name for p in saved.iterdir()) == ["seed_3", "seed_4"]
+    names = ["view_0000_scan", "view_0001_scan", "view_0002_look"]
+    names += ["view_0003_verify", "view_0004_verify"]
+    for seed in (3, 4):
+        d = saved / f"seed_{seed}"
+        assert sorted(p.name for p in d.iterdir()) == ["index.json", *names]
+        index = json.loads((d / "index.json").read_text())
+        assert [e["directory"] for e in index["views"]] == names and index["meta"]["seed"] == seed
+        assert [e["step"] for e in index["views"]] == [1, 1, 2, 3, 3]
+        for a, b in zip(load_views(d), captured[seed], strict=True):
+            assert_views_equal(a, b)
+    report = json.loads((out / "report.json").read_text())
+    assert report["config"]["run"]["save_views"] == str(saved)
+    # the same from [run] save_views of a config file; without it nothing is saved
+    config = tmp_path / "run.toml"
+    config.write_text(f'[run]\nsave_views = "{tmp_path / "from_file"}"\n')
+    assert main([*argv, "--out", str(tmp_path / "o2"), "--config", str(config)]) == 0
+    assert len(load_views(tmp_path / "from_file" / "seed_3")) == 5
+    given = {}
+
+    def no_views(seed, *, save_views=None, **kw):
+        given[seed] = save_views
+        return EpisodeRecord(seed=seed)
+
+    monkeypatch.setattr(episode_module, "run_episode", no_views)
+    assert main([*argv, "--out", str(tmp_path / "o3")]) == 0
+    assert given == {3: None, 4: None}

@@ -44,6 +44,7 @@ def _unusual(tmp_path):
         max_grasps=3, turn_angles=(), reobserve=False, verify_model="single", max_wall_time=1e9
     )
     run = {"episodes": 2, "out": "runs/x", "scorer_versions": [2, 3], "scorer_csv": None}
+    run["save_views"] = "runs/x/views"
     return RunConfig(sim=sim, procedure=procedure, run=run)
 
 
@@ -145,6 +146,8 @@ def test_the_unknown_key_message_lists_the_valid_names():
         ("[run]\nepisodes = 0\n", "run.episodes: expected an integer >= 1, got 0"),
         ('[run]\nquiet = "yes"\n', "run.quiet: expected True or False"),
         ("[run]\nscorer_versions = [1.5]\n", "run.scorer_versions[0]: expected an integer"),
+        ("[run]\nsave_views = 3\n", "run.save_views: expected a non-empty string (a path)"),
+        ('[run]\nsave_views = ""\n', "run.save_views: expected a non-empty string (a path)"),
         ("sim = 3\n", "sim: expected a table [sim]"),
         ("[sim]\nscene = 3\n", "sim.scene: expected a table [sim.scene]"),
         ("[sim]\ntimestep = 0.1\n[sim.scene]\ntimestep = 0.2\n", "given twice (also in [sim])"),
