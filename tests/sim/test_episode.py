@@ -22,9 +22,20 @@ def states_dir(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def short_episode(sim_config, states_dir):
+def views_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("views")
+
+
+@pytest.fixture(scope="module")
+def short_episode(sim_config, states_dir, views_dir):
     cfg = ProcedureConfig(n_views=2, max_grasps=2, max_robot_time=60.0, max_failed_scans=2)
-    return run_episode(SHORT_SEED, sim_config=sim_config, config=cfg, save_states=states_dir)
+    return run_episode(
+        SHORT_SEED,
+        sim_config=sim_config,
+        config=cfg,
+        save_states=states_dir,
+        save_views=views_dir,
+    )
 
 
 def test_saved_states_are_the_ends_of_the_steps(short_episode, sim_config, states_dir):
@@ -41,6 +52,31 @@ def test_saved_states_are_the_ends_of_the_steps(short_episode, sim_config, state
     assert times == sorted(times) and times[-1] == pytest.approx(short_episode.robot_time, abs=1.0)
     robot.load_state(files[0])  # after the pick-up: the shirt hangs from the arm that took it
     assert robot.time == times[0] and robot.holding(steps[0].info["arm"])
+
+
+def test_saved_views_are_the_views_of_the_steps(short_episode, sim_config, views_dir):
+    from clothfold.views_io import load_views
+
+    index = json.loads((views_dir / "index.json").read_text())
+    entries = index["views"]
+    assert index["meta"] == {"seed": SHORT_SEED} and entries
+    steps = short_episode.steps
+    for k, step in enumerate(steps):  # a scan's / verification's n_views views, in its step
+        mine = [e for e in entries if e["step"] == k]
+        if step.kind in ("scan", "verify"):
+            assert len(mine) == step.info["n_views"]
+        assert all(e["kind"] == step.kind for e in mine)
+        assert step.kind in ("scan", "look", "verify") or not mine
+    assert [e["directory"] for e in entries] == [
+        f"view_{i:04d}_{e['kind']}" for i, e in enumerate(entries)
+    ]
+    views = load_views(views_dir)
+    assert len(views) == len(entries)
+    size = (sim_config.image_height, sim_config.image_width)
+    assert all(v.rgb.shape == (*size, 3) and v.depth.shape == size for v in views)
+    assert all(v.arm in ("left", "right") and v.gripper_poses for v in views)
+    text = " ".join(p.read_text() for p in views_dir.rglob("*.json")).lower()
+    assert "truth" not in text and "held_vertices" not in text  # views carry no ground truth
 
 
 def test_short_episode_records_every_step(short_episode, sim_config):
