@@ -354,3 +354,43 @@ def test_views_io_does_not_import_mujoco():
     code = "import sys, clothfold.views_io; print('mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_recorder_saves_every_view_of_a_whole_procedure_run_and_changes_nothing(tmp_path):
+    from dataclasses import dataclass, field
+
+    from test_procedure import FakeRobot, kinds, make_procedure
+
+    @dataclass
+    class Viewing(FakeRobot):
+        """The scripted fake robot, returning real views (and keeping them)."""
+
+        captured: list = field(default_factory=list)
+
+        def _take(self, n, arm):
+            views = [make_view(len(self.captured) + i, arm=arm) for i in range(n)]
+            self.captured += views
+            return views
+
+        def scan(self, arm, n_views):
+            super().scan(arm, n_views)
+            return self._take(n_views, arm)
+
+        def present_for_verification(self):
+            super().present_for_verification()
+            return self._take(2, None)
+
+    plain = make_procedure(FakeRobot(start=10, reach=3)).run(rng=0)
+    robot = Viewing(start=10, reach=3)
+    rec = ViewRecorder(robot, tmp_path / "views", meta={"seed": 0})
+    record = make_procedure(rec.robot).run(rng=0, on_step=rec)
+    assert rec.close() == rec.saved and len(rec.saved) == len(robot.captured) > 0
+    assert kinds(record) == kinds(plain) and record.success  # recording changed nothing
+    index = json.loads((tmp_path / "views" / "index.json").read_text())["views"]
+    for e in index:
+        assert record.steps[e["step"]].kind == e["kind"] in ("scan", "look", "verify")
+    scans = [k for k, s in enumerate(record.steps) if s.kind in ("scan", "verify")]
+    for k in scans:
+        assert sum(e["step"] == k for e in index) == record.steps[k].info["n_views"]
+    for a, b in zip(load_views(tmp_path / "views"), robot.captured, strict=True):
+        assert_views_equal(a, b)
