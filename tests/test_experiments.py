@@ -213,6 +213,27 @@ def _grid(w, h, n=20, z=0.75, angle=0.0, shift=(0.0, 0.0)):
     return np.c_[P, np.full(len(P), z)], F
 
 
+def test_fold_quality_counts_overlapping_layers_once():
+    """A folded shirt is layers over layers: two coincident sheets score as one (the union).
+
+    OpenCV's fillPoly over a list of polygons is even-odd: drawn in one call, the overlap of two
+    layers came out empty and a two-layer fold scored about 0.
+    """
+    from clothfold.experiments import fold_quality
+
+    V, F = _grid(0.5, 0.37)
+    one = fold_quality(V, F, table_height=0.75, outline_size=(0.5, 0.37))
+    V2 = np.r_[V, V + np.array([0.0, 0.0, 0.01])]  # a second layer 1 cm above the first
+    F2 = np.r_[F, F + len(V)]
+    two = fold_quality(V2, F2, table_height=0.75, outline_size=(0.5, 0.37))
+    assert two["iou"] == pytest.approx(one["iou"], abs=1e-9) and two["iou"] > 0.95
+    assert two["area"] == pytest.approx(one["area"], abs=1e-9)
+    # half of the second layer shifted by a quarter: the union grows by that much, no less
+    V3 = np.r_[V, V + np.array([0.125, 0.0, 0.01])]
+    three = fold_quality(V3, F2, table_height=0.75, outline_size=(0.5, 0.37))
+    assert three["area"] == pytest.approx(one["area"] * 1.25, rel=0.03)
+
+
 def test_fold_outline_fit_is_the_cloths_rectangle():
     from clothfold.experiments import fold_outline_fit
 

@@ -244,6 +244,7 @@ def _fold_fit(
 ) -> tuple[dict[str, float], NDArray[np.float64] | None]:
     import cv2
 
+    from ._raster import fill_union
     from ._validation import as_points
 
     V = as_points(vertices, "vertices")
@@ -278,7 +279,7 @@ def _fold_fit(
     size = np.ceil(extent).astype(int) + 1
     mask = np.zeros((size[1], size[0]), np.uint8)
     pix = np.round((xy - lo) / res).astype(np.int32)
-    cv2.fillPoly(mask, list(pix[tri]), 1)
+    fill_union(mask, pix[tri], 1)  # the union: a folded shirt is layers over layers
     area = float(mask.sum()) * res * res
     ys, xs = np.nonzero(mask)
     pts = np.c_[xs, ys].astype(float)

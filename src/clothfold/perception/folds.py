@@ -36,6 +36,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from clothfold._raster import fill_union
 from clothfold._validation import (
     MAX_COORDINATE,
     as_array,
@@ -201,7 +202,7 @@ def _marker_suppression(
     if len(corners):
         c = corners.mean(axis=1, keepdims=True)
         big = c + (corners - c) * (1.0 + margin)
-        cv2.fillPoly(sup, [np.round(q).astype(np.int32) for q in big], 1)
+        fill_union(sup, (np.round(q).astype(np.int32) for q in big), 1)  # overlaps stay filled
     return sup.astype(bool)
 
 
