@@ -104,7 +104,7 @@ class SimRobot:
         self.pickup = PickUp(ph, self.motion, self.hands, self.cameras)
         self.scanning = Scan(ph, self.motion, self.cameras)
         self.verification = Verification(ph, self.motion, self.cameras)
-        self.folding = Fold(ph, self.motion)
+        self.folding = Fold(ph, self.motion, self.cameras)
         ph.init_state()
         if seed is not None:
             self.reset(seed)

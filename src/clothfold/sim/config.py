@@ -155,6 +155,15 @@ def _gripper(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected a GripperGeometry, got {type(v).__name__}")
 
 
+FOLD_STYLES = ("lay", "compact")
+"""The fold motions of :class:`clothfold.sim.fold.Fold` (``SkillConfig.fold_style``)."""
+
+
+def _fold_style(v: Any, name: str) -> None:
+    if v not in FOLD_STYLES:
+        raise InvalidInputError(f"{name}: expected one of {FOLD_STYLES}, got {v!r}")
+
+
 def _any(v: Any, name: str) -> None:
     """``mesh``: checked when the scene is built (:func:`clothfold.sim.scene.resolve_mesh`)."""
 
@@ -220,6 +229,13 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "fold_near_x": _positive,
     "fold_height": _positive,
     "fold_hem_height": _positive,
+    "fold_style": _fold_style,
+    "fold_length": _positive_or_none,
+    "fold_speed": _positive,
+    "fold_settle_time": _positive,
+    "fold_release_height": _positive,
+    "fold_tilt": _degrees,
+    "fold_lay_back": _nonnegative,
 }
 
 
@@ -427,9 +443,35 @@ class SkillConfig:
         between the grippers — the paper's "the grippers are rotated to ensure the T-shirt is
         hanging correctly between both grippers" (Sec. III-B step 7); ``None`` presents it at the
         fold's spacing. ``docs/simulator.md`` has the measurement.
-    fold_x, fold_near_x, fold_height, fold_hem_height : float
-        The fold's far and near x, the grippers' height while the sides turn inwards, and their
-        height above the table when the hem touches down [m] (see :meth:`SimRobot.fold`).
+    fold_style : {"lay", "compact"}
+        The fold motion (:meth:`SimRobot.fold`, Sec. III-B step 8). ``"lay"`` (default): the hem
+        is laid on the table at ``fold_x``, the lower half drawn out flat towards the robot, the
+        upper half swung over it (``docs/simulator.md`` has the measurement against the other).
+        ``"compact"``: sides turned inwards, the hem touched down at ``fold_x``, back to
+        ``fold_near_x`` and forwards again low over it (clothfold's first fold).
+    fold_x : float
+        Where the hem comes down (x) [m]; the folded shirt lies between ``fold_x`` minus half its
+        length and ``fold_x``.
+    fold_length : float or None
+        The shirt's hanging length from the shoulders for ``"lay"`` [m]; None: the body length
+        of the garment model's size chart.
+    fold_speed : float
+        Peak TCP speed of the ``"lay"`` motions [m/s].
+    fold_settle_time : float
+        Longest wait for the hanging shirt to come to rest before it is laid down [s] (ends
+        earlier by the ``hang_settle_speed`` criterion).
+    fold_release_height : float
+        The grippers' least height above the table on the fold's last motion [m].
+    fold_tilt : float
+        ``"lay"``: how far the fingers tilt down from horizontal at the end of the lay-out, where
+        the grippers are closest to the robot [deg] (the arms' reach there).
+    fold_lay_back : float
+        ``"lay"``: how far the grippers draw back towards the robot while they lower the shirt by
+        half its hanging length, as a share of that half (1: at 45°; less: steeper, the laid
+        half is pushed together rather than the hem dragged along).
+    fold_near_x, fold_height, fold_hem_height : float
+        ``"compact"``: the near x, the grippers' height while the sides turn inwards, and their
+        height above the table when the hem touches down [m].
     """
 
     drop_center: tuple[float, float] = (0.6, 0.0)
@@ -459,7 +501,14 @@ class SkillConfig:
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
     hold_width: float | None = None
     verify_hold_width: float | None = 0.24
-    fold_x: float = 0.72
+    fold_style: str = "lay"
+    fold_x: float = 0.8
+    fold_length: float | None = None
+    fold_speed: float = 0.25
+    fold_settle_time: float = 3.0
+    fold_release_height: float = 0.03
+    fold_tilt: float = 60.0
+    fold_lay_back: float = 1.0
     fold_near_x: float = 0.5
     fold_height: float = 1.2
     fold_hem_height: float = 0.55

@@ -15,14 +15,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from clothfold.garment import tshirt_dimensions
 from clothfold.interface import ARMS
 from clothfold.transforms import frame_from_axes, rot_z
 
 from .motion import Motion
 from .physics import Physics, Unreachable
+from .pickup import cloud
 from .verification import hold_width
+from .views import Cameras
 
-__all__ = ["Fold"]
+__all__ = ["Fold", "fold_length"]
 
 _UP = np.array([0.0, 0.0, 1.0])
 
@@ -32,55 +35,141 @@ class Fold:
 
     Parameters
     ----------
-    physics, motion
+    physics, motion, cameras
         The simulator's layers.
     """
 
-    def __init__(self, physics: Physics, motion: Motion) -> None:
+    def __init__(self, physics: Physics, motion: Motion, cameras: Cameras) -> None:
         self.p = physics
         self.motion = motion
+        self.cameras = cameras
 
     def fold(self) -> bool:
         """Run the fold; whether the motion ran (False when a key pose is out of reach)."""
+        cfg = self.p.config
+        try:
+            if cfg.fold_style == "lay":
+                self._lay_and_fold()
+            else:
+                self._compact()
+        except Unreachable:
+            return False
+        self._release()
+        return True
+
+    def _frames(self) -> dict[str, np.ndarray]:
+        return {
+            "left": frame_from_axes([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
+            "right": frame_from_axes([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
+        }
+
+    def _path(
+        self, points: list[np.ndarray], tilts: list[float] | np.ndarray, width: float
+    ) -> None:
+        """Both grippers through ``points`` (the pair's centre) without stopping.
+
+        At each point the fingers point forwards (+x), tilted down by that point's ``tilts``
+        [rad] (the tilt widens the arms' reach close to the robot).
+        """
+        mo = self.motion
+        off = np.array([0.0, width / 2, 0.0])
+        plans = {}
+        for a, sign in (("left", 1.0), ("right", -1.0)):
+            keys = [(c + sign * off, _tilted(a, t)) for c, t in zip(points, tilts, strict=True)]
+            plans[a] = mo.plan(a, keys[-1][0], keys[-1][1], via=keys[:-1] or None)
+        mo.execute_path(plans, self.p.config.fold_speed)
+
+    def _lay_and_fold(self) -> None:
+        """Lay the shirt out on the table by its hem, then fold the upper half over it.
+
+        The grippers carry the shirt slowly over the point where the hem is to lie
+        (``SimConfig.fold_x``), high enough for the model's body length
+        (:func:`fold_length`), and let it come to rest; the head camera then measures how far
+        the shirt hangs below the grippers (its lowest sensed points), ``l``. The grippers lower
+        it until the hem touches, draw back towards the robot and down at 45° by ``l / 2`` — the
+        lower half is laid flat from the hem back to the fold line, the upper half hangs straight
+        up from it — and swing the upper half forwards over the lower one on a quarter circle
+        about the fold line, so that the shoulders come down onto the hem. Each stage is one
+        steady motion at ``SimConfig.fold_speed``.
+        """
+        ph = self.p
+        cfg = ph.config
+        top = cfg.table_top
+        width = hold_width(ph)
+        far = cfg.fold_x
+        tilt = np.deg2rad(cfg.fold_tilt)
+        above = np.array([far, 0.0, top + fold_length(ph) + 0.08])
+        self._path([above], [0.0], width)
+        ph.settle(cfg.fold_settle_time, min_time=0.2, speed=cfg.hang_settle_speed, rms_window=0.2)
+        hang = self._hanging_length(above)
+        # the hem touches down, then the lower half is laid out towards the robot
+        half = hang / 2
+        back = cfg.fold_lay_back * half
+        touch = np.array([far, 0.0, top + hang - 0.01])
+        d = np.linspace(0.0, 1.0, 7)
+        lay = [touch - np.array([back * di, 0.0, half * di]) for di in d]
+        self._path([touch, *lay[1:]], tilt * d, width)
+        # the upper half over the lower: a quarter circle about the fold line
+        pivot = np.array([far - back, 0.0, top])
+        r = half - 0.01
+        t = np.linspace(np.pi / 12, np.pi / 2, 6)
+        arc = [
+            pivot + np.array([r * np.sin(ti), 0.0, max(r * np.cos(ti), cfg.fold_release_height)])
+            for ti in t
+        ]
+        self._path(arc, tilt * (1.0 - (t - t[0]) / (t[-1] - t[0])), width)
+
+    def _hanging_length(self, grippers: np.ndarray) -> float:
+        """How far the shirt hangs below ``grippers`` (3,) [m], from the head camera's cloud.
+
+        The 2nd percentile of the sensed cloth heights (robust to a stray pixel); the model's
+        body length when the camera sees too little of the shirt.
+        """
+        ph = self.p
+        ph.look_at(grippers - np.array([0.0, 0.0, 0.45]))
+        pts = cloud(self.cameras.head_frame())
+        if len(pts) < 50:
+            return fold_length(ph)
+        low = float(np.percentile(pts[:, 2], 2.0))
+        return float(np.clip(grippers[2] - low, 0.2, fold_length(ph) + 0.08))
+
+    def _compact(self) -> None:
+        """The compact fold (``SimConfig.fold_style="compact"``), clothfold's first.
+
+        Sides turned in, the hem touching down far out, back and down, forwards again low over it.
+        """
         ph, mo = self.p, self.motion
         cfg = ph.config
         top = cfg.table_top
         width = hold_width(ph)
-        fwd = {
-            "left": frame_from_axes([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]),
-            "right": frame_from_axes([1.0, 0.0, 0.0], [0.0, -1.0, 0.0]),
+        fwd = self._frames()
+        c = np.array([cfg.fold_near_x, 0.0, cfg.fold_height])
+        mo.execute(mo.pair_plans(c, width, 0.0, fwd))
+        ph.settle_hanging()
+        turn = np.deg2rad(60.0)
+        plans = {
+            "left": mo.plan(
+                "left", c + np.array([0.0, 0.35 * width, 0.0]), rot_z(-turn) @ fwd["left"]
+            ),
+            "right": mo.plan(
+                "right", c - np.array([0.0, 0.35 * width, 0.0]), rot_z(turn) @ fwd["right"]
+            ),
         }
-        try:
-            # 1. hold the shirt up over the table
-            c = np.array([cfg.fold_near_x, 0.0, cfg.fold_height])
-            mo.execute(mo.pair_plans(c, width, 0.0, fwd))
-            ph.settle_hanging()
-            # 2. sleeves and sides inwards: each gripper turns towards the other, closing in
-            turn = np.deg2rad(60.0)
-            plans = {
-                "left": mo.plan(
-                    "left", c + np.array([0.0, 0.35 * width, 0.0]), rot_z(-turn) @ fwd["left"]
-                ),
-                "right": mo.plan(
-                    "right", c - np.array([0.0, 0.35 * width, 0.0]), rot_z(turn) @ fwd["right"]
-                ),
-            }
-            mo.execute(plans)
-            ph.settle(0.3, min_time=0.3)
-            # 3. one folding motion: the hem touches down far out, the grippers come back and
-            # down (the lower half is laid out away from the robot), then go forwards again low
-            # over it (the upper half is laid over the lower one)
-            far, near = cfg.fold_x, cfg.fold_near_x
-            keys = (
-                np.array([far, 0.0, top + cfg.fold_hem_height]),
-                np.array([near, 0.0, top + 0.5 * cfg.fold_hem_height]),
-                np.array([far, 0.0, top + 0.08]),
-            )
-            for target in keys:
-                mo.execute(mo.pair_plans(target, 0.7 * width, 0.0, fwd))
-        except Unreachable:
-            return False
-        # Let go and lift straight up.
+        mo.execute(plans)
+        ph.settle(0.3, min_time=0.3)
+        far, near = cfg.fold_x, cfg.fold_near_x
+        keys = (
+            np.array([far, 0.0, top + cfg.fold_hem_height]),
+            np.array([near, 0.0, top + 0.5 * cfg.fold_hem_height]),
+            np.array([far, 0.0, top + 0.08]),
+        )
+        for target in keys:
+            mo.execute(mo.pair_plans(target, 0.7 * width, 0.0, fwd))
+
+    def _release(self) -> None:
+        """Let go and lift straight up (backing out would drag the laid shirt with the palm)."""
+        ph, mo = self.p, self.motion
+        cfg = ph.config
         for a in ARMS:
             ph.slots[a].release(ph.data)
             ph.arms[a].closed = False
@@ -107,4 +196,23 @@ class Fold:
             ph.set_collisions(a, fingers=True, palm=True)
         ph.settle(cfg.settle_time, min_time=0.2)
         ph.look_at(ph.table_point())
-        return True
+
+
+def _tilted(arm: str, tilt: float) -> np.ndarray:
+    """Fingers forwards (+x) tilted down by ``tilt`` [rad], the closing axis along ±y."""
+    a = [np.cos(tilt), 0.0, -np.sin(tilt)]
+    return frame_from_axes(a, [0.0, 1.0 if arm == "left" else -1.0, 0.0])
+
+
+def fold_length(physics: Physics) -> float:
+    """The shirt's hanging length from the shoulders the fold plans with [m].
+
+    ``SimConfig.fold_length``, else the body length of the garment model's size
+    (:func:`clothfold.garment.tshirt_dimensions`) — what the robot knows of the shirt, not the
+    simulator's state.
+    """
+    cfg = physics.config
+    if cfg.fold_length is not None:
+        return float(cfg.fold_length)
+    size = getattr(physics.scene.mesh, "size", "M")
+    return float(tshirt_dimensions(size).body_length)

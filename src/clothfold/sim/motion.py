@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from clothfold.transforms import rot_z
 
-from .kinematics import MotionPlan
+from .kinematics import QUINTIC_PEAK_VELOCITY, MotionPlan
 from .physics import Physics, Unreachable
 
 __all__ = ["Motion"]
@@ -121,6 +121,49 @@ class Motion:
         for a, (_, o1) in openings.items():
             ph.arms[a].opening = float(o1)
         return dur
+
+    def execute_path(self, plans: dict[str, MotionPlan], speed: float) -> float:
+        """Run the plans as one smooth motion through their key configurations; the duration.
+
+        :meth:`execute` stops at every via pose (each segment is rest-to-rest); here each arm
+        moves along the piecewise-linear joint path through its plan's keyframes without
+        stopping, one quintic time scaling over the whole path, so that the TCP's peak speed is
+        about ``speed`` [m/s] (never faster than the plans themselves: joint speed limits hold).
+        Both arms take the same time. For cloth: a garment dragged or laid along a path follows
+        a steady motion, not a series of jerks.
+        """
+        ph = self.p
+        dt = ph.config.timestep
+        if not plans:
+            return 0.0
+        paths = {}
+        dur = max(p.duration for p in plans.values())
+        for a, plan in plans.items():
+            K = plan.keyframes
+            tcp = plan._kinematics.fk_batch(a, K)[:, :3, 3]
+            seg = np.linalg.norm(np.diff(tcp, axis=0), axis=1)
+            # a segment with no TCP motion (a pure turn) still takes its joint travel's share
+            seg = np.maximum(seg, 1e-3 * np.abs(np.diff(K, axis=0)).max(axis=1))
+            cum = np.concatenate([[0.0], np.cumsum(seg)])
+            paths[a] = (K, cum)
+            dur = max(dur, QUINTIC_PEAK_VELOCITY * float(cum[-1]) / float(speed))
+        n = int(np.ceil(dur / dt - 1e-9))
+        if n == 0:
+            return 0.0
+        tau = np.minimum((np.arange(n) + 1) * dt / dur, 1.0)
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+        tracks = {}
+        for a, (K, cum) in paths.items():
+            u = s * cum[-1]
+            q = np.stack([np.interp(u, cum, K[:, j]) for j in range(K.shape[1])], axis=1)
+            poses = plans[a]._kinematics.fk_batch(a, q)
+            o = ph.arms[a].opening
+            tracks[a] = (poses, np.full(n, o))
+        ph.run(n, tracks)
+        for a, plan in plans.items():
+            ph.arms[a].q = plan.q_goal
+            ph.update_forearm_camera(a)
+        return float(dur)
 
     def move(self, arm: str, position: ArrayLike, rotation: ArrayLike, **kw: Any) -> float:
         """Plan and run one arm's motion to a TCP pose; returns its duration [s]."""
