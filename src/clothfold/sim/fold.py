@@ -105,12 +105,13 @@ class Fold:
         # the hem touches down, then the lower half is laid out towards the robot
         half = hang / 2
         back = cfg.fold_lay_back * half
-        touch = np.array([far, 0.0, top + hang - 0.01])
+        # the swing ends over fold_x: it starts half - back behind (at 45°, over fold_x)
+        touch = np.array([far - (half - back), 0.0, top + hang - 0.01])
         d = np.linspace(0.0, 1.0, 7)
         lay = [touch - np.array([back * di, 0.0, half * di]) for di in d]
         self._path([touch, *lay[1:]], tilt * d, width)
         # the upper half over the lower: a quarter circle about the fold line
-        pivot = np.array([far - back, 0.0, top])
+        pivot = np.array([touch[0] - back, 0.0, top])
         r = half - 0.01
         t = np.linspace(np.pi / 12, np.pi / 2, 6)
         arc = [
