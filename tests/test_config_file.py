@@ -70,7 +70,7 @@ def test_the_written_file_has_every_field():
         assert f"\n{name} = " in text or name == "gripper"
     for name in ProcedureConfig.__dataclass_fields__:
         assert f"\n{name} = " in text
-    assert '\nhold_width = "none"' in text and "[sim.scene.gripper]" in text
+    assert '\nfold_length = "none"' in text and "[sim.scene.gripper]" in text
 
 
 def test_fields_flat_or_in_their_part_and_arrays_become_tuples():

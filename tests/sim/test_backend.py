@@ -217,7 +217,7 @@ def test_hold_width_spreads_the_grippers(episode):
         for want, got in ((0.2, 0.2), (0.5, cfg.verify_width), (0.01, 0.08)):
             robot.config = dataclasses.replace(cfg, hold_width=want)
             assert robot.verification.hold_width() == pytest.approx(got)
-        robot.config = cfg  # None: the grippers' current spacing, clipped
+        robot.config = dataclasses.replace(cfg, hold_width=None)  # the current spacing, clipped
         pl, pr = (robot.gripper_pose(a)[:3, 3] for a in ("left", "right"))
         d = float(np.linalg.norm((pl - pr)[:2]))
         assert robot.verification.hold_width() == pytest.approx(
@@ -229,7 +229,7 @@ def test_hold_width_spreads_the_grippers(episode):
             (0.5, cfg.verify_width),
             (None, float(np.clip(d, 0.08, cfg.verify_width))),
         ):
-            robot.config = dataclasses.replace(cfg, verify_hold_width=want)
+            robot.config = dataclasses.replace(cfg, verify_hold_width=want, hold_width=None)
             assert verify_hold_width(robot.physics) == pytest.approx(got)
     finally:
         robot.config = cfg

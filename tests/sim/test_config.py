@@ -34,7 +34,7 @@ def test_flat_fields_route_into_their_part():
 def test_replace_with_flat_fields():
     cfg = SimConfig(image_width=320)
     new = dataclasses.replace(cfg, hold_width=0.2)
-    assert new.hold_width == 0.2 and new.image_width == 320 and cfg.hold_width is None
+    assert new.hold_width == 0.2 and new.image_width == 320 and cfg.hold_width == 0.24
 
 
 def test_every_field_has_one_rule():

@@ -433,9 +433,10 @@ class SkillConfig:
     verify_angles : tuple of float
         Yaw angles of the gripper pair at which verification views are taken [rad].
     hold_width : float or None
-        Gripper spacing for the fold [m], clipped to ``[0.08, verify_width]``. ``None``
-        (default) keeps the spacing the grippers have after the last grasp (``docs/simulator.md``:
-        the fold lies flatter than when spread).
+        Gripper spacing for the fold [m], clipped to ``[0.08, verify_width]``; ``None`` keeps the
+        spacing the grippers have after the last grasp (0.10–0.23 m on the labelled states). The
+        default 0.24 m spreads the shoulders as for verification: the laid shirt is wider
+        (``docs/simulator.md`` has the measurement).
     verify_hold_width : float or None
         Gripper spacing while the shirt is presented for verification [m], clipped likewise;
         afterwards the grippers return to the fold's spacing. The default 0.24 m (0.9 × the
@@ -499,7 +500,7 @@ class SkillConfig:
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
-    hold_width: float | None = None
+    hold_width: float | None = 0.24
     verify_hold_width: float | None = 0.24
     fold_style: str = "lay"
     fold_x: float = 0.8
