@@ -1,14 +1,21 @@
 """Skill: the open-loop fold onto the table (Sec. III-B step 8).
 
-Both grippers hold the shoulders. Sleeves and sides are turned inwards (each gripper turns 60°
-towards the other while they close in), then the shirt is laid onto the table in one motion: the
-grippers hold it over the far part of the table with the hem touching down
-(``SimConfig.fold_x``, ``fold_hem_height``), come back towards the robot and down
-(``fold_near_x``), so the lower half is laid out away from the robot, then go forwards again
-just above the table, laying the upper half over the lower one; they let go and lift straight
-up (backing out along the approach axis would drag the laid shirt with the palm). The paper gives
-no more detail than "the sleeves and shirt sides are rotated inwards and the shirt is placed on
-a table with one folding motion"; the key poses are clothfold's.
+Both grippers hold the shoulders, spread to ``SimConfig.hold_width``. The paper gives no more
+detail than "the sleeves and shirt sides are rotated inwards and the shirt is placed on a table
+with one folding motion"; the motions are clothfold's (``SimConfig.fold_style``):
+
+* ``"lay"`` (default): the shirt is carried slowly over the point where the hem is to lie
+  (``fold_x``) and comes to rest; the head camera measures how far it hangs below the grippers;
+  the hem is set down, the grippers draw back towards the robot and down at 45° by half that
+  length, laying the lower half out from the hem, and swing the upper half over it on a quarter
+  circle about the fold line (one steady motion each, ``Motion.execute_path``). Deviation: the
+  sleeves and sides are not turned in.
+* ``"compact"``: sides turned inwards (each gripper turns 60° towards the other while they close
+  in), the hem touched down far out (``fold_x``, ``fold_hem_height``), back towards the robot
+  and down (``fold_near_x``), forwards again just above the table.
+
+Then they let go and lift straight up (backing out along the approach axis would drag the laid
+shirt with the palm). ``docs/simulator.md`` compares the two on labelled states.
 """
 
 from __future__ import annotations

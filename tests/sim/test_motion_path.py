@@ -1,0 +1,88 @@
+"""Motion.execute_path (one smooth motion through via poses) and the fold's settings."""
+
+import numpy as np
+import pytest
+
+from clothfold.errors import InvalidInputError
+from clothfold.garment import tshirt_dimensions
+from clothfold.sim import SimConfig, SimRobot
+from clothfold.sim.fold import _tilted, fold_length
+
+
+@pytest.fixture(scope="module")
+def robot(sim_config):
+    return SimRobot(sim_config)
+
+
+def _side(s):
+    return np.array([0.0, s * 0.12, 0.0])
+
+
+def _track(robot, run):
+    ph = robot.physics
+    out = []
+
+    def cb(_):
+        out.append([ph.gripper_pose(a)[:3, 3].copy() for a in ("left", "right")])
+
+    ph.add_step_callback(cb, ph.config.timestep)
+    try:
+        dur = run()
+    finally:
+        ph.remove_step_callback(cb)
+    return dur, np.array(out)  # (T, 2, 3)
+
+
+def test_execute_path_goes_through_the_vias_without_stopping(robot):
+    mo = robot.motion
+    dt = robot.config.timestep
+    speed = 0.2
+    centres = [np.array([0.6 + 0.03 * k, 0.0, 1.1 - 0.05 * k]) for k in range(5)]
+    plans = {}
+    for a, s in (("left", 1.0), ("right", -1.0)):
+        keys = [(c + _side(s), _tilted(a, 0.3)) for c in centres]
+        plans[a] = mo.plan(a, keys[-1][0], keys[-1][1], via=keys[:-1])
+    dur, P = _track(robot, lambda: mo.execute_path(plans, speed))
+    assert len(P) == pytest.approx(dur / dt, abs=2)
+    v = np.linalg.norm(np.diff(P, axis=0), axis=2) / dt  # (T-1, 2) TCP speeds
+    assert v.max() <= 1.25 * speed  # the peak is about `speed`
+    for a, (arm, s) in enumerate((("left", 1.0), ("right", -1.0))):
+        for c in centres[1:-1]:
+            k = int(np.argmin(np.linalg.norm(P[:, a] - (c + _side(s)), axis=1)))
+            # through each via (within a few mm) and still moving there
+            assert np.linalg.norm(P[k, a] - (c + _side(s))) < 0.006
+            assert v[min(k, len(v) - 1), a] > 0.3 * speed
+        np.testing.assert_allclose(P[-1, a], centres[-1] + _side(s), atol=0.003)
+        np.testing.assert_allclose(robot.physics.arms[arm].q, plans[arm].q_goal)
+    # the same plans run by execute stop at every via: slower, and at rest in between
+    back = {
+        a: mo.plan(a, centres[0] + _side(s), _tilted(a, 0.3))
+        for a, s in (("left", 1.0), ("right", -1.0))
+    }
+    mo.execute(back)
+    plans = {
+        a: mo.plan(
+            a,
+            centres[-1] + _side(s),
+            _tilted(a, 0.3),
+            via=[(c + _side(s), _tilted(a, 0.3)) for c in centres[:-1]],
+        )
+        for a, s in (("left", 1.0), ("right", -1.0))
+    }
+    _, Q = _track(robot, lambda: mo.execute(plans))
+    w = np.linalg.norm(np.diff(Q, axis=0), axis=2) / dt
+    assert (w[5:-5] < 0.01).any()  # comes to rest at a via
+
+
+def test_fold_settings(coarse_mesh):
+    robot = SimRobot(SimConfig(mesh=coarse_mesh, image_width=160, image_height=120))
+    size = getattr(robot.scene.mesh, "size", "M")
+    assert fold_length(robot.physics) == pytest.approx(tshirt_dimensions(size).body_length)
+    robot.config = SimConfig(mesh=coarse_mesh, fold_length=0.5)
+    assert fold_length(robot.physics) == 0.5
+    with pytest.raises(InvalidInputError, match="fold_style"):
+        SimConfig(fold_style="roll")
+    with pytest.raises(InvalidInputError, match="fold_speed"):
+        SimConfig(fold_speed=0.0)
+    with pytest.raises(InvalidInputError, match="fold_lay_back"):
+        SimConfig(fold_lay_back=-0.1)
