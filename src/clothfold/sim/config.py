@@ -410,7 +410,8 @@ class SkillConfig:
         The TCP's least height above the table top, and the straight lift before moving to the
         scan position [m].
     pickup_candidates, pickup_attempts : int
-        How many of the highest points a pick-up tries (when the highest is out of reach), and
+        How many of the highest *reachable* points a pick-up tries (points 5 cm apart, highest
+        first; a point no arm can reach is passed over and not counted, up to 40 points), and
         how many grasps it tries at each (both at least 1).
     scan_rate : float
         Fastest mean turn rate of the held shirt (scan stops, :meth:`SimRobot.rotate_held`)

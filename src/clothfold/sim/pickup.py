@@ -47,6 +47,10 @@ def cloud(frame: Frame) -> NDArray[np.float64]:
     return pc @ T[:3, :3].T + T[:3, 3]
 
 
+MAX_PICKUP_POINTS = 40
+"""Most distinct candidate points (5 cm apart) a pick-up looks at, reachable or not."""
+
+
 class PickUp:
     """The pick-up skill.
 
@@ -83,13 +87,14 @@ class PickUp:
             top = pts[i]
             if any(np.linalg.norm(top[:2] - r[:2]) < 0.05 for r in rejected):
                 continue
-            if tried >= cfg.pickup_candidates:
+            if tried >= cfg.pickup_candidates or len(rejected) >= MAX_PICKUP_POINTS:
                 break
-            tried += 1
             rejected.append(top)
-            arm = self._pick_at(top, pts)
+            arm, attempted = self._pick_at(top, pts)
             if arm is not None or ph.fault:
                 return arm
+            # a point no arm can reach costs no attempt: the highest *reachable* point is next
+            tried += int(attempted)
         return None
 
     def poses(
@@ -128,8 +133,14 @@ class PickUp:
         order = np.lexsort((np.arange(len(P)), -space, collide))
         return [(P[i], R[i]) for i in order if space[i] > 0][:4]
 
-    def _pick_at(self, top: NDArray[np.float64], pts: NDArray[np.float64]) -> Arm | None:
-        """Grasp from above at the sensed point ``top``; ``None`` if unreachable or missed."""
+    def _pick_at(
+        self, top: NDArray[np.float64], pts: NDArray[np.float64]
+    ) -> tuple[Arm | None, bool]:
+        """Grasp from above at the sensed point ``top``.
+
+        Returns the arm holding the shirt (``None`` if missed or unreachable) and whether any
+        grasp was attempted (False when no pose there is reachable).
+        """
         cfg = self.p.config
         order: tuple[Arm, Arm] = ("left", "right") if top[1] >= 0 else ("right", "left")
         attempts = 0
@@ -141,17 +152,17 @@ class PickUp:
                 out = self.hands.grasp(a, pose)
                 attempts += 1
                 if self.p.fault:
-                    return None
+                    return None, True
                 if out.success:
                     try:
                         self._lift_to_scan(a)
                     except Unreachable:
                         pass
-                    return a
+                    return a, True
                 break  # the same pose with the other arm would meet the same cloth
             if attempts >= cfg.pickup_attempts:
                 break
-        return None
+        return None, attempts > 0
 
     def _lift_to_scan(self, a: str) -> None:
         """Lift straight up, then go to the scan pose (gripper pointing up).
