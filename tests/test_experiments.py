@@ -79,6 +79,45 @@ def test_summary_matches_hand_computed_values():
     assert again == s
 
 
+def test_strict_count_needs_the_fold_check_and_the_truth():
+    from clothfold.experiments import strictly_folded
+
+    geo = 0.1 * np.abs(np.subtract.outer(np.arange(4), np.arange(4))).astype(float)
+
+    def run(success, iou, off, left, right):
+        r = _record(success, 3, 0, 400.0)
+        r.fold_quality = {"iou": iou, "off_table": off} if success else {}
+        r.steps.append(
+            StepRecord(
+                "verify", 4.0, 20.0, {"ok": True, "true_held": {"left": left, "right": right}}
+            )
+        )
+        return r
+
+    good = run(True, 0.72, 0.0, [0], [3])
+    cases = [
+        (good, True),
+        (run(True, 0.55, 0.0, [0], [3]), False),  # IoU below 0.6
+        (run(True, 0.72, 0.05, [0], [3]), False),  # 5 % hangs off the table
+        (run(True, 0.72, 0.0, [1], [3]), False),  # verified 10 cm off a shoulder
+        (run(True, 0.72, 0.0, [3], [0]), True),  # arms the other way round
+        (run(False, 0.0, 0.0, [0], [3]), False),  # the fold did not run
+    ]
+    for rec, want in cases:
+        assert strictly_folded(rec, geodesics=geo, shoulders=(0, 3)) is want
+    # without the truth only the fold check decides; a record without off_table is not strict
+    assert strictly_folded(run(True, 0.72, 0.0, [1], [3])) is True
+    old = _record(True, 3, 0, 400.0)  # fold_quality {"iou": 0.8}, no off_table
+    assert strictly_folded(old) is False
+    s = summarise_episodes([r for r, _ in cases], geodesics=geo, shoulders=(0, 3))
+    assert s["successes"] == 5 and s["strict_successes"] == 2
+    assert s["strict_success_rate"] == pytest.approx(2 / 6)
+    lo, hi = s["strict_wilson95"]
+    assert lo < 2 / 6 < hi
+    md = format_report_markdown(s)
+    assert "Folded, strictly counted: **2 / 6**" in md and "The fold ran in **5 / 6**" in md
+
+
 def test_verification_scored_against_the_truth():
     # a path 0 - 1 - 2 - 3 (10 cm edges); the shoulders are vertices 0 and 3
     geo = 0.1 * np.abs(np.subtract.outer(np.arange(4), np.arange(4))).astype(float)
@@ -122,7 +161,8 @@ def test_report_files(tmp_path):
     recs = [_record(True, 3, 0, 400.0), _record(False, 5, 5, 800.0, reason="verification failed")]
     s = summarise_episodes(recs)
     md = format_report_markdown(s)
-    assert "Folded **1 / 2**" in md and "| Total number of grasps per run | 4.0 | 3 | 5 |" in md
+    assert "The fold ran in **1 / 2**" in md and "strictly counted: **0 / 2**" in md
+    assert "| Total number of grasps per run | 4.0 | 3 | 5 |" in md
     assert "verification failed: 1" in md
     paths = write_report(s, recs, tmp_path / "out")
     data = json.loads(paths["json"].read_text())

@@ -46,6 +46,9 @@ __all__ = [
     "RECORD_FIELDS",
     "fold_quality",
     "fold_outline_fit",
+    "strictly_folded",
+    "STRICT_IOU",
+    "STRICT_OFF_TABLE",
     "fold_top_view",
     "held_at_shoulders",
 ]
@@ -103,6 +106,49 @@ _MAX_QUALITY_PIXELS = 2.0**24
 """Largest mask :func:`fold_quality` draws (a cloth of metres at millimetre pixels)."""
 
 
+STRICT_IOU = 0.6
+"""A run counts as folded (strictly) when its fold's IoU with the ideal outline reaches this."""
+
+STRICT_OFF_TABLE = 0.01
+"""... and at most this share of the shirt's vertices hangs off the table ("the whole shirt on
+the table"; a vertex or two at the edge is allowed)."""
+
+
+def strictly_folded(
+    record: EpisodeRecord | Mapping[str, Any],
+    *,
+    geodesics: NDArray[np.floating] | None = None,
+    shoulders: Sequence[int] | None = None,
+    tolerance: float = 0.05,
+) -> bool:
+    """Whether a run folded the shirt by the strict count (beside ``success``: the fold ran).
+
+    The fold ran, and the final cloth passes the fold check: IoU with the ideal folded outline
+    at least :data:`STRICT_IOU` and at most :data:`STRICT_OFF_TABLE` of it off the table
+    (:func:`fold_quality`); and, where the run recorded the truth at its last verification (the
+    simulator: ``true_held``) and ``geodesics`` and ``shoulders`` are given, each gripper truly
+    held a different shoulder (within ``tolerance``, geodesic) when it folded. The paper judged
+    its folds by eye; this is clothfold's check.
+    """
+    r = _as_record(record)
+    if not r.get("success"):
+        return False
+    q = r.get("fold_quality") or {}
+    if float(q.get("iou", 0.0)) < STRICT_IOU or float(q.get("off_table", 1.0)) > STRICT_OFF_TABLE:
+        return False
+    if geodesics is None or shoulders is None:
+        return True
+    verifies = [st for st in r.get("steps", []) if st.get("kind") == "verify"]
+    held = verifies[-1]["info"].get("true_held") if verifies else None
+    if not held:
+        return True
+    G = np.asarray(geodesics)
+    sh = as_indices(shoulders, "shoulders", G.shape[0])
+    if sh.size != 2:
+        raise InvalidInputError(f"shoulders: expected 2 vertices, got {sh.size}")
+    return _at_different_shoulders(_as_held(held, "true_held", len(G)), G[sh], tolerance)
+
+
 def fold_quality(
     vertices: NDArray[np.floating],
     faces: NDArray[np.integer],
@@ -138,7 +184,8 @@ def fold_quality(
     -------
     dict
         ``iou``, ``coverage`` (share of the ideal outline covered), ``area`` (cloth area on the
-        table, top view) [m²] and ``on_table`` (share of vertices on the table).
+        table, top view) [m²], ``on_table`` (share of vertices on the table) and ``off_table``
+        (share of vertices more than 2 cm below its top: hanging off the edge).
     """
     return _fold_fit(vertices, faces, table_height, outline_size, max_height, resolution)[0]
 
@@ -263,7 +310,14 @@ def _fold_fit(
         )
     on = (V[:, 2] >= table_height - 0.02) & (V[:, 2] <= table_height + max_height)
     tri = F[on[F].all(axis=1)]
-    empty = {"iou": 0.0, "coverage": 0.0, "area": 0.0, "on_table": float(on.mean())}
+    off = float((V[:, 2] < table_height - 0.02).mean())  # hanging off the table's edge
+    empty = {
+        "iou": 0.0,
+        "coverage": 0.0,
+        "area": 0.0,
+        "on_table": float(on.mean()),
+        "off_table": off,
+    }
     if len(tri) == 0:
         return empty, None
     xy = V[:, :2]
@@ -299,7 +353,13 @@ def _fold_fit(
         cand = (inter / union, inter / max(float(ideal.sum()), 1.0))
         if best_quad is None or cand > best:
             best, best_quad = cand, quad * res + lo
-    quality = {"iou": best[0], "coverage": best[1], "area": area, "on_table": float(on.mean())}
+    quality = {
+        "iou": best[0],
+        "coverage": best[1],
+        "area": area,
+        "on_table": float(on.mean()),
+        "off_table": off,
+    }
     return quality, best_quad
 
 
@@ -381,7 +441,10 @@ def summarise_episodes(
         JSON-friendly summary: ``episodes``, ``successes``, ``success_rate``, ``success_wilson95``,
         ``grasps_per_run``, ``failed_grasp_share`` (per run, and ``pooled``),
         ``robot_time_per_run_s``, ``wall_time_per_run_s``, ``scan_time_per_scan_s``,
-        ``failure_reasons``, ``estimation``, ``verification``, ``fold_quality``.
+        ``failure_reasons``, ``estimation``, ``verification``, ``fold_quality``, and the strict
+        count (:func:`strictly_folded`): ``strict_successes``, ``strict_success_rate``,
+        ``strict_wilson95``, ``strict_definition``. ``successes`` counts the runs whose fold
+        ran (the lenient count).
     """
     if isinstance(records, str | bytes | Mapping) or not isinstance(records, Iterable):
         raise InvalidInputError(
@@ -446,6 +509,18 @@ def summarise_episodes(
         "hit_tolerance_m": hit_tolerance,
     }
     out["verification"] = _verification_figures(recs, geodesics, shoulders, hit_tolerance)
+    strict = sum(
+        strictly_folded(r, geodesics=geodesics, shoulders=shoulders, tolerance=hit_tolerance)
+        for r in recs
+    )
+    out["strict_successes"] = strict
+    out["strict_success_rate"] = strict / n if n else None
+    out["strict_wilson95"] = list(wilson_interval(strict, n))
+    out["strict_definition"] = (
+        f"fold ran, IoU with the ideal folded outline >= {STRICT_IOU}, at most "
+        f"{STRICT_OFF_TABLE:.0%} of the shirt off the table, and (where recorded) each gripper "
+        f"truly within {hit_tolerance} m of a different shoulder at the last verification"
+    )
     quality = [r["fold_quality"] for r in recs if r.get("fold_quality")]
     keys = sorted({k for q in quality for k in q})
     out["fold_quality"] = {k: _stats([q[k] for q in quality if k in q]) for k in keys}
@@ -579,9 +654,10 @@ def format_report_markdown(summary: Mapping[str, Any], *, title: str = "clothfol
     lines = [
         f"# {title}: folding experiment",
         "",
-        f"Folded **{summary['successes']} / {summary['episodes']}** shirts "
+        *_strict_lines(summary),
+        f"The fold ran in **{summary['successes']} / {summary['episodes']}** runs "
         f"(95 % Wilson interval {lo:.2f}–{hi:.2f}); the paper folded {p['successes']} / "
-        f"{p['episodes']} (0.70–0.97).",
+        f"{p['episodes']} (0.70–0.97), judged by eye.",
         "",
         "Table I (paper Sec. VII-B):",
         "",
@@ -624,6 +700,17 @@ def format_report_markdown(summary: Mapping[str, Any], *, title: str = "clothfol
             "",
         ]
     return "\n".join(lines)
+
+
+def _strict_lines(summary: Mapping[str, Any]) -> list[str]:
+    if summary.get("strict_successes") is None:
+        return []
+    lo, hi = summary["strict_wilson95"]
+    return [
+        f"Folded, strictly counted: **{summary['strict_successes']} / {summary['episodes']}** "
+        f"(95 % Wilson interval {lo:.2f}–{hi:.2f}; {summary['strict_definition']}).",
+        "",
+    ]
 
 
 def write_report(
