@@ -13,8 +13,16 @@ from clothfold.cli import main
 from clothfold.grasping import save_training_csv, synthetic_feature_table
 
 COMMANDS = ("fold", "collect-grasps", "stage", "train-scorer", "build-mesh", "doctor")
-OPTIONAL = ("matplotlib", "imageio", "imageio_ffmpeg", "pygeodesic", "hypothesis", "pytest")
-"""Top-level modules of the optional extras (viz, test), none of which the core install has."""
+OPTIONAL = (
+    "matplotlib",
+    "imageio",
+    "imageio_ffmpeg",
+    "pygeodesic",
+    "hypothesis",
+    "pytest",
+    "gymnasium",
+)
+"""Top-level modules of the optional extras (viz, test, gym), none of which the core install has."""
 
 _BLOCK = f"""
 import importlib.abc, sys
@@ -75,6 +83,21 @@ print("loaded", sorted({{m.split(".")[0] for m in sys.modules}} & set({OPTIONAL!
     )
     assert lines["codes"] == str({c: 0 for c in ("None", *COMMANDS)})
     assert lines["loaded"] == "[]"
+
+
+def test_the_gym_environment_without_gymnasium_names_the_extra(tmp_path):
+    code = """
+import clothfold, clothfold.sim
+try:
+    import clothfold.sim.gym_env
+except ImportError as exc:
+    print("error", exc)
+"""
+    proc = _without_extras(code, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (
+        "error clothfold.sim.gym_env needs gymnasium: pip install 'clothfold[gym]'" in proc.stdout
+    )
 
 
 def test_train_scorer_without_matplotlib_writes_the_report_and_says_so(tmp_path):
