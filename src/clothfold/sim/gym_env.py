@@ -60,7 +60,14 @@ from .calibration import marker_estimator
 from .episode import ideal_fold_outline
 from .scene import SimConfig
 
-__all__ = ["ENV_ID", "FoldingEnv"]
+__all__ = [
+    "ENV_ID",
+    "FoldingEnv",
+    "MAX_EPISODE_STEPS",
+    "TRUTH_TOLERANCE",
+    "MAX_POSITION",
+    "MAX_DEPTH",
+]
 
 ENV_ID = "clothfold/Fold-v0"
 """The id :func:`gymnasium.make` knows the environment by (registered on import)."""
@@ -193,12 +200,15 @@ class FoldingEnv(gymnasium.Env[dict[str, Any], np.int64]):
     less the held one and, with ``keep_shoulder``, those that did not reach the other shoulder
     while this gripper held); ``depth`` (h, w) float32 [m] with ``depth_shape``. No ground truth.
 
-    **Info** (ground truth, for evaluation only: an agent must not read it): ``reason`` (why the
-    episode ended, ``""`` while it runs), ``grasps``, ``robot_time`` [s], ``invalid_action``,
-    ``true_held`` ({arm: vertices the gripper truly holds} or None), ``truly_at_shoulders``
-    (both grippers truly hold different shoulders, within :data:`TRUTH_TOLERANCE`) and, once
-    the fold ran, ``fold_quality`` (:func:`~clothfold.experiments.fold_quality`: ``iou``,
-    ``coverage``, ...).
+    At the end (``terminated`` or ``truncated``) the observation keeps the last scan's markers
+    and estimate, ``holding_arm`` is the gripper holding now and ``action_mask`` is all 0.
+
+    **Info**: ``reason`` (why the episode ended, the procedure's words; ``""`` while it runs),
+    ``grasps``, ``robot_time`` [s], ``invalid_action``, and the simulator's ground truth, **for
+    evaluation only** (an agent must not read it): ``true_held`` ({arm: the vertices the gripper
+    truly holds, or None}), ``truly_at_shoulders`` (both grippers truly hold different
+    shoulders, within :data:`TRUTH_TOLERANCE`) and, once the fold ran, ``fold_quality``
+    (:func:`~clothfold.experiments.fold_quality`: ``iou``, ``coverage``, ...).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 (as gymnasium.Env declares it)
@@ -382,6 +392,12 @@ class FoldingEnv(gymnasium.Env[dict[str, Any], np.int64]):
         terminated, truncated = self._ends(run)
         run.reported = terminated or truncated
         return self._observation(), float(reward), terminated, truncated, self._info(invalid=False)
+
+    def close(self) -> None:
+        """Free the renderer's GL context and the reset cache (closing twice is fine)."""
+        self.robot.cameras.rig.close()
+        self._cache.clear()
+        self._run = None
 
     def greedy_action(self, obs: dict[str, Any] | None = None) -> int:
         """The action the paper's greedy policy (Sec. III-B step 4) would take.
