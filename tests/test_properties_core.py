@@ -80,7 +80,7 @@ def _interval(out: Any) -> None:
 
 
 def _quality(out: Any) -> None:
-    assert set(out) == {"iou", "coverage", "area", "on_table"}
+    assert set(out) == {"iou", "coverage", "area", "on_table", "off_table"}
     assert all(np.isfinite(v) and v >= 0 for v in out.values())
 
 

@@ -42,6 +42,26 @@ class EpisodeState:
     """The vertex each gripper aimed at when it grasped the shirt (None after a pick-up)."""
     futile: set[int] = field(default_factory=set)
     """``keep_shoulder``: points not to grasp again while the same gripper holds the shirt."""
+    failed_scans: int = 0
+    """Scans in a row without a held-vertex estimate."""
+    idle_cycles: int = 0
+    """Cycles in a row without a grasp (no reachable valid pose)."""
+    verifications: int = 0
+    """Verifications so far."""
+
+
+@dataclass
+class Decision:
+    """A point of the loop where the next grasp point is chosen: a scan with an estimate."""
+
+    arm: Arm
+    """The arm holding the shirt."""
+    observation: Observation
+    """The scan's observation (markers in the holding gripper's frame)."""
+    held_vertex: int
+    """The estimated held vertex (Sec. V)."""
+    views: list[View]
+    """The scan's views."""
 
 
 @dataclass
@@ -201,21 +221,36 @@ class FoldingProcedure:
             )
         ep = self._new_episode(rng, on_step)
         record = ep.record
-        cfg = self.config
         arm = self._pick_up(ep)
         if arm is None:
             return self._finish(ep, self._over_limits(ep) or "pick-up failed")
-        failed_scans = 0
-        idle_cycles = 0
-        verifications = 0
+        while True:
+            d = self._next_decision(ep, arm)
+            if isinstance(d, str):
+                return self._finish(ep, d)
+            grasps_before = record.grasps
+            outcome = self._regrasp(ep, d.arm, d.observation, d.held_vertex, d.views)
+            after = self._after_regrasp(ep, d, outcome, grasps_before)
+            if isinstance(after, tuple):
+                return self._finish(ep, after[0], success=after[1])
+            arm = after
+
+    def _next_decision(self, ep: EpisodeState, arm: Arm) -> Decision | str:
+        """Steps 2-3 until there is an estimate: the :class:`Decision`, or why the episode ends.
+
+        Scans the shirt held by ``arm`` (picked up again after a drop) and estimates the held
+        vertex; a scan without an estimate is repeated up to ``max_failed_scans`` times in a row.
+        """
+        cfg = self.config
         while True:
             reason = self._over_limits(ep)
             if reason:
-                return self._finish(ep, reason)
+                return reason
             if not self.robot.holding(arm):  # dropped: pick it up again
-                arm = self._pick_up(ep)
-                if arm is None:
-                    return self._finish(ep, self._over_limits(ep) or "pick-up failed")
+                picked = self._pick_up(ep)
+                if picked is None:
+                    return self._over_limits(ep) or "pick-up failed"
+                arm = picked
                 continue
             with ep.recorder.step("scan", arm=arm) as info:
                 views = self.robot.scan(arm, cfg.n_views)
@@ -224,43 +259,56 @@ class FoldingProcedure:
                 continue
             obs, held_vertex = self._scan_estimate(ep, arm, views)
             if held_vertex is None:
-                failed_scans += 1
-                if failed_scans >= cfg.max_failed_scans:
-                    return self._finish(ep, "too few markers to estimate the held point")
+                ep.failed_scans += 1
+                if ep.failed_scans >= cfg.max_failed_scans:
+                    return "too few markers to estimate the held point"
                 continue
-            failed_scans = 0
-            grasps_before = record.grasps
-            outcome = self._regrasp(ep, arm, obs, held_vertex, views)
-            if outcome is None:  # no reachable valid pose, or the grasp failed: rescan
-                idle_cycles = 0 if record.grasps > grasps_before else idle_cycles + 1
-                if idle_cycles >= cfg.max_idle_cycles:
-                    return self._finish(ep, "no reachable valid grasp pose")
-                continue
-            idle_cycles = 0
-            new_arm, both = outcome
-            if not both:
-                if cfg.keep_shoulder and self._at_shoulder(held_vertex) is not None:
-                    ep.futile.add(int(ep.targets.get(new_arm) or -1))
-                    self._release(ep, new_arm)  # keep the shoulder
-                    continue
-                self._release(ep, arm)
-                ep.futile = set()
-                arm = new_arm
-                continue
-            # Both grippers believed to hold the shoulders: verify (step 7).
-            verifications += 1
-            ok, keep = self._verify(ep, prefer=arm)
-            if ok:
-                with ep.recorder.step("fold") as info:
-                    folded = bool(self.robot.fold())
-                    info["ran"] = folded
-                if self.robot.fault:
-                    return self._finish(ep, f"robot fault: {self.robot.fault}")
-                return self._finish(ep, "folded" if folded else "fold failed", success=folded)
-            if verifications >= cfg.max_verifications:
-                return self._finish(ep, "verification failed")
-            self._release(ep, other_arm(keep))
-            arm = keep
+            ep.failed_scans = 0
+            return Decision(arm, obs, held_vertex, list(views))
+
+    def _after_regrasp(
+        self,
+        ep: EpisodeState,
+        d: Decision,
+        outcome: tuple[Arm, bool] | None,
+        grasps_before: int,
+    ) -> Arm | tuple[str, bool]:
+        """The loop after steps 4-6: release, or verify (step 7) and fold (step 8).
+
+        ``outcome`` is :meth:`_regrasp`'s. Returns the arm holding the shirt for the next scan,
+        or ``(reason, success)`` when the episode ends.
+        """
+        cfg = self.config
+        arm = d.arm
+        if outcome is None:  # no reachable valid pose, or the grasp failed: rescan
+            ep.idle_cycles = 0 if ep.record.grasps > grasps_before else ep.idle_cycles + 1
+            if ep.idle_cycles >= cfg.max_idle_cycles:
+                return "no reachable valid grasp pose", False
+            return arm
+        ep.idle_cycles = 0
+        new_arm, both = outcome
+        if not both:
+            if cfg.keep_shoulder and self._at_shoulder(d.held_vertex) is not None:
+                ep.futile.add(int(ep.targets.get(new_arm) or -1))
+                self._release(ep, new_arm)  # keep the shoulder
+                return arm
+            self._release(ep, arm)
+            ep.futile = set()
+            return new_arm
+        # Both grippers believed to hold the shoulders: verify (step 7).
+        ep.verifications += 1
+        ok, keep = self._verify(ep, prefer=arm)
+        if ok:
+            with ep.recorder.step("fold") as info:
+                folded = bool(self.robot.fold())
+                info["ran"] = folded
+            if self.robot.fault:
+                return f"robot fault: {self.robot.fault}", False
+            return ("folded" if folded else "fold failed"), folded
+        if ep.verifications >= cfg.max_verifications:
+            return "verification failed", False
+        self._release(ep, other_arm(keep))
+        return keep
 
     def verify(
         self,

@@ -49,10 +49,9 @@ from clothfold.experiments import fold_quality, held_at_shoulders
 from clothfold.geodesic import mesh_geodesics
 from clothfold.grasping import GraspScorer
 from clothfold.interface import ARMS, Arm, View, other_arm
-from clothfold.perception.scan import Observation
 from clothfold.policy import GraspPointRanking, GreedyPolicy
 from clothfold.procedure import EpisodeRecord, ProcedureConfig, build_procedure
-from clothfold.procedure.loop import EpisodeState, _last_stop
+from clothfold.procedure.loop import Decision, EpisodeState, _last_stop
 from clothfold.procedure.records import StepRecorder
 
 from .backend import SimRobot
@@ -110,27 +109,13 @@ class _ChosenVertex:
 
 
 @dataclass
-class _Decision:
-    """A moment the agent decides at: one gripper holds the shirt, scanned, estimated."""
-
-    arm: Arm
-    observation: Observation
-    held_vertex: int
-    views: list[View]
-    """The scan's last stop (all that the grasp reads of the scan's views)."""
-
-
-@dataclass
 class _Run:
     """The environment's episode: the procedure's state and the loop's counters."""
 
     ep: EpisodeState
-    decision: _Decision | None = None
+    decision: Decision | None = None
     obs: dict[str, Any] = field(default_factory=dict)
     """The observation at ``decision`` (or at the end), returned as copies."""
-    failed_scans: int = 0
-    idle_cycles: int = 0
-    verifications: int = 0
     reason: str = ""
     """Why the episode ended ('' while it runs): the procedure's end reasons."""
     reported: bool = False
@@ -495,84 +480,42 @@ class FoldingEnv(gymnasium.Env[dict[str, Any], np.int64]):
         return not truncated, truncated
 
     def _advance(self, run: _Run, arm: Arm) -> None:
-        """Scan the shirt held by ``arm`` until a decision exists, as the procedure's loop."""
-        proc, robot, cfg, ep = self.procedure, self.robot, self.procedure.config, run.ep
+        """Scan the shirt held by ``arm`` until a decision exists (the procedure's steps 2-3)."""
+        proc, cfg, ep = self.procedure, self.procedure.config, run.ep
         run.decision = None
         while True:
-            reason = proc._over_limits(ep)
-            if reason:
-                return self._end(run, reason)
-            if not robot.holding(arm):  # dropped: pick it up again
-                picked = proc._pick_up(ep)
-                if picked is None:
-                    return self._end(run, proc._over_limits(ep) or "pick-up failed")
-                arm = picked
-                continue
-            with ep.recorder.step("scan", arm=arm) as info:
-                views = robot.scan(arm, cfg.n_views)
-                info["n_views"] = len(views)
-            if robot.fault:
-                continue
-            obs, held = proc._scan_estimate(ep, arm, views)
-            if held is None:
-                run.failed_scans += 1
-                if run.failed_scans >= cfg.max_failed_scans:
-                    return self._end(run, "too few markers to estimate the held point")
-                continue
-            run.failed_scans = 0
-            run.decision = _Decision(arm, obs, held, _last_stop(views))
+            d = proc._next_decision(ep, arm)
+            if isinstance(d, str):
+                return self._end(run, d)
+            run.decision = d
             if self._mask(run).any():
                 return None
             # nothing to grasp: as the procedure, a cycle without a reachable valid pose
             run.decision = None
             with ep.recorder.step(
-                "plan", compute=True, arm=other_arm(arm), candidates_tried=0, found=False
+                "plan", compute=True, arm=other_arm(d.arm), candidates_tried=0, found=False
             ):
                 pass
-            run.idle_cycles += 1
-            if run.idle_cycles >= cfg.max_idle_cycles:
+            ep.idle_cycles += 1
+            if ep.idle_cycles >= cfg.max_idle_cycles:
                 return self._end(run, "no reachable valid grasp pose")
+            arm = d.arm
 
     def _act(self, run: _Run, vertex: int) -> None:
         """Steps 4-8 of the procedure's loop with ``vertex`` as the chosen grasp point."""
-        proc, cfg, ep = self.procedure, self.procedure.config, run.ep
+        proc, ep = self.procedure, run.ep
         d = run.decision
         assert d is not None
-        arm = d.arm
         grasps = ep.record.grasps
         self._chosen.vertex = vertex
         try:
-            outcome = proc._regrasp(ep, arm, d.observation, d.held_vertex, d.views)
+            outcome = proc._regrasp(ep, d.arm, d.observation, d.held_vertex, d.views)
         finally:
             self._chosen.vertex = -1
-        if outcome is None:  # no reachable valid pose, or the grasp failed: rescan
-            run.idle_cycles = 0 if ep.record.grasps > grasps else run.idle_cycles + 1
-            if run.idle_cycles >= cfg.max_idle_cycles:
-                return self._end(run, "no reachable valid grasp pose")
-            return self._advance(run, arm)
-        run.idle_cycles = 0
-        new_arm, both = outcome
-        if not both:
-            if cfg.keep_shoulder and proc._at_shoulder(d.held_vertex) is not None:
-                ep.futile.add(int(ep.targets.get(new_arm) or -1))
-                proc._release(ep, new_arm)  # keep the shoulder
-                return self._advance(run, arm)
-            proc._release(ep, arm)
-            ep.futile = set()
-            return self._advance(run, new_arm)
-        run.verifications += 1
-        ok, keep = proc._verify(ep, prefer=arm)
-        if ok:
-            with ep.recorder.step("fold") as info:
-                folded = bool(self.robot.fold())
-                info["ran"] = folded
-            if self.robot.fault:
-                return self._end(run, f"robot fault: {self.robot.fault}")
-            return self._end(run, "folded" if folded else "fold failed")
-        if run.verifications >= cfg.max_verifications:
-            return self._end(run, "verification failed")
-        proc._release(ep, other_arm(keep))
-        return self._advance(run, keep)
+        after = proc._after_regrasp(ep, d, outcome, grasps)
+        if isinstance(after, tuple):
+            return self._end(run, after[0])
+        return self._advance(run, after)
 
     # -- observation and info -----------------------------------------------------------------
     def _mask(self, run: _Run) -> NDArray[np.int8]:
@@ -622,7 +565,7 @@ class FoldingEnv(gymnasium.Env[dict[str, Any], np.int64]):
             "action_mask": self._mask(run),
         }
         if self._depth_shape is not None:
-            obs["depth"] = self._depth(None if d is None else d.views)
+            obs["depth"] = self._depth(None if d is None else _last_stop(d.views))
         return obs
 
     def _holding_arm(self) -> np.int64:
