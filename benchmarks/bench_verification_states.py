@@ -77,6 +77,7 @@ def _verify(
     decision_tolerance: float,
     threshold: float,
     angles: tuple[float, ...] | None = None,
+    sweep: tuple[float, ...] = (),
 ) -> dict[str, Any]:
     """Present the shirt from the state and verify."""
     from clothfold.estimation import estimate_held_pair
@@ -131,6 +132,7 @@ def _verify(
             pe = estimate_held_pair(X, mesh.marker_vertex_array(ids), grippers, D)
             va, vb = pe.vertices
             p_both = pe.mass_at(shoulders, D, decision_tolerance)
+            pair["p_both_at"] = {str(t): round(pe.mass_at(shoulders, D, t), 6) for t in sweep}
             pair.update(
                 held={"left": va, "right": vb},
                 p_both=round(p_both, 4),
@@ -179,6 +181,14 @@ def main() -> None:
         default=None,
         help="SimConfig.verify_angles: the pair's turns for the views [rad] (default: config's)",
     )
+    ap.add_argument(
+        "--sweep-tolerances",
+        type=float,
+        nargs="+",
+        default=(),
+        help="pair: also report TPR/FPR for these decision tolerances [m] at the thresholds "
+        "0.01, 0.05, 0.1, 0.5 (the operating points, from the same views)",
+    )
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
@@ -203,6 +213,7 @@ def main() -> None:
                 args.decision_tolerance,
                 args.threshold,
                 args.verify_angles,
+                tuple(args.sweep_tolerances),
             )
             for e in entries
         ]
@@ -247,6 +258,19 @@ def main() -> None:
     report["pair"]["p_both_per_kind"] = {
         k: sorted(r["pair"]["p_both"] for r in rows if r["kind"] == k) for k in kinds
     }
+    if args.sweep_tolerances:
+        sweep = {}
+        for t in args.sweep_tolerances:
+            for thr in (0.01, 0.05, 0.1, 0.5):
+
+                def ok(r: dict[str, Any], t: float = t, thr: float = thr) -> bool:
+                    return float((r["pair"].get("p_both_at") or {}).get(str(t), 0.0)) >= thr
+
+                sweep[f"tolerance {t} m, P >= {thr}"] = {
+                    "tpr": _rate(sum(ok(r) for r in truly), len(truly)),
+                    "fpr": _rate(sum(ok(r) for r in other), len(other)),
+                }
+        report["pair"]["sweep"] = sweep
     report["pair"]["p_both_truly"] = sorted(r["pair"]["p_both"] for r in truly)
     report["pair"]["p_both_not"] = sorted(r["pair"]["p_both"] for r in other)
     report["wall_s"] = round(time.perf_counter() - t0, 1)
