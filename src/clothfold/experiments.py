@@ -237,10 +237,6 @@ def fold_top_view(
         Draw into these instead of a new figure.
     """
     try:
-        import matplotlib
-
-        if ax is None:
-            matplotlib.use("Agg")
         import matplotlib.pyplot as plt
         from matplotlib.collections import PolyCollection
     except ImportError as exc:  # pragma: no cover - depends on the extra
