@@ -138,10 +138,11 @@ def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, caps
     import clothfold.sim.episode as episode_module
     from clothfold.procedure import EpisodeRecord
 
-    calls = []
+    calls, views = [], []
 
     def fake_run_episode(seed, *, video=None, **kw):
         calls.append((seed, video))
+        views.append(kw.get("fold_view"))
         return EpisodeRecord(success=seed % 2 == 0, reason="folded", grasps=3, seed=seed)
 
     monkeypatch.setattr(episode_module, "run_episode", fake_run_episode)
@@ -150,6 +151,8 @@ def test_fold_runs_episodes_writes_the_report_and_films_the_first(tmp_path, caps
     assert main(argv) == 0
     assert [s for s, _ in calls] == [4, 5, 6]
     assert calls[0][1] == out / "episode_4.mp4" and calls[1][1] is None and calls[2][1] is None
+    # every run gets its fold's top view in the report directory
+    assert views == [out / "fold_views" / f"seed_{s}.png" for s in (4, 5, 6)]
     summary = json.loads(capsys.readouterr().out)["summary"]
     assert summary["episodes"] == 3 and summary["successes"] == 2
     assert summary["verification"]["n"] == 0 and summary["verification"]["scored"] == 0

@@ -351,3 +351,16 @@ def test_report_stores_the_config_and_a_refusal_names_the_differing_leaves(tmp_p
     assert "differs in ['procedure', 'sim']" in text
     assert "procedure.n_views: '<missing>' in the record, 4 now" in text
     assert "sim.scene.timestep: 0.005 in the record, 0.001 now" in text
+
+
+def test_run_episodes_fold_view_writes_the_picture(tmp_path):
+    pytest.importorskip("matplotlib")
+    from types import SimpleNamespace
+
+    from clothfold.sim.episode import _write_fold_view
+
+    V, F = _grid(0.508, 0.3685, z=0.56)
+    robot = SimpleNamespace(config=SimpleNamespace(table_top=0.55))
+    out = tmp_path / "views" / "seed_3.png"
+    _write_fold_view(V, F, robot, "M", 3, out)  # an ideal fold: the picture, its IoU in the title
+    assert out.stat().st_size > 1000

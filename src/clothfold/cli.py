@@ -93,6 +93,7 @@ def _fold_episode(
     steps: bool = False,
     states_dir: str | None = None,
     views_dir: str | None = None,
+    fold_view_dir: str | None = None,
     **kw,
 ):
     """One episode; the one with ``video_seed`` also writes ``video_dir/episode_<seed>.mp4``.
@@ -107,8 +108,15 @@ def _fold_episode(
     states = None if states_dir is None else Path(states_dir) / f"seed_{seed}"
     views = None if views_dir is None else Path(views_dir) / f"seed_{seed}"
     on_step = _StepPrinter(seed) if steps else None
+    fold_view = None if fold_view_dir is None else Path(fold_view_dir) / f"seed_{seed}.png"
     return run_episode(
-        seed, video=video, on_step=on_step, save_states=states, save_views=views, **kw
+        seed,
+        video=video,
+        on_step=on_step,
+        save_states=states,
+        save_views=views,
+        fold_view=fold_view,
+        **kw,
     )
 
 
@@ -161,6 +169,7 @@ def _fold(args: argparse.Namespace) -> int:
         steps=args.steps,
         states_dir=str(Path(args.out) / "states") if args.save_states else None,
         views_dir=args.save_views,
+        fold_view_dir=str(Path(args.out) / "fold_views"),
     )
     seeds = list(range(args.seed, args.seed + args.episodes))
     run_config = _run_config(args, sim_config, config)

@@ -80,6 +80,7 @@ def run_episode(
     on_step: Callable[[StepRecord], None] | None = None,
     save_states: str | os.PathLike[str] | None = None,
     save_views: str | os.PathLike[str] | None = None,
+    fold_view: str | os.PathLike[str] | None = None,
 ) -> EpisodeRecord:
     """Run one episode on a fresh simulator and return its record.
 
@@ -114,6 +115,9 @@ def run_episode(
         (:class:`clothfold.views_io.ViewRecorder`, ``meta`` ``{"seed": seed}``; read them with
         :func:`clothfold.views_io.load_views`). Views carry no ground truth. Saving does not
         change the run.
+    fold_view : str or path-like, optional
+        When the fold ran, write a top view of the folded shirt there (PNG,
+        :func:`clothfold.experiments.fold_top_view`; skipped without the ``viz`` extra).
 
     Returns
     -------
@@ -160,4 +164,29 @@ def run_episode(
             table_height=robot.config.table_top,
             outline_size=ideal_fold_outline(size),
         )
+        if fold_view is not None:
+            _write_fold_view(truth["cloth_vertices"], mesh.faces, robot, size, seed, fold_view)
     return record
+
+
+def _write_fold_view(
+    vertices: Any, faces: Any, robot: SimRobot, size: str, seed: int, path: Any
+) -> None:
+    """The top view of the folded shirt (``run_episode(fold_view=)``); none without matplotlib."""
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:
+        return
+    from clothfold.experiments import fold_top_view
+
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    outline = ideal_fold_outline(size)
+    q = fold_quality(vertices, faces, table_height=robot.config.table_top, outline_size=outline)
+    fold_top_view(
+        vertices,
+        faces,
+        table_height=robot.config.table_top,
+        outline_size=outline,
+        path=path,
+        title=f"seed {seed}: IoU {q['iou']:.2f} with the ideal folded outline",
+    )
