@@ -11,6 +11,7 @@ from clothfold.grasping import (
     count_points_in_boxes,
     grasp_features,
     hairpin_fold_cloud,
+    pad_cover,
     sample_grasp_poses,
 )
 from grasp_helpers import random_transform
@@ -137,3 +138,37 @@ def test_feature_bad_inputs():
         grasp_features(PTS, NRM, [GraspPose(np.zeros(3), np.eye(3), 0.2)])
     with pytest.raises(InvalidInputError, match="margin"):
         grasp_features(PTS, NRM, pose, margin=-0.01)
+
+
+def test_pad_cover_known_answers():
+    # Hand-built: A (x -10 mm, z 0), B (x -30 mm, z +5 mm), C (x -20 mm, z 0) are in the space
+    # box; on the default 5 x 2 grid (9 mm x 10 mm cells) they fall in cells (3, 1), (1, 1),
+    # (2, 1): 3 of 10 covered. D, E, F are outside the space box and count for nothing.
+    assert pad_cover(PTS, [_pose()]).tolist() == [pytest.approx(0.3)]
+    assert pad_cover(PTS, [_pose()], cells=(1, 1)).tolist() == [1.0]
+    assert pad_cover(PTS[3:], [_pose()]).tolist() == [0.0]
+    assert pad_cover(PTS, []).shape == (0,)
+    # a full sheet between the pads covers every cell; its edge 1 cm in covers the tip cells
+    g = np.linspace(-0.0449, -0.0001, 60)
+    X, Z = np.meshgrid(g, np.linspace(-0.0099, 0.0099, 30), indexing="ij")
+    sheet = np.stack([X.ravel(), np.zeros(X.size), Z.ravel()], axis=1)
+    assert pad_cover(sheet, [_pose()])[0] == 1.0
+    edge = sheet[sheet[:, 0] >= -0.0089]
+    assert pad_cover(edge, [_pose()])[0] == pytest.approx(0.2)
+    # rigid motions move the poses with the cloud
+    T = random_transform(np.random.default_rng(2))
+    moved = (sheet @ T[:3, :3].T) + T[:3, 3]
+    assert pad_cover(moved, [_pose(T)])[0] == 1.0
+
+
+def test_pad_cover_bad_inputs():
+    with pytest.raises(InvalidInputError, match="cells"):
+        pad_cover(PTS, [_pose()], cells=(0, 2))
+    with pytest.raises(InvalidInputError, match="cells"):
+        pad_cover(PTS, [_pose()], cells=(5,))
+    with pytest.raises(InvalidInputError, match="cells"):
+        pad_cover(PTS, [_pose()], cells=(500, 2))
+    with pytest.raises(InvalidInputError, match="points"):
+        pad_cover(np.full((3, 3), np.nan), [_pose()])
+    with pytest.raises(InvalidInputError, match="gripper"):
+        pad_cover(PTS, [_pose()], gripper="pr2")

@@ -182,7 +182,7 @@ def test_csv_errors(tmp_path, separable):
 def test_scorer_bad_inputs(separable):
     X, y = separable
     with pytest.raises(InvalidInputError, match=r"X: expected shape \(N, 7\), got \(300, 6\)"):
-        evaluate_scorer(X[:, :6], y)
+        GraspScorer().fit(X[:, :6], y)
     with pytest.raises(InvalidInputError, match="X: contains 1 NaN"):
         Xn = X.copy()
         Xn[0, 0] = np.nan
@@ -272,3 +272,17 @@ def test_binary_or_undecodable_csv_names_the_file(tmp_path, content):
     path.write_bytes(content)
     with pytest.raises(InvalidInputError, match=r"path: .*grasps\.csv.* is not a UTF-8 text CSV"):
         load_training_csv(path)
+
+
+def test_evaluate_scorer_compares_feature_sets():
+    # Noise features plus one informative extra column: cross-validation takes any columns
+    # (e.g. the paper's seven plus pad_cover), and the extra column shows in the AUC.
+    rng = np.random.default_rng(11)
+    y = (rng.random(400) < 0.5).astype(int)
+    X = rng.normal(size=(400, 7))
+    extra = y + 0.3 * rng.normal(size=400)
+    base = evaluate_scorer(X, y, rng=3)
+    more = evaluate_scorer(np.column_stack([X, extra]), y, rng=3)
+    assert 0.35 < base.auc < 0.65 and more.auc > 0.9
+    with pytest.raises(InvalidInputError, match="X: expected shape"):
+        evaluate_scorer(np.zeros(10), np.zeros(10))

@@ -53,9 +53,15 @@ def _check_rows(rows, cfg):
             assert 0.0 <= float(r[f"{side}_normal_alignment"]) <= 1.0
             assert 0 <= float(r[f"{side}_margin_points"]) <= float(r["space_points"])
         label = int(r["label"])
-        ok, layers, nv = (int(r[c]) for c in TRUTH_COLUMNS)
+        ok, layers, nv = (int(r[c]) for c in TRUTH_COLUMNS[:3])
         assert label in (0, 1) and ok in (0, 1)
-        assert ok == int(nv > 0) and (layers > 0) == (nv > 0)
+        assert ok == int(nv > 0) and layers >= ok
+        cover, cause = float(r["true_pad_cover"]), r["true_cause"]
+        assert 0.0 <= cover <= 1.0
+        assert cause == ("held" if ok else ("empty" if layers == 0 else "grazed"))
+        if cfg.grasp_model == "pads":
+            assert (cover >= cfg.min_pad_cover) == bool(ok) or cause == "empty"
+        assert r["grasp_model"] == cfg.grasp_model
         # The sensed opening is layers x thickness: sensing and truth agree in the simulator.
         assert label == ok
         assert (r["reason"] == "") == bool(label)
@@ -218,7 +224,9 @@ class _FakeRobot:
     last: ClassVar[_FakeRobot | None] = None
 
     def __init__(self, config=None, *, seed=None):
-        self.config = SimpleNamespace(image_width=64, view_settle_time=0.0, scan_shadows=True)
+        self.config = SimpleNamespace(
+            image_width=64, view_settle_time=0.0, scan_shadows=True, grasp_model="pads"
+        )
         mesh = SimpleNamespace(n_vertices=5, marker_ids=np.arange(3), marker_dictionary="x")
         self.scene = SimpleNamespace(mesh=mesh)
         self.fault, self.time, self.log = "", 0.0, []
@@ -325,7 +333,7 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
         x = np.array([r[c] for c in FEATURE_NAMES])
         assert np.all(np.isfinite(x)) and r["space_points"] >= 10
         assert r["n_points"] == len(cloud.points) and r["n_valid"] >= 1 and r["n_lines"] == 0
-        assert r["version"] == 3
+        assert r["version"] == COLLECTION_VERSION and 0.0 <= r["pad_cover"] <= 1.0
     assert [r["attempt"] for r in rows] == [0, 1, 2]
     # since the previous row: at least one look (1 s) and the grasp (2 s); the second row also
     # holds the grasp that never closed

@@ -7,11 +7,14 @@ import pytest
 
 from clothfold.errors import InvalidInputError
 from clothfold.sim.grasp import (
+    PAD_RAYS,
+    ClosingRegionContents,
     closing_region_box,
     cloth_in_closing_region,
     sensed_opening,
     triangles_intersect_box,
 )
+from clothfold.sim.hands import grasp_truth, held_patch
 
 H = np.array([0.02, 0.04, 0.01])
 
@@ -199,3 +202,85 @@ def test_validation():
         triangles_intersect_box(np.zeros((2, 3)), H)
     with pytest.raises(InvalidInputError, match="half_extents"):
         triangles_intersect_box(np.zeros((1, 3, 3)), [0.1, 0.0, 0.1])
+
+
+@pytest.mark.parametrize("edge", [-0.002, -0.005, -0.012, -0.02, -0.031, -0.045, -0.06])
+def test_pad_cover_of_an_edge_reaching_into_the_jaw(edge):
+    # A sheet between the pads (plane y = 0) whose free edge lies at x = edge: the jaw spans
+    # x in [-0.045, 0] (tips at 0), so the sheet covers the pad from the tips to the edge.
+    V, F = _sheet(0.0, size=0.2, n=40, x0=edge + 0.1)
+    c = cloth_in_closing_region(V, F, np.zeros(3), np.eye(3), 0.08)
+    n_x, _ = PAD_RAYS
+    centres = -0.045 + (np.arange(n_x) + 0.5) * 0.045 / n_x
+    assert c.pad_cover == pytest.approx(np.mean(centres >= edge))
+    assert set(c.pad_vertices.tolist()) <= set(c.vertices.tolist())
+    # the held patch is the cloth the pads squeeze: one triangle (5 mm here), under the pads
+    P = V[c.pad_vertices]
+    if c.pad_cover > 0:
+        assert len(c.pad_vertices) == 3
+    assert np.all(P[:, 0] >= -0.045 - 0.0051) and np.all(np.abs(P[:, 2]) <= 0.01 + 0.0051)
+    pads = held_patch(c, "pads", 0.3)
+    box = held_patch(c, "space_box", 0.3)
+    assert np.array_equal(box, c.vertices)
+    if c.pad_cover >= 0.3:
+        assert np.array_equal(pads, c.pad_vertices) and grasp_truth(c, pads)["cause"] == "held"
+    else:  # a grazed edge slips out of a pinch; the space box model holds it anyway
+        assert pads.size == 0 and box.size >= 3
+        assert grasp_truth(c, pads)["cause"] == "grazed"
+        assert grasp_truth(c, pads)["pad_cover"] == pytest.approx(c.pad_cover)
+
+
+@pytest.mark.parametrize("angle", [60.0, 80.0, 85.0])
+def test_pad_cover_of_an_oblique_sheet(angle):
+    # A sheet through the jaw's middle at `angle` degrees to the pads (turned about the finger
+    # height axis): between the pads (|y| <= 4.5 cm) it spans x within +-4.5 cm / tan(angle)
+    # of the middle, which is the share of the 45 mm pad it covers (to one ray column).
+    V, F = _sheet(0.0, size=0.3, n=60)
+    a = np.deg2rad(angle)
+    Rz = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    V = (V - [-0.0225, 0, 0]) @ Rz.T + [-0.0225, 0, 0]
+    c = cloth_in_closing_region(V, F, np.zeros(3), np.eye(3), 0.09)
+    expected = min(1.0, 2 * 0.045 / np.tan(a) / 0.045)
+    assert c.pad_cover == pytest.approx(expected, abs=1.0 / PAD_RAYS[0] + 1e-9)
+    assert len(c.pad_vertices) == 3 < len(c.vertices)
+    assert set(c.pad_vertices.tolist()) <= set(c.vertices.tolist())
+
+
+def test_pinch_holds_one_triangle_per_layer_at_the_pads_middle():
+    V1, F1 = _sheet(-0.015, n=8)
+    V2, F2 = _sheet(0.015, n=8)
+    V = np.vstack([V1, V2])
+    F = np.vstack([F1, F2 + len(V1)])
+    c = cloth_in_closing_region(V, F, np.zeros(3), np.eye(3), 0.08)
+    assert c.pad_cover == 1.0 and len(c.pad_vertices) == 6
+    assert np.sum(c.pad_vertices < len(V1)) == 3  # a triangle of each sheet
+    # the pinched triangles contain the pads' middle (x = -2.25 cm, z = 0) in projection
+    for tri in (V[F[k]] for k in range(len(F)) if set(F[k]) <= set(c.pad_vertices.tolist())):
+        assert tri[:, 0].min() <= -0.0225 + 0.0025 and tri[:, 0].max() >= -0.0225 - 0.0025
+        assert tri[:, 2].min() <= 0.002 and tri[:, 2].max() >= -0.002
+
+
+def test_cloth_edge_on_to_the_pads_covers_nothing():
+    # a sheet in the plane x = -2 cm (face-on to the approach): rays along the closing axis
+    # run inside it, so no pad area is covered although the sheet crosses the space box
+    s = np.linspace(-0.1, 0.1, 9)
+    Y, Z = np.meshgrid(s, s, indexing="ij")
+    V = np.stack([np.full(Y.size, -0.0201), Y.ravel(), Z.ravel()], axis=1)
+    idx = np.arange(81).reshape(9, 9)
+    a, b, c_, d = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    F = np.concatenate(
+        [np.stack([a, b, c_], -1).reshape(-1, 3), np.stack([a, c_, d], -1).reshape(-1, 3)]
+    )
+    c = cloth_in_closing_region(V, F, np.zeros(3), np.eye(3), 0.08)
+    assert not c.empty and c.pad_cover == 0.0 and c.pad_vertices.size == 0
+    assert held_patch(c, "pads", 0.0).size == 0  # nothing under the pads to hold
+    assert grasp_truth(c, held_patch(c, "pads", 0.3))["cause"] == "grazed"
+
+
+def test_held_patch_and_truth_edge_cases():
+    empty = ClosingRegionContents(np.zeros(0, np.int64), np.zeros(0, np.int64), 0, 0)
+    for model in ("pads", "space_box"):
+        assert held_patch(empty, model, 0.3).size == 0
+    assert grasp_truth(empty, np.zeros(0, np.int64))["cause"] == "empty"
+    with pytest.raises(InvalidInputError, match="model"):
+        held_patch(empty, "friction", 0.3)

@@ -53,8 +53,15 @@ def test_grasp_vertex_gets_both_shoulders(shoulders_held, coarse_mesh):
     assert outcome is not None and outcome.success
     held = robot.truth(markers=False)["held_vertices"]
     D = mesh_geodesics(coarse_mesh)
-    assert held_at_shoulders(held, D, coarse_mesh.shoulder_vertices)
-    assert min(D[coarse_mesh.shoulder_vertices[1], v] for v in held["right"]) == 0.0
+    # A pinch holds one triangle per layer where the pads' middle is when they close; the
+    # approach pushes the cloth, so it is the shoulder's triangle or one next to it: within one
+    # edge of the coarse mesh (6 cm), never further.
+    right = coarse_mesh.shoulder_vertices[1]
+    ring = coarse_mesh.faces[np.any(coarse_mesh.faces == right, axis=1)]
+    edge = max(D[right, v] for v in np.unique(ring))
+    assert 3 <= len(held["right"]) <= 6
+    assert min(D[right, v] for v in held["right"]) <= edge
+    assert held_at_shoulders(held, D, coarse_mesh.shoulder_vertices, edge)
 
 
 def test_scenario_inputs_are_checked(shoulders_held):

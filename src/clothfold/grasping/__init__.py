@@ -10,7 +10,7 @@
 
 from __future__ import annotations
 
-from .features import FEATURE_NAMES, grasp_features
+from .features import FEATURE_NAMES, PAD_COVER_CELLS, grasp_features, pad_cover
 from .gripper import BOX_NAMES, GraspPose, GripperModel, count_points_in_boxes
 from .planner import CloudGraspPlanner
 from .sampling import GraspSearch, SamplerOptions, point_spacing, sample_grasp_poses
@@ -47,7 +47,9 @@ __all__ = [
     "sample_grasp_poses",
     # features
     "FEATURE_NAMES",
+    "PAD_COVER_CELLS",
     "grasp_features",
+    "pad_cover",
     # scoring
     "PAPER_OPERATING_POINT",
     "GraspScorer",

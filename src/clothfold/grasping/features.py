@@ -22,6 +22,13 @@ space box of the gripper model. :data:`FEATURE_NAMES` fixes their order:
     cloth reaches into the gripper. 0 for an empty space box.
 ``opening``
     The opening width [m].
+
+An extension (clothfold's, not the paper's), recorded beside the paper's features by the grasp
+collection (:mod:`clothfold.sim.collect`) and not part of :data:`FEATURE_NAMES`:
+:func:`pad_cover` — the share of the pad area (approach × finger height) under which the cloud
+has points between the pads. The simulator's pinch holds when the cloth covers enough of the pad
+area (``clothfold.sim.hands``); a grazed edge fills the space box with a few points deep inside
+one corner, which the paper's counts do not tell from a pinch.
 """
 
 from __future__ import annotations
@@ -47,7 +54,7 @@ from clothfold.interface import PoseLike
 
 from .gripper import GripperModel, _chunk_local_coordinates
 
-__all__ = ["FEATURE_NAMES", "grasp_features"]
+__all__ = ["FEATURE_NAMES", "PAD_COVER_CELLS", "grasp_features", "pad_cover"]
 
 FEATURE_NAMES: tuple[str, ...] = (
     "space_points",
@@ -180,4 +187,81 @@ def grasp_features(
         xmin = np.where(space, x, 0.0).min(axis=1) if x.shape[1] else np.zeros(x.shape[0])
         out[sl, 5] = -xmin
         out[sl, 6] = opening[sl]
+    return out
+
+
+PAD_COVER_CELLS = (5, 2)
+""":func:`pad_cover`'s grid over the pad area: cells along the approach axis and along the finger
+height (9 × 10 mm on the default 45 × 20 mm fingers, about two to four points of a 5 mm cloud
+each)."""
+
+
+def pad_cover(
+    points: ArrayLike,
+    poses: Sequence[PoseLike],
+    *,
+    gripper: GripperModel | None = None,
+    cells: tuple[int, int] = PAD_COVER_CELLS,
+    tree: cKDTree | None = None,
+    chunk_size: int = 64,
+) -> NDArray[np.float64]:
+    """Share of the pad area with cloud points between the pads, per pose (an extension).
+
+    The pad rectangle (``-finger_length <= x <= 0`` along the approach axis, ``|z| <=
+    finger_height / 2``) is cut into ``cells`` and a cell counts as covered when a space-box
+    point projects into it (module docstring).
+
+    Parameters
+    ----------
+    points : (N, 3) array_like of float
+        Point cloud [m], within ``±MAX_COORDINATE``.
+    poses : sequence of PoseLike
+        Gripper poses in the frame of ``points``.
+    gripper : GripperModel, optional
+        Box model; default :class:`~clothfold.grasping.GripperModel` ().
+    cells : (int, int)
+        Cells along the approach axis and along the finger height, each in [1, 100].
+    tree : scipy.spatial.cKDTree, optional
+        A tree built on ``points``.
+    chunk_size : int
+        Poses processed together.
+
+    Returns
+    -------
+    (P,) ndarray of float64
+        Covered share of the cells, in [0, 1]; 0 for an empty space box.
+    """
+    pts = as_points(points, "points", max_abs=MAX_COORDINATE)
+    g = GripperModel() if gripper is None else gripper
+    if not isinstance(g, GripperModel):
+        raise InvalidInputError(f"gripper: expected a GripperModel, got {type(g).__name__}")
+    if not isinstance(cells, tuple | list) or len(cells) != 2:
+        raise InvalidInputError(f"cells: expected two integers, got {cells!r}")
+    n_x = as_int(cells[0], "cells[0]", min=1)
+    n_z = as_int(cells[1], "cells[1]", min=1)
+    if n_x > 100 or n_z > 100:
+        raise InvalidInputError(f"cells: expected values in [1, 100], got {tuple(cells)}")
+    chunk = as_int(chunk_size, "chunk_size", min=1)
+    pos, rot, opening = _pose_arrays(poses, g)
+    P = pos.shape[0]
+    out = np.zeros(P)
+    if P == 0:
+        return out
+    if tree is None:
+        tree = cKDTree(pts)
+    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
+        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
+    L, h = g.finger_length, g.finger_height
+    radius = float(np.linalg.norm([L, g.max_opening / 2, h / 2]))
+    for sl, _idx, local in _chunk_local_coordinates(pts, tree, pos, rot, radius, chunk):
+        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+        ho = (opening[sl] / 2)[:, None]
+        space = (x >= -L) & (x <= 0.0) & (np.abs(y) <= ho) & (np.abs(z) <= h / 2)
+        ix = np.clip(((x + L) / L * n_x).astype(np.int64), 0, n_x - 1)
+        iz = np.clip(((z + h / 2) / h * n_z).astype(np.int64), 0, n_z - 1)
+        cell = np.where(space, ix * n_z + iz, n_x * n_z)  # the last bin: outside
+        Pc = x.shape[0]
+        flat = (np.arange(Pc)[:, None] * (n_x * n_z + 1) + cell).ravel()
+        hist = np.bincount(flat, minlength=Pc * (n_x * n_z + 1)).reshape(Pc, -1)
+        out[sl] = np.count_nonzero(hist[:, : n_x * n_z], axis=1) / (n_x * n_z)
     return out

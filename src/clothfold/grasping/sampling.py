@@ -377,8 +377,10 @@ def _adjust(
             band = xband & z_space
             inner = band & y_open
             has = inner.any(axis=1)
-            ymin = np.where(has, np.where(inner, yk, inf).min(axis=1).astype(np.float64), 0.0)
-            ymax = np.where(has, np.where(inner, yk, -inf).max(axis=1).astype(np.float64), 0.0)
+            ymin = np.min(yk, axis=1, where=inner, initial=inf).astype(np.float64)
+            ymax = np.max(yk, axis=1, where=inner, initial=-inf).astype(np.float64)
+            ymin = np.where(has, ymin, 0.0)
+            ymax = np.where(has, ymax, 0.0)
             ctr = 0.5 * (ymin + ymax)
             o = np.where(has, np.minimum(ymax - ymin + 2 * margin, omax), omax)
             ctr32 = ctr[:, None].astype(np.float32)
@@ -417,13 +419,14 @@ def _kept(
     S = x.shape[0]
     n_keep = np.count_nonzero(keep, axis=1)
     Mk = max(int(n_keep.max()) if S else 0, 1)
-    order = np.argsort(~keep, axis=1, kind="stable")[:, :Mk]
-    valid_slot = np.arange(Mk)[None, :] < n_keep[:, None]
-    far = np.float32(1e3)  # padding: outside every box
-    return tuple(  # type: ignore[return-value]
-        np.where(valid_slot, np.take_along_axis(c, order, 1), far).astype(np.float32)
-        for c in (x, y, z)
-    )
+    rows, cols = np.nonzero(keep)  # row-major: each row's kept columns in order
+    slot = np.arange(rows.size) - np.repeat(np.cumsum(n_keep) - n_keep, n_keep)
+    out = []
+    for c in (x, y, z):
+        packed = np.full((S, Mk), 1e3, dtype=np.float32)  # padding: outside every box
+        packed[rows, slot] = c[rows, cols]
+        out.append(packed)
+    return out[0], out[1], out[2]
 
 
 def _random_ball(rng: np.random.Generator, k: int) -> NDArray[np.float64]:

@@ -79,7 +79,12 @@ PAPER_OPERATING_POINT: dict[str, float] = {
 def _check_xy(
     X: ArrayLike, y: ArrayLike, *, n_features: int | None = len(FEATURE_NAMES)
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    Xa = as_points(X, "X", dim=n_features if n_features is not None else 1, min_len=1)
+    if n_features is None:  # any number of feature columns (a comparison with extra features)
+        Xa = as_array(X, "X", (None, None), min_len=1)
+        if Xa.shape[1] < 1:
+            raise InvalidInputError(f"X: expected at least one feature column, got {Xa.shape}")
+    else:
+        Xa = as_points(X, "X", dim=n_features, min_len=1)
     ya_raw = np.asarray(y)
     if ya_raw.ndim != 1 or ya_raw.shape[0] != Xa.shape[0]:
         raise InvalidInputError(
@@ -264,7 +269,9 @@ def evaluate_scorer(
     Parameters
     ----------
     X : (n, F) array_like of float
-        Features in :data:`~clothfold.grasping.FEATURE_NAMES` order.
+        Features in :data:`~clothfold.grasping.FEATURE_NAMES` order (what :class:`GraspScorer`
+        learns), or any columns to compare feature sets (e.g. with
+        :func:`~clothfold.grasping.pad_cover` added).
     y : (n,) array_like of int or bool
         1 = successful grasp, 0 = failed; each class needs at least ``n_splits`` samples.
     n_splits : int
@@ -282,7 +289,7 @@ def evaluate_scorer(
     from sklearn.metrics import roc_auc_score, roc_curve
     from sklearn.model_selection import StratifiedKFold, cross_val_predict
 
-    Xa, ya = _check_xy(X, y)
+    Xa, ya = _check_xy(X, y, n_features=None)
     n_splits = as_int(n_splits, "n_splits", min=2)
     _check_classes(ya, n_splits)
     Cv = check_positive(C, "C")

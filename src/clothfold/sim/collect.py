@@ -73,7 +73,13 @@ from numpy.typing import NDArray
 from clothfold._lock import locked
 from clothfold._validation import check_choice, check_int, check_positive
 from clothfold.errors import InvalidInputError
-from clothfold.grasping import FEATURE_NAMES, GraspScorer, grasp_features, sample_grasp_poses
+from clothfold.grasping import (
+    FEATURE_NAMES,
+    GraspScorer,
+    grasp_features,
+    pad_cover,
+    sample_grasp_poses,
+)
 from clothfold.interface import View, other_arm
 from clothfold.perception import default_perceiver, segment_by_fold_lines
 from clothfold.procedure import first_reachable_pose
@@ -89,14 +95,17 @@ __all__ = [
     "selection_check",
 ]
 
-COLLECTION_VERSION = 3
+COLLECTION_VERSION = 4
 """Version of the collection protocol, stored in every row. 1: the sampler adjusted roll, centre
 and opening only; 2: it also backs off along the approach axis (the paper's "moving the simulated
 gripper pose along its roll axis", :func:`~clothfold.grasping.sample_grasp_poses`
 ``max_backoff``); 1 and 2 planned on the cloud of a 4-stop scan. 3: each attempt plans on one
-current view (module docstring). The features and the label mean the same in all three."""
+current view (module docstring). 4: as 3, with the truth of the pad model (columns
+``true_pad_cover``, ``true_cause``, ``grasp_model``; ``SimConfig.grasp_model``), the extra feature
+``pad_cover`` and the sampler's collision margin. The features and the label mean the same in all
+four."""
 
-TRUTH_COLUMNS = ("true_success", "true_layers", "true_vertices")
+TRUTH_COLUMNS = ("true_success", "true_layers", "true_vertices", "true_pad_cover", "true_cause")
 """Simulator ground truth of each attempt (evaluation only; the scorer learns ``label``)."""
 
 META_COLUMNS = (
@@ -110,8 +119,10 @@ META_COLUMNS = (
     "turn",
     "selection",
     "decision",
+    "pad_cover",
     "mesh_vertices",
     "image_width",
+    "grasp_model",
     "robot_time",
     "wall_time",
     "reason",
@@ -122,11 +133,16 @@ CSV_COLUMNS: tuple[str, ...] = (*FEATURE_NAMES, "label", *META_COLUMNS)
 
 The features (:data:`~clothfold.grasping.FEATURE_NAMES`), ``label`` (1 = sensed success), then:
 ``seed`` and ``attempt`` (episode and index in it), ``arm`` (the grasping arm), the truth columns
-(:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached), ``n_points``
+(:data:`TRUTH_COLUMNS`: held at all, layers between the pads, vertices attached, the share of the
+pad area with cloth between the pads, and the cause: ``held``, ``empty`` — no cloth between the
+fingers when they closed —, ``grazed`` — too little under the pads,
+:func:`clothfold.sim.hands.grasp_truth`), ``n_points``
 (size of the viewed cloud), ``n_lines`` (3D fold lines it found), ``n_valid`` (valid poses the
 sampler found), ``turn`` (the random turn of the held shirt before the view [rad]), ``selection``
 (``random`` or ``best``) and ``decision`` (the scorer's decision value of the executed pose, NaN
-without a scorer), ``mesh_vertices`` and ``image_width`` (the scene variant), ``robot_time`` /
+without a scorer), ``pad_cover`` (the executed pose's :func:`clothfold.grasping.pad_cover` on the
+cloud it was planned on, an extra feature), ``mesh_vertices``, ``image_width`` and ``grasp_model``
+(the scene variant and :attr:`SimConfig.grasp_model`), ``robot_time`` /
 ``wall_time`` (simulated / wall seconds since the previous row of the episode, looks included; the
 first row of an episode includes the reset and the pick-up), ``reason`` (why a grasp failed) and
 ``version`` (:data:`COLLECTION_VERSION`).
@@ -265,7 +281,11 @@ def _attempts(
     robot = SimRobot(sim_config, seed=seed)
     t_mark = 0.0  # robot time restarts at the reset
     mesh = robot.scene.mesh
-    scene = {"mesh_vertices": int(mesh.n_vertices), "image_width": int(robot.config.image_width)}
+    scene = {
+        "mesh_vertices": int(mesh.n_vertices),
+        "image_width": int(robot.config.image_width),
+        "grasp_model": str(robot.config.grasp_model),
+    }
     perceive = default_perceiver(mesh)  # the folding procedure's perception
     tries = attempt = 0
     arm = robot.pick_up_highest_point()
@@ -304,7 +324,9 @@ def _attempts(
         pose, _ = first_reachable_pose(robot, free, candidates, robot.gripper_pose(arm))
         if pose is None:
             continue  # nothing moved: the same view serves the next point
-        x = grasp_features(pts, nrm, [cast(Any, pose).source])[0]  # the pose in the holder frame
+        source = [cast(Any, pose).source]  # the pose in the holder frame
+        x = grasp_features(pts, nrm, source)[0]
+        cover = float(pad_cover(pts, source)[0])
         decision = float(scorer.decision_function(x[None])[0]) if scorer else float("nan")
         out = robot.grasp(free, pose)
         if robot.fault:
@@ -329,12 +351,15 @@ def _attempts(
             "true_success": int(len(held) > 0),
             "true_layers": int(truth.get("n_layers", 0) or 0),
             "true_vertices": len(held),
+            "true_pad_cover": float(truth.get("pad_cover", 0.0)),
+            "true_cause": str(truth.get("cause", "")),
             "n_points": n_cloud,
             "n_lines": n_lines,
             "n_valid": len(search.poses),
             "turn": float(turn),
             "selection": selection,
             "decision": decision,
+            "pad_cover": cover,
             **scene,
             "robot_time": t_now - t_mark,
             "wall_time": w_now - w_mark,

@@ -164,6 +164,20 @@ def _fold_style(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected one of {FOLD_STYLES}, got {v!r}")
 
 
+GRASP_MODELS = ("pads", "space_box")
+"""What a simulated grasp holds (``SkillConfig.grasp_model``, :mod:`clothfold.sim.hands`)."""
+
+
+def _grasp_model(v: Any, name: str) -> None:
+    if v not in GRASP_MODELS:
+        raise InvalidInputError(f"{name}: expected one of {GRASP_MODELS}, got {v!r}")
+
+
+def _share(v: Any, name: str) -> None:
+    if isinstance(v, bool) or not 0.0 <= float(v) <= 1.0:
+        raise InvalidInputError(f"{name}: expected a share in [0, 1], got {v!r}")
+
+
 def _any(v: Any, name: str) -> None:
     """``mesh``: checked when the scene is built (:func:`clothfold.sim.scene.resolve_mesh`)."""
 
@@ -208,6 +222,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "view_settle_time": _nonnegative,
     "gripper_time": _positive,
     "success_opening": _positive,
+    "grasp_model": _grasp_model,
+    "min_pad_cover": _share,
     "pregrasp_distance": _positive,
     "pullback_distance": _nonnegative,
     "pickup_depths": _sequence,
@@ -401,6 +417,16 @@ class SkillConfig:
         Time to open or close the gripper [s].
     success_opening : float
         Sensed opening above which a grasp counts as a success [m] (default: half a layer).
+    grasp_model : {"pads", "space_box"}
+        What closing the gripper holds (:mod:`clothfold.sim.hands`). ``"pads"`` (default): the
+        cloth must cover at least ``min_pad_cover`` of the pad area between the pads (a grazed
+        edge slips out), and only the cloth the pads squeeze is held (one triangle per layer at
+        the pads' middle) — a fingertip pinch.
+        ``"space_box"``: any cloth crossing the space box between the fingers holds, and every
+        crossing triangle is attached (clothfold's first model; 6–16 vertices, up to ~8 cm).
+    min_pad_cover : float
+        ``"pads"``: least share of the pad area with cloth between the pads for a grasp to hold,
+        0 to 1.
     pregrasp_distance, pullback_distance : float
         Pre-grasp offset back along the approach axis (paper: 10 cm) and the pull-back after
         closing [m].
@@ -486,6 +512,8 @@ class SkillConfig:
     view_settle_time: float = 0.2
     gripper_time: float = 0.3
     success_opening: float = 0.004
+    grasp_model: str = "pads"
+    min_pad_cover: float = 0.5
     pregrasp_distance: float = 0.10
     pullback_distance: float = 0.03
     pickup_depths: tuple[float, ...] = (0.03, 0.045, 0.06)

@@ -11,7 +11,10 @@ with ground truth:
   triangles form the patch that gets attached (never a single vertex: a single ``connect`` carries
   no torque, ``docs/simulator.md``).
   It also counts the cloth layers: distinct sheets met by rays along the closing axis, and the
-  connected components of the crossing triangles.
+  connected components of the crossing triangles. For the default grasp model (a fingertip
+  pinch, :mod:`clothfold.sim.hands`) it measures the share of the pad area with cloth between
+  the pads (``pad_cover``: a grazed edge covers little) and finds the triangles the pads squeeze
+  (one per layer, where the ray nearest the pads' middle meets the cloth).
 * :func:`sensed_opening` is the gripper's opening after closing on those layers
   (layers × layer thickness), the PR2's success signal.
 * :class:`GraspSlots` attaches the patch to the gripper through the pre-declared ``connect``
@@ -23,7 +26,7 @@ pads; friction-only grasps of a flex needed per-case tuning (``docs/simulator.md
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -37,6 +40,7 @@ from clothfold.errors import InvalidInputError
 __all__ = [
     "ClosingRegionContents",
     "GraspSlots",
+    "PAD_RAYS",
     "closing_region_box",
     "cloth_in_closing_region",
     "sensed_opening",
@@ -117,11 +121,46 @@ class ClosingRegionContents:
     """Distinct cloth sheets met along the closing axis (max over a grid of rays)."""
     n_components: int
     """Connected components (shared vertices) of the crossing triangles."""
+    pad_cover: float = 0.0
+    """Share of the pad area with cloth between the pads (rays along the closing axis through a
+    :data:`PAD_RAYS` grid of the pad rectangle that meet cloth), 0 to 1."""
+    pad_vertices: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, np.int64))
+    """(M,) sorted unique vertices of the triangles pinched: those that the ray nearest the
+    pads' middle which meets cloth passes through, one per layer — the cloth the pads squeeze, as
+    fine as the mesh resolves it (what a ``"pads"`` grasp attaches,
+    :class:`clothfold.sim.config.SkillConfig`)."""
 
     @property
     def empty(self) -> bool:
         """No cloth between the pads."""
         return self.faces.size == 0
+
+
+def _ray_hits(
+    tri: NDArray[np.float64], half: NDArray[np.float64], P: NDArray[np.float64]
+) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+    """Rays along the box ``y`` axis through the points ``P`` (``(R, 2)`` as ``(x, z)``).
+
+    Returns ``(hit, y)``, both ``(R, K)``: whether ray ``r`` meets triangle ``k`` between the
+    pads (``|y| <= half[1]``) and where (box frame).
+    """
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    ax, az = a[:, 0], a[:, 2]
+    d1 = b[:, [0, 2]] - a[:, [0, 2]]
+    d2 = c[:, [0, 2]] - a[:, [0, 2]]
+    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]  # (K,)
+    ok = np.abs(det) > 1e-14
+    px = P[:, None, 0] - ax[None]
+    pz = P[:, None, 1] - az[None]
+    eps = 1e-9
+    with np.errstate(divide="ignore", invalid="ignore"):  # edge-on triangles: det 0, not ok
+        u = (px * d2[None, :, 1] - pz * d2[None, :, 0]) / det[None]
+        v = (d1[None, :, 0] * pz - d1[None, :, 1] * px) / det[None]
+        hit = ok[None] & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps)  # (R,K)
+        y = a[None, :, 1] + u * (b[None, :, 1] - a[None, :, 1])
+        y = y + v * (c[None, :, 1] - a[None, :, 1])
+        hit &= np.abs(y) <= half[1] + 1e-9
+    return hit, y
 
 
 def _count_layers(
@@ -133,27 +172,49 @@ def _count_layers(
     xs = np.linspace(-half[0], half[0], n_x + 2)[1:-1]
     zs = np.linspace(-half[2], half[2], n_z + 2)[1:-1]
     P = np.stack(np.meshgrid(xs, zs, indexing="ij"), axis=-1).reshape(-1, 2)  # (R,2) as (x,z)
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    ax, az = a[:, 0], a[:, 2]
-    d1 = b[:, [0, 2]] - a[:, [0, 2]]
-    d2 = c[:, [0, 2]] - a[:, [0, 2]]
-    det = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]  # (K,)
-    ok = np.abs(det) > 1e-14
-    px = P[:, None, 0] - ax[None]
-    pz = P[:, None, 1] - az[None]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        u = (px * d2[None, :, 1] - pz * d2[None, :, 0]) / det[None]
-        v = (d1[None, :, 0] * pz - d1[None, :, 1] * px) / det[None]
-    eps = 1e-9
-    hit = ok[None] & (u >= -eps) & (v >= -eps) & (u + v <= 1 + eps)  # (R,K)
-    y = a[None, :, 1] + u * (b[None, :, 1] - a[None, :, 1]) + v * (c[None, :, 1] - a[None, :, 1])
-    hit &= np.abs(y) <= half[1] + 1e-9
+    hit, y = _ray_hits(tri, half, P)
     best = 0
     for r in range(len(P)):
         ys = np.sort(y[r, hit[r]])
         if ys.size:
             best = max(best, 1 + int(np.count_nonzero(np.diff(ys) > 1e-3)))
     return best
+
+
+PAD_RAYS = (9, 5)
+"""Rays across the pad area (along the approach axis, along the finger height) that measure
+:attr:`ClosingRegionContents.pad_cover` and find the pinched triangles: one per 5 mm × 4 mm cell
+of the default 45 × 20 mm pad."""
+
+
+def _pad_cover(
+    tri: NDArray[np.float64], half: NDArray[np.float64]
+) -> tuple[float, NDArray[np.bool_]]:
+    """Share of the pad area with cloth between the pads, and the triangles pinched.
+
+    Rays along the closing axis through the centres of a :data:`PAD_RAYS` grid of cells over the
+    pad rectangle (box frame). Returns ``(cover, pinched)``: the share of rays that meet a
+    triangle between the pads, and which of ``tri`` the ray nearest the pads' middle that meets
+    cloth passes through (one triangle per layer there: the cloth the pads squeeze).
+    """
+    if len(tri) == 0:
+        return 0.0, np.zeros(0, dtype=bool)
+    n_x, n_z = PAD_RAYS
+    xs = -half[0] + (np.arange(n_x) + 0.5) * (2 * half[0] / n_x)
+    zs = -half[2] + (np.arange(n_z) + 0.5) * (2 * half[2] / n_z)
+    P = np.stack(np.meshgrid(xs, zs, indexing="ij"), axis=-1).reshape(-1, 2)
+    hit, y = _ray_hits(tri, half, P)
+    met = hit.any(axis=1)
+    pinched = np.zeros(len(tri), dtype=bool)
+    if not met.any():
+        return 0.0, pinched
+    r = int(np.argmin(np.where(met, np.einsum("rk,rk->r", P, P), np.inf)))
+    k = np.flatnonzero(hit[r])
+    k = k[np.argsort(y[r, k], kind="stable")]
+    # One triangle per layer: a ray along a shared edge meets both of its triangles.
+    first = np.concatenate([[True], np.diff(y[r, k]) > 1e-3])
+    pinched[k[first]] = True
+    return float(np.mean(met)), pinched
 
 
 def cloth_in_closing_region(
@@ -186,7 +247,8 @@ def cloth_in_closing_region(
     Returns
     -------
     ClosingRegionContents
-        Crossing triangles, their vertices, the number of layers and of components.
+        Crossing triangles, their vertices, the number of layers and of components, the share of
+        the pad area with cloth between the pads and the vertices of the cloth under the pads.
     """
     X = as_array(vertices, "vertices", (None, 3), min_len=1)
     F = as_indices(np.asarray(faces).reshape(-1), "faces", len(X))
@@ -207,6 +269,8 @@ def cloth_in_closing_region(
     if hit.size == 0:
         return ClosingRegionContents(np.zeros(0, np.int64), np.zeros(0, np.int64), 0, 0)
     verts = np.unique(F[hit])
+    cover, pinched = _pad_cover(tri[hit], half)
+    pad_verts = np.unique(F[hit[pinched]]).astype(np.int64)
     # Components: faces joined through shared vertices.
     k = len(hit)
     rows = np.repeat(np.arange(k), 3)
@@ -214,7 +278,9 @@ def cloth_in_closing_region(
     inc = coo_matrix((np.ones(3 * k), (rows, cols)), shape=(k, len(verts))).tocsr()
     n_comp, _ = connected_components(inc @ inc.T, directed=False)
     n_layers = max(_count_layers(tri[hit], half), 1)
-    return ClosingRegionContents(hit.astype(np.int64), verts.astype(np.int64), n_layers, n_comp)
+    return ClosingRegionContents(
+        hit.astype(np.int64), verts.astype(np.int64), n_layers, n_comp, cover, pad_verts
+    )
 
 
 def sensed_opening(n_layers: int, layer_thickness: float, *, max_opening: float = 0.09) -> float:

@@ -1,10 +1,15 @@
 """The grippers at work: reach, grasp (approach, close, sense), release (paper Sec. III-B step 6).
 
-On the way in the finger pads and the palm collide with the cloth and push it away. On closing,
-the cloth triangles crossing the space box between the pads are attached to the gripper through
-its ``connect`` slots (:mod:`clothfold.sim.grasp`); while the fingers close, the attached
-vertices are drawn into the jaw. The sensed opening is ``layers × 2 radius``; success is an
-opening above ``SimConfig.success_opening``.
+On the way in the finger pads and the palm collide with the cloth and push it away, so what is held
+is decided from where the cloth is when the pads close, not where it was planned. On closing, the
+cloth between the pads is attached to the gripper through its ``connect`` slots
+(:mod:`clothfold.sim.grasp`); while the fingers close, the attached vertices are drawn into the jaw.
+The default grasp model (``SimConfig.grasp_model="pads"``) is a fingertip pinch: the cloth must
+cover at least ``min_pad_cover`` of the pad area (a grazed edge slips out, the fingers close on
+nothing) and only the cloth the pads squeeze is held: one triangle per layer, the one the ray
+nearest the pads' middle meets (3 vertices a layer); ``"space_box"`` holds every triangle crossing
+the space box (the first model: 6–16 vertices, and any cloth in the box holds). The sensed opening
+is ``layers × 2 radius``; success is an opening above ``SimConfig.success_opening``.
 
 Deviation from the paper: the grasp is kinematic (equality constraints), not friction between
 the pads.
@@ -26,7 +31,44 @@ from .grasp import ClosingRegionContents, cloth_in_closing_region, sensed_openin
 from .motion import Motion
 from .physics import Physics, SimFault, Unreachable, check_arm
 
-__all__ = ["Hands"]
+__all__ = ["Hands", "grasp_truth", "held_patch"]
+
+
+def grasp_truth(contents: ClosingRegionContents, held: NDArray) -> dict[str, Any]:
+    """The ground truth of one closing (``SimRobot.truth()["grasp"][arm]``; evaluation only).
+
+    ``held_vertices`` (attached), ``n_layers``, ``n_components``, ``crossing_faces`` (triangles
+    crossing the space box), ``pad_cover`` (share of the pad area with cloth between the pads)
+    and ``cause``: ``"held"``, ``"empty"`` (no cloth crossed the space box when the pads closed)
+    or ``"grazed"`` (cloth crossed it, but too little lay under the pads to hold).
+    """
+    n = len(held)
+    cause = "held" if n else ("empty" if contents.empty else "grazed")
+    return {
+        "held_vertices": [int(v) for v in held],
+        "n_layers": contents.n_layers,
+        "n_components": contents.n_components,
+        "crossing_faces": contents.faces.tolist(),
+        "pad_cover": float(contents.pad_cover),
+        "cause": cause,
+    }
+
+
+def held_patch(contents: ClosingRegionContents, model: str, min_pad_cover: float) -> NDArray:
+    """The vertices a closing gripper holds, by grasp model (``SkillConfig.grasp_model``).
+
+    ``"space_box"``: every vertex of the triangles crossing the space box. ``"pads"``: the vertices
+    of the pinched triangles (:attr:`ClosingRegionContents.pad_vertices`), provided the cloth covers
+    at least ``min_pad_cover`` of the pad area (less is a grazed edge, which slips out: nothing
+    held).
+    """
+    if model == "space_box":
+        return contents.vertices
+    if model != "pads":
+        raise InvalidInputError(f"model: expected 'pads' or 'space_box', got {model!r}")
+    if contents.empty or contents.pad_cover < min_pad_cover or contents.pad_vertices.size < 3:
+        return np.zeros(0, np.int64)
+    return contents.pad_vertices
 
 
 class Hands:
@@ -123,12 +165,7 @@ class Hands:
         except Unreachable:
             pass
         st = ph.arms[a]
-        ph.grasp_truth[a] = {
-            "held_vertices": ph.slots[a].held.tolist(),
-            "n_layers": contents.n_layers,
-            "n_components": contents.n_components,
-            "crossing_faces": contents.faces.tolist(),
-        }
+        ph.grasp_truth[a] = grasp_truth(contents, ph.slots[a].held)
         ok = self.holding(a)
         if not ok:
             self.open_and_retreat(a)
@@ -157,11 +194,11 @@ class Hands:
             finger_height=g.finger_height,
         )
         st.contents = contents
-        if contents.empty:
+        verts = held_patch(contents, cfg.grasp_model, cfg.min_pad_cover)
+        if verts.size == 0:
             st.sensed = 0.0
             self.motion.fingers(a, 0.0)
         else:
-            verts = contents.vertices
             if len(verts) > ph.slots[a].capacity:
                 centre = T[:3, 3] - T[:3, 0] * g.finger_length / 2
                 dist = np.linalg.norm(ph.vertices()[verts] - centre, axis=1)

@@ -33,6 +33,7 @@ from clothfold.transforms import frame_from_axes, rot_z, rotation_between
 
 from .backend import SimRobot
 from .grasp import cloth_in_closing_region
+from .hands import grasp_truth, held_patch
 from .kinematics.model import check_arm
 from .scan import scan_rotation
 
@@ -79,8 +80,9 @@ def hang_from_vertex(
 
     Both grippers are opened and parked first; ``arm`` goes to ``SimConfig.scan_position``
     pointing up (as after a pick-up), the shirt is placed in its flat rest shape turned so that
-    ``vertex`` is on top, mid-jaw, with the sheet across the closing axis; the gripper closes
-    (the simulator's own closing: whatever cloth is between the pads is held) and the shirt hangs
+    ``vertex`` is on top, a quarter of the finger length below the tips, with the sheet across the
+    closing axis; the gripper closes (the simulator's own closing, :mod:`clothfold.sim.hands`)
+    and the shirt hangs
     for ``settle_time`` [s]. Robot time starts again at 0 (as after a reset).
 
     Returns
@@ -107,23 +109,20 @@ def hang_from_vertex(
     # The rest shape turned so that the vertex is on top, the sheet normal along the closing axis.
     rest = ph.scene.rest_vertices
     R0 = rotation_between(rest.mean(axis=0) - rest[v], -_UP)
-    n = R0 @ _UP  # the flat panels' normal
+    n = R0 @ np.array([0.0, 1.0, 0.0])  # the flat panels' normal (they lie apart along y)
     c = T[:3, 1]
     yaw = np.arctan2(c[1], c[0]) - np.arctan2(n[1], n[0]) if np.hypot(n[0], n[1]) > 1e-6 else 0.0
     Rc = rot_z(float(yaw)) @ R0
-    jaw = T[:3, 3] - T[:3, 0] * cfg.gripper.finger_length / 2
+    # the vertex a quarter of the finger length below the tips: the cloth hanging from it fills
+    # the pads (the pinch needs ``min_pad_cover`` of them) and their middle is on its triangles
+    jaw = T[:3, 3] - T[:3, 0] * cfg.gripper.finger_length / 4
     X = (rest - rest[v]) @ Rc.T + jaw
     d = ph.data
     d.qpos[ph.ids.vert_qpos] = X - rest
     d.qvel[:] = 0.0
     mujoco.mj_forward(ph.model, d)
     contents = robot.hands.close(a)
-    ph.grasp_truth[a] = {
-        "held_vertices": ph.slots[a].held.tolist(),
-        "n_layers": contents.n_layers,
-        "n_components": contents.n_components,
-        "crossing_faces": contents.faces.tolist(),
-    }
+    ph.grasp_truth[a] = grasp_truth(contents, ph.slots[a].held)
     if settle_time > 0:
         ph.step(settle_time)
     ph.look_at(T[:3, 3] - np.array([0.0, 0.0, cfg.scan_look_below]))
@@ -138,14 +137,16 @@ def truth_grasp_pose(
 ) -> TruthGraspPose | None:
     """A reachable pose of ``arm`` whose closing region holds ``vertex`` where it is now.
 
-    The jaw's middle is put on the vertex; the closing axis is the local sheet normal (the
-    smallest principal axis of the cloth within 5 cm); the approach is tried from the sheet's
-    outside edge inwards, from below, and from either side horizontally, in that order.
+    The closing axis is the local sheet normal (the smallest principal axis of the cloth within
+    5 cm, or 1.5 mesh edges on a coarser mesh); the approach is tried from the sheet's outside
+    edge inwards, from below, and from either side horizontally, in that order, each with the
+    vertex three quarters, half and a quarter of the finger length behind the tips.
 
     Returns
     -------
     TruthGraspPose or None
-        The first candidate that ``arm`` reaches and whose closing region contains the vertex.
+        The first candidate that ``arm`` reaches and whose closing would hold the vertex where
+        the cloth is now (:func:`clothfold.sim.hands.held_patch` of ``SimConfig.grasp_model``).
     """
     a = cast(Arm, check_arm(arm))
     v = _check_vertex(robot, vertex)
@@ -154,11 +155,15 @@ def truth_grasp_pose(
     X = robot.truth(markers=False)["cloth_vertices"]
     faces = robot.scene.mesh.faces
     p = X[v]
-    near = X[np.linalg.norm(X - p, axis=1) < 0.05]
+    # the local sheet: the cloth within 5 cm, or within 1.5 mesh edges on a coarser mesh
+    edges = X[faces[:, [0, 1, 2]]] - X[faces[:, [1, 2, 0]]]
+    reach = max(0.05, 1.5 * float(np.median(np.linalg.norm(edges, axis=2))))
+    near = X[np.linalg.norm(X - p, axis=1) < reach]
     centre = near.mean(axis=0)
     _, vec = np.linalg.eigh((near - centre).T @ (near - centre))
     normal = vec[:, 0]
     outward = p - centre
+    cfg = robot.config
     candidates = [-outward, _UP, np.cross(normal, _UP), -np.cross(normal, _UP)]
     for approach in candidates:
         approach = approach - normal * (normal @ approach)
@@ -166,15 +171,19 @@ def truth_grasp_pose(
             continue
         approach = approach / np.linalg.norm(approach)
         R = frame_from_axes(approach, normal)
-        pos = p + approach * g.finger_length / 2
-        inside = cloth_in_closing_region(
-            X, faces, pos, R, o, finger_length=g.finger_length, finger_height=g.finger_height
-        )
-        if inside.empty or v not in set(inside.vertices.tolist()):
-            continue
-        pose = TruthGraspPose(pos, R, o)
-        if robot.reachable(a, pose):
-            return pose
+        # the vertex three quarters, half, a quarter of the finger length behind the tips: the
+        # first depth at which the pads would hold it (a pinch needs ``min_pad_cover`` of them)
+        for depth in (0.75, 0.5, 0.25):
+            pos = p + approach * depth * g.finger_length
+            inside = cloth_in_closing_region(
+                X, faces, pos, R, o, finger_length=g.finger_length, finger_height=g.finger_height
+            )
+            held = held_patch(inside, cfg.grasp_model, cfg.min_pad_cover)
+            if v not in set(held.tolist()):
+                continue
+            pose = TruthGraspPose(pos, R, o)
+            if robot.reachable(a, pose):
+                return pose
     return None
 
 

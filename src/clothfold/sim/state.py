@@ -134,7 +134,11 @@ class SimState:
 def _contents_arrays(arm: str, c: ClosingRegionContents | None) -> dict[str, NDArray[Any]]:
     if c is None:
         return {}
-    return {f"{arm}/contents_faces": c.faces.copy(), f"{arm}/contents_vertices": c.vertices.copy()}
+    return {
+        f"{arm}/contents_faces": c.faces.copy(),
+        f"{arm}/contents_vertices": c.vertices.copy(),
+        f"{arm}/contents_pad_vertices": c.pad_vertices.copy(),
+    }
 
 
 def capture_state(physics: Physics, name: str = "", info: dict[str, Any] | None = None) -> SimState:
@@ -178,7 +182,11 @@ def capture_state(physics: Physics, name: str = "", info: dict[str, Any] | None 
             "sensed": float(st.sensed),
             "contents": None
             if st.contents is None
-            else {"n_layers": int(st.contents.n_layers), "n_components": st.contents.n_components},
+            else {
+                "n_layers": int(st.contents.n_layers),
+                "n_components": st.contents.n_components,
+                "pad_cover": float(st.contents.pad_cover),
+            },
         }
     meta: dict[str, Any] = {
         "format": STATE_FORMAT,
@@ -229,6 +237,11 @@ def restore_state(physics: Physics, state: SimState) -> None:
                 vertices=np.asarray(A[f"{a}/contents_vertices"], dtype=np.int64),
                 n_layers=int(s["contents"]["n_layers"]),
                 n_components=int(s["contents"]["n_components"]),
+                # States saved before the pad model (``grasp_model``) lack these two.
+                pad_cover=float(s["contents"].get("pad_cover", 0.0)),
+                pad_vertices=np.asarray(
+                    A.get(f"{a}/contents_pad_vertices", np.zeros(0)), dtype=np.int64
+                ),
             )
         physics.arms[a] = ArmState(
             q=np.array(A[f"{a}/q"], dtype=np.float64),
