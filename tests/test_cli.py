@@ -102,6 +102,7 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
     assert info["rows"] == info["added"] == 3 and info["success_share"] == 1.0
     assert info["median_attempt_wall_s"] == 30.0
     assert info["sim_config"] == {"edge_length": 0.07, "image_width": 160, "image_height": 120}
+    assert kwargs[-1]["save_clouds"] is None  # no clouds unless asked for
     assert load_training_csv(out).X[:, 0].tolist() == [20.0, 21.0, 20.0]
     assert main([*argv, "--image-size", "big"]) == 2
     assert "--image-size: expected WIDTHxHEIGHT" in capsys.readouterr().err
@@ -117,6 +118,10 @@ def test_collect_grasps_appends_rows_and_reports(tmp_path, capsys, monkeypatch):
     assert kwargs[-1]["selection"] == "best" and kwargs[-1]["scorer"].threshold_ == pytest.approx(
         GraspScorer.from_csv(train, rng=0).threshold_
     )
+    argv = ["collect-grasps", "--n", "5", "--seed", "5", "--out", str(out), "--quiet"]
+    assert main([*argv, *opts, "--save-clouds", str(tmp_path / "clouds")]) == 0
+    assert kwargs[-1]["save_clouds"] == str(tmp_path / "clouds")
+    assert json.loads(capsys.readouterr().out)["added"] == 1
 
 
 def test_train_scorer_refuses_too_few_samples_with_a_message(tmp_path, capsys):

@@ -70,6 +70,7 @@ _RUN_RULES: dict[str, Callable[[Any, str], Any]] = {
     "video": check_bool,
     "save_states": check_bool,
     "save_views": _text_or_none,
+    "save_clouds": _text_or_none,
     "quiet": check_bool,
 }
 
@@ -102,6 +103,7 @@ RUN_OPTIONS: dict[str, dict[str, Any]] = {
         "scorer_csv": None,
         "scorer_versions": None,
         "selection": "random",
+        "save_clouds": None,
         "quiet": False,
     },
 }

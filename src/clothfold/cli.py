@@ -298,6 +298,7 @@ def _collect_grasps(args: argparse.Namespace) -> int:
         progress=not args.quiet,
         executor=args.executor,
         address=args.address,
+        save_clouds=args.save_clouds,
     )
     tables = config_to_dict(resolved)
     default = config_to_dict(RunConfig(sim=SimConfig(), procedure=None))["sim"]
@@ -673,6 +674,12 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="try valid poses in random order (training) or best-scored first (needs a scorer) "
         f"(default: {grasps['selection']})",
+    )
+    p.add_argument(
+        "--save-clouds",
+        default=None,
+        metavar="DIR",
+        help="keep each attempt's cloud and pose in DIR (seed_<s>_<k>.npz; other features later)",
     )
     _add_flag(p, "--quiet", "no progress bar or report on stderr")
     p.set_defaults(func=_collect_grasps)

@@ -25,6 +25,7 @@ from episode_helpers import EDGE
 from clothfold.garment import build_tshirt_mesh
 from clothfold.sim import SimConfig, SimRobot, SimState, TruthRecorder
 from clothfold.sim.grasp import cloth_in_closing_region
+from clothfold.sim.hands import held_patch
 from clothfold.sim.stages import run_stage
 from clothfold.transforms import frame_from_axes
 
@@ -65,7 +66,7 @@ def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
     """From ground truth: pinch hanging cloth from below, across the local sheet.
 
     Tries the lowest vertices (bottom first) and returns the first pose that ``arm`` reaches and
-    whose space box holds cloth right now.
+    whose closing would hold cloth right now (the scene's grasp model, ``held_patch``).
     """
     X = robot.truth()["cloth_vertices"]
     faces = robot.scene.mesh.faces
@@ -80,7 +81,8 @@ def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
             continue
         pose = GraspPose(low + np.array([0.0, 0.0, 0.035]), frame_from_axes([0, 0, 1], n), 0.08)
         inside = cloth_in_closing_region(X, faces, pose.position, pose.rotation, pose.opening)
-        if not inside.empty and robot.reachable(arm, pose):
+        held = held_patch(inside, robot.config.grasp_model, robot.config.min_pad_cover)
+        if held.size and robot.reachable(arm, pose):
             return pose
     return None
 
@@ -235,3 +237,26 @@ def tiny_collection(sim_config, tmp_path_factory) -> tuple[Any, dict[str, Any]]:
         1, out, seed=SEED, attempts_per_episode=1, sim_config=sim_config, n_views=3, progress=False
     )
     return out, summary
+
+
+# -- the shared session fixtures, one worker each under pytest-xdist ---------------------------
+
+_GROUPS = (
+    ("sim_hanging", {"hanging", "episode"}),
+    ("sim_short_episode", {"short_episode", "states_dir", "views_dir"}),
+    ("sim_collection", {"tiny_collection"}),
+)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Keep the tests of one expensive session fixture on one xdist worker (``--dist loadgroup``).
+
+    Without it each worker that meets such a test builds the fixture again (a pick-up, an
+    episode, a collection: a minute or more each); with it every other test spreads freely.
+    """
+    for item in items:
+        names = set(getattr(item, "fixturenames", ()))
+        for group, fixtures in _GROUPS:
+            if names & fixtures:
+                item.add_marker(pytest.mark.xdist_group(group))
+                break

@@ -19,6 +19,7 @@ from clothfold.grasping import (
     grasp_features,
     hairpin_fold_cloud,
     load_training_csv,
+    pad_cover,
     sample_grasp_poses,
     save_training_csv,
     synthetic_feature_table,
@@ -31,6 +32,7 @@ from clothfold.sim.collect import (
     TRUTH_COLUMNS,
     collect_grasps,
     grasp_attempts,
+    load_attempt_cloud,
 )
 
 pytestmark = pytest.mark.sim
@@ -293,7 +295,7 @@ class _FakeRobot:
         self.closed.discard(arm)
 
 
-def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
+def test_attempt_loop_follows_the_paper_protocol(monkeypatch, tmp_path):
     cloud = hairpin_fold_cloud(
         spacing=0.005, transform=np.r_[np.c_[np.eye(3), [0.40, 0.0, -0.2]], [[0, 0, 0, 1]]]
     )
@@ -341,7 +343,18 @@ def test_attempt_loop_follows_the_paper_protocol(monkeypatch):
     assert rows[2]["robot_time"] >= 3.0
     # Same seed, same rows (wall times aside); another seed, other grasp points.
     _FakeRobot.outcomes = [True, None, False, True]
-    again = list(grasp_attempts(3, 3, n_views=4, max_tries=200))
+    again = list(grasp_attempts(3, 3, n_views=4, max_tries=200, save_clouds=tmp_path / "c"))
+    # save_clouds keeps what each attempt was planned on: its features and pad cover recompute
+    saved = sorted((tmp_path / "c").glob("*.npz"))
+    assert [p.name for p in saved] == ["seed_3_0.npz", "seed_3_1.npz", "seed_3_2.npz"]
+    for path, r in zip(saved, again, strict=True):
+        a = load_attempt_cloud(path)
+        x = grasp_features(a["points"], a["normals"], [a["pose"]])[0]
+        assert x.tolist() == [r[c] for c in FEATURE_NAMES]
+        assert pad_cover(a["points"], [a["pose"]])[0] == r["pad_cover"]
+        assert a["label"] == r["label"]
+    with pytest.raises(InvalidInputError, match="not a saved grasp attempt"):
+        load_attempt_cloud(tmp_path / "missing.npz")
     drop = ("wall_time", "decision")  # decision: NaN without a scorer
     assert [{k: v for k, v in r.items() if k not in drop} for r in again] == [
         {k: v for k, v in r.items() if k not in drop} for r in rows

@@ -92,6 +92,7 @@ __all__ = [
     "TRUTH_COLUMNS",
     "grasp_attempts",
     "collect_grasps",
+    "load_attempt_cloud",
     "selection_check",
 ]
 
@@ -183,6 +184,7 @@ def grasp_attempts(
     max_pickups: int = 3,
     scorer: GraspScorer | None = None,
     selection: str = "random",
+    save_clouds: str | os.PathLike[str] | None = None,
 ) -> Iterator[dict[str, Any]]:
     """Yield up to ``n_attempts`` executed grasp attempts of one episode, one row each (Sec. VII-A).
 
@@ -211,6 +213,12 @@ def grasp_attempts(
     selection : {"random", "best"}
         Order in which valid poses are tried: random (the training protocol, Sec. VI-C) or
         best-scored first (the folding procedure's choice, Sec. VI-C / VII-A).
+    save_clouds : str or path-like, optional
+        Also write what each recorded attempt was planned on to
+        ``save_clouds/seed_<seed>_<attempt>.npz``: the segmented cloud (``points``, ``normals``)
+        and the executed pose (``position``, ``rotation``, ``opening``) in the holding
+        gripper's frame, with ``label`` — enough to compute any other feature later
+        (:func:`load_attempt_cloud`).
 
     Yields
     ------
@@ -238,6 +246,7 @@ def grasp_attempts(
         )
     selection = check_choice(selection, "selection", ("random", "best"))
     _check_scorer(scorer, selection)
+    clouds = None if save_clouds is None else Path(save_clouds)
     return _attempts(
         seed,
         n_attempts,
@@ -249,6 +258,7 @@ def grasp_attempts(
         max_pickups,
         scorer,
         selection,
+        clouds,
     )
 
 
@@ -275,6 +285,7 @@ def _attempts(
     max_pickups: int,
     scorer: GraspScorer | None,
     selection: str,
+    clouds: Path | None = None,
 ) -> Iterator[dict[str, Any]]:
     w_mark = time.perf_counter()
     rng = np.random.default_rng(seed)
@@ -341,6 +352,8 @@ def _attempts(
         n_cloud, n_lines = len(obs.points), len(obs.fold_lines)
         obs = None  # the attempt moved the cloth: rescan
         held = truth.get("held_vertices") or []
+        if clouds is not None:
+            _save_cloud(clouds / f"seed_{seed}_{attempt}.npz", pts, nrm, source[0], out.success)
         w_now, t_now = time.perf_counter(), robot.time
         yield {
             **dict(zip(FEATURE_NAMES, (float(v) for v in x), strict=True)),
@@ -368,6 +381,47 @@ def _attempts(
         }
         w_mark, t_mark = time.perf_counter(), robot.time
         attempt += 1
+
+
+def _save_cloud(path: Path, pts: Any, nrm: Any, pose: Any, label: bool) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(
+        tmp,
+        points=np.asarray(pts, dtype=np.float64),
+        normals=np.asarray(nrm, dtype=np.float64),
+        position=np.asarray(pose.position, dtype=np.float64),
+        rotation=np.asarray(pose.rotation, dtype=np.float64),
+        opening=np.float64(pose.opening),
+        label=np.int64(bool(label)),
+    )
+    os.replace(tmp, path)
+
+
+def load_attempt_cloud(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Read one attempt written with ``save_clouds``: ``points``, ``normals``, ``pose``
+    (a :class:`clothfold.grasping.GraspPose` in the cloud's frame) and ``label``.
+
+    Raises
+    ------
+    InvalidInputError
+        If the file is not such an attempt.
+    """
+    from clothfold.grasping import GraspPose
+
+    try:
+        with np.load(os.fspath(path)) as z:
+            pose = GraspPose(
+                position=z["position"], rotation=z["rotation"], opening=float(z["opening"])
+            )
+            return {
+                "points": z["points"].astype(np.float64),
+                "normals": z["normals"].astype(np.float64),
+                "pose": pose,
+                "label": int(z["label"]),
+            }
+    except (OSError, KeyError, ValueError) as exc:
+        raise InvalidInputError(f"path: {path} is not a saved grasp attempt ({exc})") from None
 
 
 # ---------------------------------------------------------------------- the CSV
@@ -469,6 +523,7 @@ def collect_grasps(
     progress: bool = True,
     executor: str = "local",
     address: str | None = None,
+    save_clouds: str | os.PathLike[str] | None = None,
 ) -> dict[str, Any]:
     """Collect grasp attempts until ``out`` holds at least ``n`` of them (Sec. VII-A).
 
@@ -502,6 +557,9 @@ def collect_grasps(
         ``ray`` extra) on a private local instance, or on the cluster at ``address`` (or
         ``RAY_ADDRESS``). With Ray the rows are appended here, by this process, as each attempt
         arrives (the workers need no access to ``out``); resume is the same.
+    save_clouds : str or path-like, optional
+        Keep each attempt's cloud and pose (:func:`grasp_attempts`); written by the worker that
+        ran it (with Ray on a cluster: a directory every node can write).
 
     Returns
     -------
@@ -536,6 +594,7 @@ def collect_grasps(
         "n_views": n_views,
         "scorer": scorer,
         "selection": selection,
+        "save_clouds": None if save_clouds is None else os.fspath(save_clouds),
     }
     from tqdm.auto import tqdm
 
