@@ -399,8 +399,10 @@ def _save_cloud(path: Path, pts: Any, nrm: Any, pose: Any, label: bool) -> None:
 
 
 def load_attempt_cloud(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """Read one attempt written with ``save_clouds``: ``points``, ``normals``, ``pose``
-    (a :class:`clothfold.grasping.GraspPose` in the cloud's frame) and ``label``.
+    """Read one attempt written with ``save_clouds``.
+
+    Returns ``points``, ``normals``, ``pose`` (a :class:`clothfold.grasping.GraspPose` in the
+    cloud's frame: the holding gripper's) and ``label``.
 
     Raises
     ------
