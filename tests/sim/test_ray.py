@@ -1,9 +1,10 @@
 """Ray as the executor (issue 19): the same records, rows and resume as the local runner.
 
-Two tiny folding episodes and a two-episode grasp collection run as Ray tasks on a private local
-Ray instance (2 CPUs); their results are compared with the same seeds run in this process by the
-shared fixtures (``short_episode``, ``tiny_collection``): the simulator is deterministic, so the
-records must agree in everything but the wall-clock times.
+A tiny folding episode and a one-episode grasp collection run as Ray tasks on a private local
+Ray instance; their results are compared with the same seeds run in this process by the shared
+fixtures (``short_episode``, ``tiny_collection``): the simulator is deterministic, so the records
+must agree in everything but the wall-clock times. Several tasks in flight, failures and
+streaming are tested on cheap functions (the last test).
 """
 
 from __future__ import annotations
@@ -52,16 +53,14 @@ def test_fold_on_ray_gives_the_local_records_and_resumes_locally(short_episode, 
         f"[procedure]\n{procedure}\n"
     )
     out = tmp_path / "run"
-    common = ["fold", "--config", str(config), "--episodes", "2", "--seed", str(SHORT_SEED)]
+    common = ["fold", "--config", str(config), "--episodes", "1", "--seed", str(SHORT_SEED)]
     common += ["--out", str(out), "--quiet"]
-    assert main([*common, "--executor", "ray", "--jobs", "2"]) == 0
+    assert main([*common, "--executor", "ray", "--jobs", "1"]) == 0
     saved = out / "episodes"
-    records = {s: json.loads((saved / f"seed_{s}.json").read_text()) for s in (3, 4)}
-    assert set(records) == {SHORT_SEED, SHORT_SEED + 1}
-    mine = records[SHORT_SEED]
+    assert [p.name for p in saved.iterdir()] == [f"seed_{SHORT_SEED}.json"]
+    mine = json.loads((saved / f"seed_{SHORT_SEED}.json").read_text())
     mine.pop("config")
     assert _without_wall(mine) == _without_wall(json.loads(json.dumps(short_episode.to_dict())))
-    assert records[SHORT_SEED + 1]["seed"] == SHORT_SEED + 1 and records[SHORT_SEED + 1]["steps"]
     report = json.loads((out / "report.json").read_text())
     assert report["config"]["run"]["executor"] == "ray"
     # The local runner takes the Ray run's records as its own: nothing runs again.
@@ -76,10 +75,10 @@ def test_collection_on_ray_appends_the_local_rows(sim_config, episode_seed, tiny
     local_csv, _ = tiny_collection
     out = local_csv.parent / "on_ray.csv"
     s = collect_grasps(
-        2,
+        1,
         out,
         seed=episode_seed,
-        jobs=2,
+        jobs=1,
         attempts_per_episode=1,
         sim_config=sim_config,
         n_views=3,
@@ -87,13 +86,12 @@ def test_collection_on_ray_appends_the_local_rows(sim_config, episode_seed, tiny
         executor="ray",
     )
     rows = _rows(out)
-    assert s["rows"] == s["added"] == len(rows) == 2 and s["episodes"] == 2
-    assert sorted(int(r["seed"]) for r in rows) == [episode_seed, episode_seed + 1]
-    mine = next(r for r in rows if int(r["seed"]) == episode_seed)
-    assert _without_wall(mine) == _without_wall(_rows(local_csv)[0])
+    assert s["rows"] == s["added"] == len(rows) == 1 and s["episodes"] == 1
+    assert int(rows[0]["seed"]) == episode_seed
+    assert _without_wall(rows[0]) == _without_wall(_rows(local_csv)[0])
     # A complete file: nothing runs (no Ray instance is started) and no byte changes.
     before = out.read_bytes()
-    again = collect_grasps(2, out, seed=episode_seed, progress=False, executor="ray")
+    again = collect_grasps(1, out, seed=episode_seed, progress=False, executor="ray")
     assert again["added"] == 0 and again["episodes"] == 0 and out.read_bytes() == before
 
 
