@@ -33,7 +33,7 @@ one corner, which the paper's counts do not tell from a pinch.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -103,6 +103,28 @@ def _pose_arrays(
     return pos, rot, opening
 
 
+def _space_chunks(
+    pts: NDArray[np.float64],
+    tree: cKDTree | None,
+    g: GripperModel,
+    pos: NDArray[np.float64],
+    rot: NDArray[np.float64],
+    opening: NDArray[np.float64],
+    chunk: int,
+) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]]:
+    """``(poses, crop, local (Pc, 3, M), in the space box (Pc, M))`` chunk by chunk."""
+    if tree is None:
+        tree = cKDTree(pts)
+    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
+        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
+    L, h = g.finger_length, g.finger_height
+    radius = float(np.linalg.norm([L, g.max_opening / 2, h / 2]))
+    for sl, idx, local in _chunk_local_coordinates(pts, tree, pos, rot, radius, chunk):
+        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+        ho = (opening[sl] / 2)[:, None]
+        yield sl, idx, local, (x >= -L) & (x <= 0.0) & (np.abs(y) <= ho) & (np.abs(z) <= h / 2)
+
+
 def grasp_features(
     points: ArrayLike,
     normals: ArrayLike,
@@ -162,16 +184,9 @@ def grasp_features(
     out = np.zeros((P, len(FEATURE_NAMES)))
     if P == 0:
         return out
-    if tree is None:
-        tree = cKDTree(pts)
-    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
-        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
-    L, h = g.finger_length, g.finger_height
-    radius = float(np.linalg.norm([L, g.max_opening / 2, h / 2]))
-    for sl, idx, local in _chunk_local_coordinates(pts, tree, pos, rot, radius, chunk):
-        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    for sl, idx, local, space in _space_chunks(pts, tree, g, pos, rot, opening, chunk):
+        x, y = local[:, 0], local[:, 1]
         ho = (opening[sl] / 2)[:, None]
-        space = (x >= -L) & (x <= 0.0) & (np.abs(y) <= ho) & (np.abs(z) <= h / 2)
         left = space & (y >= ho - m)
         right = space & (y <= -ho + m)
         n_y = rot[sl, :, 1] @ nrm[idx].T  # (Pc, M) normal component along the closing axis
@@ -247,16 +262,9 @@ def pad_cover(
     out = np.zeros(P)
     if P == 0:
         return out
-    if tree is None:
-        tree = cKDTree(pts)
-    elif not isinstance(tree, cKDTree) or tree.n != pts.shape[0]:
-        raise InvalidInputError("tree: expected a scipy.spatial.cKDTree built on points")
     L, h = g.finger_length, g.finger_height
-    radius = float(np.linalg.norm([L, g.max_opening / 2, h / 2]))
-    for sl, _idx, local in _chunk_local_coordinates(pts, tree, pos, rot, radius, chunk):
-        x, y, z = local[:, 0], local[:, 1], local[:, 2]
-        ho = (opening[sl] / 2)[:, None]
-        space = (x >= -L) & (x <= 0.0) & (np.abs(y) <= ho) & (np.abs(z) <= h / 2)
+    for sl, _idx, local, space in _space_chunks(pts, tree, g, pos, rot, opening, chunk):
+        x, z = local[:, 0], local[:, 2]
         ix = np.clip(((x + L) / L * n_x).astype(np.int64), 0, n_x - 1)
         iz = np.clip(((z + h / 2) / h * n_z).astype(np.int64), 0, n_z - 1)
         cell = np.where(space, ix * n_z + iz, n_x * n_z)  # the last bin: outside
