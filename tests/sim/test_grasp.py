@@ -284,3 +284,7 @@ def test_held_patch_and_truth_edge_cases():
     assert grasp_truth(empty, np.zeros(0, np.int64))["cause"] == "empty"
     with pytest.raises(InvalidInputError, match="model"):
         held_patch(empty, "friction", 0.3)
+    with pytest.raises(InvalidInputError, match=r"min_pad_cover: expected a share in \[0, 1\]"):
+        held_patch(empty, "pads", 1.5)
+    with pytest.raises(InvalidInputError, match="contents: expected a ClosingRegionContents"):
+        held_patch(None, "pads", 0.5)

@@ -62,10 +62,16 @@ def held_patch(contents: ClosingRegionContents, model: str, min_pad_cover: float
     at least ``min_pad_cover`` of the pad area (less is a grazed edge, which slips out: nothing
     held).
     """
+    if not isinstance(contents, ClosingRegionContents):
+        raise InvalidInputError(
+            f"contents: expected a ClosingRegionContents, got {type(contents).__name__}"
+        )
+    if model not in ("pads", "space_box"):
+        raise InvalidInputError(f"model: expected 'pads' or 'space_box', got {model!r}")
+    if isinstance(min_pad_cover, bool) or not 0.0 <= float(min_pad_cover) <= 1.0:
+        raise InvalidInputError(f"min_pad_cover: expected a share in [0, 1], got {min_pad_cover!r}")
     if model == "space_box":
         return contents.vertices
-    if model != "pads":
-        raise InvalidInputError(f"model: expected 'pads' or 'space_box', got {model!r}")
     if contents.empty or contents.pad_cover < min_pad_cover or contents.pad_vertices.size < 3:
         return np.zeros(0, np.int64)
     return contents.pad_vertices
