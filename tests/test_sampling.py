@@ -300,3 +300,72 @@ def test_collision_margin_is_validated():
     with pytest.raises(InvalidInputError, match="collision_margin"):
         SamplerOptions(collision_margin=0.2)
     assert SamplerOptions(collision_margin=0.01).collision_margin == 0.01
+
+
+
+def _reference_adjust(points, c, a, rolls, backs, margin, clearance, g):
+    """The paper's local adjustment for one sample, written directly (float64, one pose at a
+    time, boxes counted by the generic box test): every (back-off, roll), centred between the
+    outermost space points at full opening, the collision-free one with the most space points
+    (smallest back-off, first roll, on ties); ``None`` when every one collides."""
+    from clothfold.grasping import count_points_in_boxes
+    from clothfold.grasping.sampling import _perpendicular
+
+    L, h = g.finger_length, g.finger_height
+    y0 = _perpendicular(a[None])[0]
+    z0 = np.cross(a, y0)
+    best = None
+    for b in backs:
+        for th in rolls:
+            yk = np.cos(th) * y0 + np.sin(th) * z0
+            R = np.stack([a, yk, np.cross(a, yk)], axis=1)
+            tcp = c + a * (L / 2) - b * a
+            x, y, z = ((points - tcp) @ R).T
+            inner = (x >= -L) & (x <= 0) & (np.abs(z) <= h / 2) & (np.abs(y) <= g.max_opening / 2)
+            ctr, o = 0.0, g.max_opening
+            if inner.any():
+                lo, hi = y[inner].min(), y[inner].max()
+                ctr, o = (lo + hi) / 2, min(hi - lo + 2 * margin, g.max_opening)
+            pos = tcp + ctr * yk
+            C, H = g.box_arrays(o, margin=clearance)
+            n = count_points_in_boxes(points, pos[None], R[None], C, H)[0]
+            if n[:3].sum() == 0 and (best is None or n[3] > best[0]):
+                best = (n[3], pos, R, o)
+    return best
+
+
+@pytest.mark.parametrize("clearance", [0.0, 0.004])
+@pytest.mark.parametrize("scene", ["fold", "sheet edge"])
+def test_fused_adjustment_equals_the_per_pose_reference(scene, clearance):
+    """The vectorised roll / back-off adjustment (float32, segment reductions over all samples'
+    points at once) picks what a direct per-pose search picks, around a fold and a sheet's edge,
+    with bare and grown collision boxes."""
+    from clothfold.grasping.sampling import _adjust
+
+    g = GripperModel()
+    rng = np.random.default_rng(3)
+    if scene == "fold":
+        cloud = hairpin_fold_cloud()
+        origin, towards = cloud.grasp_point, cloud.truth["approach"]
+    else:
+        cloud = flat_sheet_cloud(size=0.3, spacing=0.004)
+        origin, towards = cloud.truth["edge_point"], cloud.truth["edge_inward"]
+    c = origin + 0.015 * rng.standard_normal((24, 3))
+    a = rng.standard_normal((24, 3))
+    a[:12] = towards + 0.3 * a[:12]  # half of them roughly along the natural approach
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    rolls = np.arange(8) * (np.pi / 8)
+    backs = np.array([0.0, 0.01, 0.02])
+    crop_t = np.ascontiguousarray((cloud.points - origin).T, dtype=np.float32)
+    res = _adjust(crop_t, origin, c, a, g, rolls, 0.005, backs, clearance)
+    n_free = 0
+    for s in range(c.shape[0]):
+        ref = _reference_adjust(cloud.points, c[s], a[s], rolls, backs, 0.005, clearance, g)
+        assert res.collision[s] == (ref is None), s
+        if ref is not None:
+            n_free += 1
+            assert res.n_space[s] == ref[0], s
+            np.testing.assert_allclose(res.position[s], ref[1], atol=1e-6)
+            np.testing.assert_allclose(res.rotation[s], ref[2], atol=1e-9)
+            assert res.opening[s] == pytest.approx(ref[3], abs=1e-6)
+    assert 4 <= n_free < c.shape[0]  # both kinds of sample are exercised

@@ -75,8 +75,6 @@ from .gripper import (
     GraspPose,
     GripperModel,
     _check_int,
-    _count_local,
-    _local_coordinates,
 )
 
 __all__ = ["GraspSearch", "SamplerOptions", "point_spacing", "sample_grasp_poses"]
@@ -84,8 +82,8 @@ __all__ = ["GraspSearch", "SamplerOptions", "point_spacing", "sample_grasp_poses
 MAX_SAMPLES = 10_000
 """Largest ``max_samples`` and ``batch_size`` accepted (larger values are refused, not run).
 
-40 times the default; the search costs about 0.45 ms per sample on a 10 000-point sheet (batch
-size 4, one core), and more than linearly beyond (each new node is compared with every node)."""
+40 times the default; the cost grows more than linearly beyond the default (each new node is
+compared with every node of its tree)."""
 MAX_ROLLS = 3600
 """Largest ``n_roll`` accepted."""
 MAX_BACKOFFS = 10_000
@@ -300,16 +298,13 @@ class _Adjusted:
     rotation: NDArray[np.float64]  # (S, 3, 3)
     opening: NDArray[np.float64]  # (S,)
     n_space: NDArray[np.int64]  # (S,) points in the space box
-    n_collision: NDArray[np.int64]  # (S,) points in the fingers and the palm
+    collision: NDArray[np.bool_]  # (S,) a point in a finger or the palm at every adjustment
     centre: NDArray[np.float64]  # (S, 3) adjusted space-box centre
-
-    @property
-    def collision(self) -> NDArray[np.bool_]:
-        return self.n_collision > 0
 
 
 def _adjust(
-    crop: NDArray[np.float64],
+    crop_t: NDArray[np.float32],
+    origin: NDArray[np.float64],
     c: NDArray[np.float64],
     a: NDArray[np.float64],
     g: GripperModel,
@@ -325,10 +320,12 @@ def _adjust(
     points wins (the smallest back-off, then the first roll, on ties). ``clearance`` grows the
     finger and palm boxes (``GripperModel.box_arrays(margin=)``).
 
-    The points are transformed once per sample; only those that can fall in a box at some roll
-    angle (``-finger_length - palm_depth <= x <= 0`` and within the boxes' radius about the
-    approach axis) are kept, padded per sample, and re-tested for every roll angle in float32.
-    The final poses are re-counted exactly (float64) by the caller.
+    ``crop_t`` (3, M) is the cropped cloud relative to ``origin`` (a point near it), in float32:
+    the points are transformed once per sample, in float32 about that origin (millimetre-sized
+    coordinates keep float32's 1e-7 relative error far below a micrometre); only those that can
+    fall in a box at some roll angle (``-finger_length - palm_depth <= x <= 0`` and within the
+    boxes' radius about the approach axis) are kept and re-tested for every roll angle and
+    back-off. The final poses are re-counted in float64 by the caller.
     """
     S = c.shape[0]
     L, t, h = g.finger_length, g.finger_thickness, g.finger_height
@@ -338,7 +335,9 @@ def _adjust(
     R0 = np.stack([a, y0, z0], axis=2)
     tcp = c + a * (L / 2)
     backs = np.zeros(1) if backoffs is None else np.asarray(backoffs, dtype=np.float64)
-    local = _local_coordinates(crop, tcp, R0)  # (S, 3, M)
+    Rt = np.ascontiguousarray(R0.transpose(0, 2, 1), dtype=np.float32).reshape(S * 3, 3)
+    local = (Rt @ crop_t).reshape(S, 3, -1)  # (S, 3, M), float32
+    local -= np.einsum("pk,pkj->pj", tcp - origin, R0).astype(np.float32)[:, :, None]
     x, y, z = local[:, 0], local[:, 1], local[:, 2]
     m = clearance
     r2 = y * y + z * z
@@ -348,52 +347,61 @@ def _adjust(
     # are centred between the outermost points, up to omax / 2 off the approach axis
     r_f = np.hypot(omax / 2 + margin + t + m, h / 2 + m)
     r_p = np.hypot(omax / 2 + wp / 2 + m, hp / 2 + m)
-    xs, ys, zs = _kept(x, y, z, (x >= -L - b_max) & (x <= 0.0) & (r2 <= r_f * r_f))
-    xp, yp, zp = _kept(x, y, z, (x >= -L - D - m - b_max) & (x <= -L) & (r2 <= r_p * r_p))
+    fingers_reach = (x >= -L - b_max) & (x <= 0.0) & (r2 <= r_f * r_f)
+    palm_reach = (x >= -L - D - m - b_max) & (x <= -L) & (r2 <= r_p * r_p)
+    (xs, ys, zs), st_s, rep_s = _flat_kept(local, fingers_reach)
+    (xp, yp, zp), st_p, rep_p = _flat_kept(local, palm_reach)
     nR = rolls.shape[0]
     K = nR * backs.shape[0]  # (back-off, roll) pairs, back-off major
     n_space = np.zeros((K, S), dtype=np.int64)
-    n_coll = np.zeros((K, S), dtype=np.int64)
+    coll = np.zeros((K, S), dtype=bool)
     ctrs = np.zeros((K, S))
     opens = np.zeros((K, S))
-    inf = np.float32(np.inf)
+    # The kept points of all samples in one array (each sample's run ends with a point far
+    # outside every box), per-sample results by segment reductions (`reduceat`). Masked
+    # extrema in arithmetic: a point off the mask is moved `far` away (exact: the others get 0
+    # added); random masks make branching selections slow.
+    far = np.float32(1e5)
+    tm = np.float32(t + m)
+    half_wp = np.float32(wp / 2 + m)
     # moving the gripper back by `back` moves the points forward: the x tests per back-off
-    xbands = [(xs + np.float32(b) >= -L) & (xs + np.float32(b) <= 0.0) for b in backs]
-    xpalms = [
-        (xp + np.float32(b) >= -L - D - np.float32(m)) & (xp + np.float32(b) <= -L) for b in backs
-    ]
+    b32 = [np.float32(b) for b in backs]
+    xbands = [(xs + b >= -L) & (xs + b <= 0.0) for b in b32]
+    xoffs = [np.multiply(~xb, far, dtype=np.float32) for xb in xbands]
+    xpalms = [(xp + b >= -L - D - np.float32(m)) & (xp + b <= -L) for b in b32]
     for r in range(nR):  # what depends on the roll only, once per roll
         cs, sn = np.float32(np.cos(rolls[r])), np.float32(np.sin(rolls[r]))
         yk = cs * ys + sn * zs
         azk = np.abs(cs * zs - sn * ys)
         z_space = azk <= h / 2
         z_finger = azk <= h / 2 + m
-        y_open = np.abs(yk) <= omax / 2
+        # in the space slab and between the fingers at full opening: `far` off otherwise
+        roff = np.multiply(~(z_space & (np.abs(yk) <= omax / 2)), far, dtype=np.float32)
+        ylo, yhi = yk + roff, yk - roff
         ykp = cs * yp + sn * zp
         z_palm = np.abs(cs * zp - sn * yp) <= hp / 2 + m
         for b in range(backs.shape[0]):
             k = b * nR + r
             xband = xbands[b]
-            band = xband & z_space
-            inner = band & y_open
-            has = inner.any(axis=1)
-            ymin = np.min(yk, axis=1, where=inner, initial=inf).astype(np.float64)
-            ymax = np.max(yk, axis=1, where=inner, initial=-inf).astype(np.float64)
+            ymin = np.minimum.reduceat(ylo + xoffs[b], st_s).astype(np.float64)
+            ymax = np.maximum.reduceat(yhi - xoffs[b], st_s).astype(np.float64)
+            has = ymin <= ymax  # some point in the space box at full opening
             ymin = np.where(has, ymin, 0.0)
             ymax = np.where(has, ymax, 0.0)
             ctr = 0.5 * (ymin + ymax)
             o = np.where(has, np.minimum(ymax - ymin + 2 * margin, omax), omax)
-            ctr32 = ctr[:, None].astype(np.float32)
-            ayc = np.abs(yk - ctr32)
-            ho = (o / 2)[:, None].astype(np.float32)
-            n_space[k] = np.count_nonzero(band & (ayc <= ho), axis=1)
-            fingers = xband & z_finger & (ayc >= ho) & (ayc <= ho + np.float32(t + m))
-            palm = xpalms[b] & (np.abs(ykp - ctr32) <= wp / 2 + m) & z_palm
-            n_coll[k] = np.count_nonzero(fingers, axis=1) + np.count_nonzero(palm, axis=1)
+            ctr32 = ctr.astype(np.float32)
+            ayc = np.abs(yk - np.repeat(ctr32, rep_s))
+            ho = np.repeat((o / 2).astype(np.float32), rep_s)
+            space = xband & z_space & (ayc <= ho)
+            n_space[k] = np.add.reduceat(space.view(np.uint8), st_s, dtype=np.int32)
+            fingers = xband & z_finger & (ayc >= ho) & (ayc <= ho + tm)
+            palm = xpalms[b] & (np.abs(ykp - np.repeat(ctr32, rep_p)) <= half_wp) & z_palm
+            coll[k] = np.logical_or.reduceat(fingers, st_s) | np.logical_or.reduceat(palm, st_p)
             ctrs[k] = ctr
             opens[k] = o
-    key = np.where(n_coll == 0, n_space, -1 - n_coll)  # (K, S)
-    best = np.argmax(key, axis=0)  # smallest back-off, first roll, on ties
+    key = np.where(coll, -1, n_space)  # (K, S)
+    best = np.argmax(key, axis=0)  # the most space points; smallest back-off, first roll, on ties
     idx = np.arange(S)
     th = rolls[best % nR]
     back = backs[best // nR][:, None]
@@ -407,26 +415,65 @@ def _adjust(
         rotation=R,
         opening=opens[best, idx],
         n_space=n_space[best, idx],
-        n_collision=n_coll[best, idx],
+        collision=np.asarray(coll.all(axis=0)),
         centre=c + shift,
     )
 
 
+def _flat_kept(
+    local: NDArray[np.float32], keep: NDArray[np.bool_]
+) -> tuple[list[NDArray[np.float32]], NDArray[np.int64], NDArray[np.int64]]:
+    """The kept points of all samples in one array, for segment reductions.
+
+    ``local`` (S, 3, M): coordinates in each sample's frame; ``keep`` (S, M). Returns the three
+    coordinates, each 1-D: sample 0's kept points, then one point far outside every box
+    (1e3 m), then sample 1's, ...; the start of each sample's run (S,) and its length (S,), so
+    that no run is empty (``np.ufunc.reduceat`` needs that).
+    """
+    S, _, M = local.shape
+    n = np.count_nonzero(keep, axis=1)
+    starts = np.concatenate([[0], np.cumsum(n + 1)[:-1]]).astype(np.int64)
+    src = np.flatnonzero(keep)  # row-major: each row's kept columns in order
+    rows = src // M
+    # a kept point's place: its row's start plus its rank in the row (rows before it hold
+    # starts[row] - row kept points)
+    dst = np.arange(src.size) + rows
+    flat = local.reshape(-1)
+    at = src + rows * (2 * M)  # the x coordinate's index in local's (S, 3, M) memory
+    out = []
+    for k in range(3):
+        v = np.full(src.size + S, 1e3, dtype=local.dtype)
+        v[dst] = flat[at + k * M]
+        out.append(v)
+    return out, starts, n + 1
+
+
 def _kept(
-    x: NDArray[np.float64], y: NDArray[np.float64], z: NDArray[np.float64], keep: NDArray[np.bool_]
-) -> tuple[NDArray[np.float32], NDArray[np.float32], NDArray[np.float32]]:
-    """The kept coordinates per sample, packed to the left, padded far outside (float32)."""
-    S = x.shape[0]
+    local: NDArray[np.floating], keep: NDArray[np.bool_]
+) -> tuple[list[NDArray[np.floating]], NDArray[np.int64]]:
+    """The kept points of each pose or sample, packed to the left.
+
+    ``local`` (S, 3, M): coordinates in each frame; ``keep`` (S, M). Returns the three
+    coordinates, each (S, Mk) in ``local``'s dtype with padding far outside every box (1e3 m),
+    and the kept points' columns in ``local`` (S, Mk; padding 0).
+    """
+    S, _, M = local.shape
     n_keep = np.count_nonzero(keep, axis=1)
     Mk = max(int(n_keep.max()) if S else 0, 1)
-    rows, cols = np.nonzero(keep)  # row-major: each row's kept columns in order
-    slot = np.arange(rows.size) - np.repeat(np.cumsum(n_keep) - n_keep, n_keep)
+    src = np.flatnonzero(keep)  # row-major: each row's kept columns in order
+    rows = src // M
+    at = src + rows * (2 * M)  # the x coordinate's index in local's (S, 3, M) memory
+    # each kept point's slot: its rank among its row's kept points
+    dst = rows * Mk + (np.arange(src.size) - np.repeat(np.cumsum(n_keep) - n_keep, n_keep))
+    flat = np.ascontiguousarray(local).reshape(-1)
     out = []
-    for c in (x, y, z):
-        packed = np.full((S, Mk), 1e3, dtype=np.float32)  # padding: outside every box
-        packed[rows, slot] = c[rows, cols]
-        out.append(packed)
-    return out[0], out[1], out[2]
+    for k in range(3):
+        packed = np.full(S * Mk, 1e3, dtype=local.dtype)
+        packed[dst] = flat[at + k * M]
+        out.append(packed.reshape(S, Mk))
+    cols = np.zeros(S * Mk, dtype=np.int64)
+    cols[dst] = src - rows * M
+    return out, cols.reshape(S, Mk)
 
 
 def _random_ball(rng: np.random.Generator, k: int) -> NDArray[np.float64]:
@@ -633,7 +680,7 @@ def sample_grasp_poses(
     crop_r = reach + g.bounding_radius(centre_local, margin=clearance)
     crop_idx = np.sort(np.asarray(tree.query_ball_point(p0, crop_r), dtype=np.int64))
     crop = pts[crop_idx]
-    crop_n = nrm[crop_idx] / lengths[crop_idx, None]
+    crop_t = np.ascontiguousarray((crop - p0).T, dtype=np.float32)
     rolls = np.arange(K, dtype=np.float64) * (np.pi / K)
 
     node_c = np.array(root_c)
@@ -641,7 +688,7 @@ def sample_grasp_poses(
     node_tree = np.arange(n_trees)
     results: list[tuple[_Adjusted, NDArray[np.int64]]] = []
 
-    res = _adjust(crop, node_c, node_a, g, rolls, margin, backs, clearance)
+    res = _adjust(crop_t, p0, node_c, node_a, g, rolls, margin, backs, clearance)
     results.append((res, node_tree.copy()))
     free = ~res.collision
     node_c = np.where(free[:, None], res.centre, node_c)  # roots stay in the trees
@@ -662,7 +709,7 @@ def sample_grasp_poses(
         r_c = np.linalg.norm(off_c, axis=1, keepdims=True)
         new_c = np.where(r_c > radius, p0 + off_c * (radius / np.maximum(r_c, 1e-12)), new_c)
         new_a = _slerp(node_a[j], qa, astep)
-        res = _adjust(crop, new_c, new_a, g, rolls, margin, backs, clearance)
+        res = _adjust(crop_t, p0, new_c, new_a, g, rolls, margin, backs, clearance)
         results.append((res, tid))
         free = ~res.collision
         node_c = np.concatenate([node_c, res.centre[free]])
@@ -689,16 +736,33 @@ def sample_grasp_poses(
         recount = np.zeros((vi.size, len(BOX_NAMES)), dtype=np.int64)
         align = np.zeros(vi.size)
         depth = np.zeros(vi.size)
+        crop_n = nrm[crop_idx] / lengths[crop_idx, None]
+        crop_ct = np.ascontiguousarray((crop - p0).T)  # pose frames about p0, as adjusted
         for s in range(0, vi.size, 64):
             sl = slice(s, s + 64)
-            local = _local_coordinates(crop, position[vi[sl]], rotation[vi[sl]])
-            recount[sl] = _count_local(local, C[sl], H[sl])
-            inside = np.ones(local.shape[::2], dtype=bool)
+            rot = rotation[vi[sl]]
+            Pc = rot.shape[0]
+            Rt = np.ascontiguousarray(rot.transpose(0, 2, 1)).reshape(Pc * 3, 3)
+            local = np.einsum("ik,km->im", Rt, crop_ct).reshape(Pc, 3, -1)
+            local -= np.einsum("pk,pkj->pj", position[vi[sl]] - p0, rot)[:, :, None]
+            # every box lies in the boxes' common bounding box: test the points there only
+            lo, hi = (C[sl] - H[sl]).min(axis=1), (C[sl] + H[sl]).max(axis=1)  # (Pc, 3)
+            bound = np.ones(local.shape[::2], dtype=bool)
             for k in range(3):
-                inside &= np.abs(local[:, k] - C[sl, 3, k : k + 1]) <= H[sl, 3, k : k + 1]
-            n_close = np.abs(rotation[vi[sl], :, 1] @ crop_n.T)  # |normal · closing axis|
+                bound &= (local[:, k] >= lo[:, k : k + 1]) & (local[:, k] <= hi[:, k : k + 1])
+            xyz, cols = _kept(local, bound)
+            inside = np.zeros(cols.shape, dtype=bool)
+            for b in range(len(BOX_NAMES)):
+                q = np.abs(xyz[0] - C[sl, b, 0:1]) <= H[sl, b, 0:1]
+                q &= np.abs(xyz[1] - C[sl, b, 1:2]) <= H[sl, b, 1:2]
+                q &= np.abs(xyz[2] - C[sl, b, 2:3]) <= H[sl, b, 2:3]
+                recount[sl, b] = np.count_nonzero(q, axis=1)
+                if BOX_NAMES[b] == "space":
+                    inside = q
+            # |normal · closing axis| of the points in the space box
+            n_close = np.abs(np.einsum("pmk,pk->pm", crop_n[cols], rot[:, :, 1]))
             align[sl] = (n_close * inside).sum(axis=1) / np.maximum(inside.sum(axis=1), 1)
-            depth[sl] = np.where(inside, -local[:, 0], -np.inf).max(axis=1)
+            depth[sl] = np.where(inside, -xyz[0], -np.inf).max(axis=1)
         re_coll = recount[:, :3].sum(axis=1) > 0
         keep = ~re_coll & (recount[:, 3] >= min_space) & (depth >= depth_min)
         n_collisions += int(np.count_nonzero(re_coll))  # float32 boundary cases, re-classified
