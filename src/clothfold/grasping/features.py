@@ -52,7 +52,7 @@ from clothfold._validation import (
 from clothfold.errors import InvalidInputError
 from clothfold.interface import PoseLike
 
-from .gripper import GripperModel, _chunk_local_coordinates
+from .gripper import GraspPose, GripperModel, _chunk_local_coordinates
 
 __all__ = ["FEATURE_NAMES", "PAD_COVER_CELLS", "grasp_features", "pad_cover"]
 
@@ -79,7 +79,8 @@ def _pose_arrays(
     rot = np.zeros((P, 3, 3))
     opening = np.zeros(P)
     for i, p in enumerate(poses):
-        if not isinstance(p, PoseLike):
+        # a GraspPose is a PoseLike; the Protocol check is slow (it inspects the attributes)
+        if type(p) is not GraspPose and not isinstance(p, PoseLike):
             raise InvalidInputError(
                 f"{name}[{i}]: expected a pose with position, rotation and opening, "
                 f"got {type(p).__name__}"

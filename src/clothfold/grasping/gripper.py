@@ -374,7 +374,8 @@ def _local_coordinates(
     """(Pc, 3, M) coordinates of ``crop`` (M, 3) in each pose frame, by one matrix product."""
     Pc = positions.shape[0]
     Rt = np.ascontiguousarray(rotations.transpose(0, 2, 1)).reshape(Pc * 3, 3)
-    local = (Rt @ crop.T).reshape(Pc, 3, -1)
+    # einsum: for a 3-long inner dimension several times faster than matmul's float64 path
+    local = np.einsum("ik,km->im", Rt, np.ascontiguousarray(crop.T)).reshape(Pc, 3, -1)
     offset = np.einsum("pk,pkj->pj", positions, rotations)  # t · R[:, j]
     local -= offset[:, :, None]
     return local
