@@ -302,7 +302,6 @@ def test_collision_margin_is_validated():
     assert SamplerOptions(collision_margin=0.01).collision_margin == 0.01
 
 
-
 def _reference_adjust(points, c, a, rolls, backs, margin, clearance, g):
     """The paper's local adjustment for one sample, written directly (float64, one pose at a
     time, boxes counted by the generic box test): every (back-off, roll), centred between the
