@@ -12,6 +12,9 @@ changes (``tests/sim/test_scenarios.py`` compares the fingerprints):
 candidate on 2 cores), for ``benchmarks/bench_verification_states.py``:
 
     OMP_NUM_THREADS=1 python benchmarks/build_state_library.py --verification --out runs/vset
+
+The packaged set (``data/verification_states``) asks for 20 both held, 20 near misses and 8 two
+layers (``--per-kind 20 20 8``; the candidates may run out first, as for two layers).
 """
 
 from __future__ import annotations
@@ -37,16 +40,32 @@ def main() -> None:
         action="store_true",
         help="build the labelled two-gripper verification set instead (resumable)",
     )
+    ap.add_argument(
+        "--per-kind",
+        nargs=3,
+        type=int,
+        metavar=("BOTH_HELD", "NEAR_MISS", "TWO_LAYERS"),
+        help="with --verification: states wanted per kind (default: the builder's 16 16 8)",
+    )
     args = ap.parse_args()
     t0 = time.perf_counter()
-    build = build_verification_set if args.verification else build_state_library
-    entries = build(
-        args.out,
-        robot=SimRobot(),
-        progress=lambda name: print(
-            f"[{time.perf_counter() - t0:6.1f} s] trying {name}", flush=True
-        ),
-    )
+
+    def progress(name: str) -> None:
+        print(f"[{time.perf_counter() - t0:6.1f} s] trying {name}", flush=True)
+
+    if args.verification:
+        per_kind = None
+        if args.per_kind:
+            per_kind = dict(
+                zip(("both_held", "near_miss", "two_layers"), args.per_kind, strict=True)
+            )
+        entries = build_verification_set(
+            args.out, robot=SimRobot(), per_kind=per_kind, progress=progress
+        )
+    else:
+        if args.per_kind:
+            ap.error("--per-kind: needs --verification")
+        entries = build_state_library(args.out, robot=SimRobot(), progress=progress)
     size = sum(f.stat().st_size for f in Path(args.out).glob("*.npz"))
     for e in entries:
         print(
