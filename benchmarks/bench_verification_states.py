@@ -113,7 +113,9 @@ def _verify(
     for arm in ("left", "right"):
         e = proc.estimate(proc.perceive(views, arm)) if views else None
         est[arm] = None if e is None else int(e.vertex)
-    near = {a: None if v is None else proc._at_shoulder(v) for a, v in est.items()}
+    near = {
+        a: None if v is None else proc._at_shoulder(v, decision_tolerance) for a, v in est.items()
+    }
     row["single"] = {
         "held": est,
         "ok": near["left"] is not None
@@ -186,8 +188,8 @@ def main() -> None:
     ap.add_argument(
         "--decision-tolerance",
         type=float,
-        default=0.10,
-        help="pair: a gripper is at a shoulder within [m] (the procedure's 0.10)",
+        default=None,
+        help="a gripper is at a shoulder within [m] (default: the procedure's verify_tolerance)",
     )
     ap.add_argument(
         "--threshold", type=float, default=0.5, help="pair: pass when P(both) >= this (0.5)"
@@ -218,6 +220,10 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    if args.decision_tolerance is None:
+        from clothfold.procedure import ProcedureConfig
+
+        args.decision_tolerance = ProcedureConfig().verify_tolerance
     vhw = args.verify_hold_width
     args.hold_width = None if str(vhw).lower() == "none" else float(vhw)
     if args.verify_angles is not None:

@@ -501,7 +501,11 @@ def test_a_grasp_aimed_near_the_other_shoulder_goes_to_verification():
     # held at shoulder 0, the other shoulder (3) out of view: the best point is 2, 5 cm from it
     for tol, verified in ((0.01, False), (0.06, True)):
         cfg = ProcedureConfig(
-            n_views=4, shoulder_tolerance=0.01, target_tolerance=tol, max_grasps=2
+            n_views=4,
+            shoulder_tolerance=0.01,
+            target_tolerance=tol,
+            max_grasps=2,
+            verify_tolerance=0.01,
         )
         rec = make_procedure(FakeRobot(start=0, reach=2), config=cfg).run(rng=0)
         assert next(s.info["vertex"] for s in rec.steps if s.kind == "grasp") == 2
@@ -512,8 +516,21 @@ def test_a_grasp_aimed_near_the_other_shoulder_goes_to_verification():
             i = kinds(rec).index("verify")
             assert rec.steps[i + 1].kind == "release"
             assert rec.steps[i + 1].info["arm"] != rec.steps[0].info["arm"]
+    # verification has its own tolerance: within 6 cm, vertex 2 counts as the other shoulder
+    cfg = ProcedureConfig(
+        n_views=4,
+        shoulder_tolerance=0.01,
+        target_tolerance=0.06,
+        max_grasps=2,
+        verify_tolerance=0.06,
+    )
+    rec = make_procedure(FakeRobot(start=0, reach=2), config=cfg).run(rng=0)
+    v = next(s for s in rec.steps if s.kind == "verify")
+    assert v.info["ok"] is True and set(v.info["held"].values()) == {0, 2}
     with pytest.raises(InvalidInputError, match="target_tolerance"):
         ProcedureConfig(target_tolerance=0)
+    with pytest.raises(InvalidInputError, match="verify_tolerance"):
+        ProcedureConfig(verify_tolerance=-0.1)
 
 
 def test_verification_without_views_keeps_the_arm_the_walk_believed_at_a_shoulder():
@@ -624,7 +641,7 @@ def test_verification_uses_the_pair_model_when_the_estimator_has_one():
 
         def mass_at(self, shoulders, geodesics, radius):
             assert tuple(shoulders) == SHOULDERS and geodesics is GEO
-            assert radius == proc.config.shoulder_tolerance
+            assert radius == proc.config.verify_tolerance
             return self.p
 
     class Estimator:

@@ -83,6 +83,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "target_tolerance": _positive,
     "verify_model": _verify_model,
     "verify_threshold": _probability,
+    "verify_tolerance": _positive,
 }
 """One check per field of :class:`ProcedureConfig` (as :mod:`clothfold.sim.config`)."""
 
@@ -155,13 +156,18 @@ class ProcedureConfig:
     """How verification (Sec. III-B step 7) estimates the two held points: ``"pair"`` jointly,
     cloth hanging between both grippers (:func:`clothfold.estimation.estimate_held_pair`, when
     the estimator offers ``estimate_pair``), passed when the posterior probability that they are
-    two different shoulders (within ``shoulder_tolerance``) reaches ``verify_threshold``;
+    two different shoulders (within ``verify_tolerance``) reaches ``verify_threshold``;
     ``"single"``: one Sec. V estimate per gripper from the markers nearer to it, passed when both
     are at different shoulders (an extension either way; the paper does not say how)."""
     verify_threshold: float = 0.05
     """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes.
-    Calibrated on labelled two-gripper states (``docs/procedure.md``): the posterior is sharp, a
-    near miss's probability is nearly always below 0.04, a truly held pair's spread over [0, 1]."""
+    Calibrated on labelled two-gripper states (``docs/procedure.md``): the posterior is sharp,
+    nearly every near miss's probability is below 0.05, most truly held pairs' above 0.5."""
+    verify_tolerance: float = 0.075
+    """Geodesic distance [m] within which verification (Sec. III-B step 7) counts an estimated
+    held vertex as a shoulder: the ``"pair"`` posterior's mass and the ``"single"`` rule. Its
+    own setting, calibrated with ``verify_threshold`` on labelled two-gripper states
+    (``docs/procedure.md``); the walk's beliefs use ``shoulder_tolerance``."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -525,15 +525,14 @@ class FoldingProcedure:
                 pair = self.estimate.estimate_pair(obs["left"], obs["right"])
             if pair is not None:
                 held = {"left": int(pair.vertices[0]), "right": int(pair.vertices[1])}
-                p_both = pair.mass_at(
-                    self.shoulders, self.geodesics, self.config.shoulder_tolerance
-                )
+                p_both = pair.mass_at(self.shoulders, self.geodesics, self.config.verify_tolerance)
                 info["p_both"] = float(p_both)
             else:
                 for arm in ARMS:
                     est = self._estimate(ep, obs[arm], arm) if obs else None
                     held[arm] = None if est is None else int(est.vertex)
-            sh = {a: (None if v is None else self._at_shoulder(v)) for a, v in held.items()}
+            tol = self.config.verify_tolerance
+            sh = {a: (None if v is None else self._at_shoulder(v, tol)) for a, v in held.items()}
             if pair is not None:
                 ok = bool(info["p_both"] >= self.config.verify_threshold)
             else:
