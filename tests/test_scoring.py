@@ -243,13 +243,14 @@ def test_shipped_data_ranks_grasps():
     from clothfold.grasping import grasp_data_path
 
     data = load_training_csv(grasp_data_path())
-    assert data.y.size >= 300
+    assert data.y.size >= 500  # issue 17: at least 500 attempts with the pinch model
     share = float(data.y.mean())
     assert 0.45 <= share <= 0.70  # the pinch model: the paper's range (56 %)
     r = evaluate_scorer(data.X, data.y, rng=0)  # the paper's protocol: stratified 10-fold CV
-    # docs/grasp-scorer.md: AUC 0.78, precision 0.15 above the success share, F 0.77 (the paper:
-    # 0.77) where "every grasp succeeds" has F 0.69; at the paper's 56 % share the best F is 0.78.
+    # docs/grasp-scorer.md: AUC 0.81, precision 0.14 above the success share, F 0.78 (the paper:
+    # 0.77) where "every grasp succeeds" has F 0.69; at the paper's 56 % share the best F is 0.79.
     assert r.auc >= 0.75
+    assert r.f_measure >= PAPER_OPERATING_POINT["f_measure"]
     assert r.precision >= share + 0.10
     assert r.f_measure >= 2 * share / (1 + share) + 0.05
     paper = PAPER_OPERATING_POINT["n_positive"] / PAPER_OPERATING_POINT["n_samples"]
