@@ -236,6 +236,20 @@ def _library_specs(robot: SimRobot, D: NDArray[np.float64]) -> list[list[_Spec]]
     def near(name: str, vertices: list[int]) -> list[_Spec]:
         return [_Spec(name, "near_miss", "left", s_left, v) for v in vertices[:8]]
 
+    def both(name: str, holder: Arm, own: int, other: int) -> list[_Spec]:
+        # the shoulder vertices first, then the nearest pairs within 6.5 cm of them (a pinch at
+        # the shoulder vertex itself can graze the seam and slip)
+        def around(v: int) -> list[int]:
+            return sorted(
+                (u for u in range(D.shape[0]) if D[v, u] <= 0.065), key=lambda u: (D[v, u], u)
+            )
+
+        pairs = sorted(
+            ((h, g) for h in around(own) for g in around(other)),
+            key=lambda p: (D[own, p[0]] + D[other, p[1]], p),
+        )
+        return [_Spec(name, "both_held", holder, h, grasp=g) for h, g in pairs[:8]]
+
     hem_points = [int(hem[round(f * len(hem))]) for f in (0.25, 0.3, 0.2, 0.35, 0.15)]
     return [
         one("hanging_left_shoulder", "hanging", "left", s_left),
@@ -243,8 +257,8 @@ def _library_specs(robot: SimRobot, D: NDArray[np.float64]) -> list[list[_Spec]]
         one("hanging_sleeve", "hanging", "left", int(sleeve[len(sleeve) // 2])),
         one("hanging_neck_back", "hanging", "right", int(neck[3 * len(neck) // 4])),
         [_Spec("hanging_pickup", "hanging", "left", None, seed=s) for s in (100, 101, 102)],
-        one("both_held_left_right", "both_held", "left", s_left, grasp=s_right),
-        one("both_held_right_left", "both_held", "right", s_right, grasp=s_left),
+        both("both_held_left_right", "left", s_left, s_right),
+        both("both_held_right_left", "right", s_right, s_left),
         near("near_miss_close", close),
         near("near_miss_far", far),
         [_Spec("two_layers_hem", "two_layers", "left", s_left, v) for v in hem_points],
