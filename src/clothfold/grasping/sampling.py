@@ -75,6 +75,7 @@ from .gripper import (
     GraspPose,
     GripperModel,
     _check_int,
+    _local_coordinates,
 )
 
 __all__ = ["GraspSearch", "SamplerOptions", "point_spacing", "sample_grasp_poses"]
@@ -737,14 +738,11 @@ def sample_grasp_poses(
         align = np.zeros(vi.size)
         depth = np.zeros(vi.size)
         crop_n = nrm[crop_idx] / lengths[crop_idx, None]
-        crop_ct = np.ascontiguousarray((crop - p0).T)  # pose frames about p0, as adjusted
+        crop_c = crop - p0  # pose frames about p0, as adjusted
         for s in range(0, vi.size, 64):
             sl = slice(s, s + 64)
             rot = rotation[vi[sl]]
-            Pc = rot.shape[0]
-            Rt = np.ascontiguousarray(rot.transpose(0, 2, 1)).reshape(Pc * 3, 3)
-            local = np.einsum("ik,km->im", Rt, crop_ct).reshape(Pc, 3, -1)
-            local -= np.einsum("pk,pkj->pj", position[vi[sl]] - p0, rot)[:, :, None]
+            local = _local_coordinates(crop_c, position[vi[sl]] - p0, rot)
             # every box lies in the boxes' common bounding box: test the points there only
             lo, hi = (C[sl] - H[sl]).min(axis=1), (C[sl] + H[sl]).max(axis=1)  # (Pc, 3)
             bound = np.ones(local.shape[::2], dtype=bool)
