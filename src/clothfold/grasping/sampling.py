@@ -439,7 +439,7 @@ def _flat_kept(
     # a kept point's place: its row's start plus its rank in the row (rows before it hold
     # starts[row] - row kept points)
     dst = np.arange(src.size) + rows
-    flat = local.reshape(-1)
+    flat = np.ascontiguousarray(local).reshape(-1)
     at = src + rows * (2 * M)  # the x coordinate's index in local's (S, 3, M) memory
     out = []
     for k in range(3):
