@@ -212,6 +212,24 @@ class _Spec:
     seed: int = 0
 
 
+def _shoulder_pairs(
+    D: NDArray[np.float64], own: int, other: int, radius: float = 0.065
+) -> list[tuple[int, int]]:
+    """(hang, grasp) vertex pairs near the shoulders ``own`` and ``other``, nearest first.
+
+    Both within ``radius`` (geodesic) of their shoulder; ordered by the sum of the two distances,
+    ties by vertex.
+    """
+
+    def around(v: int) -> list[int]:
+        near = [int(u) for u in np.flatnonzero(D[v] <= radius)]
+        return sorted(near, key=lambda u: (D[v, u], u))
+
+    pairs = [(h, g) for h in around(own) for g in around(other)]
+    pairs.sort(key=lambda p: (D[own, p[0]] + D[other, p[1]], p))
+    return pairs
+
+
 def _library_specs(robot: SimRobot, D: NDArray[np.float64]) -> list[list[_Spec]]:
     """Groups of candidate states: the first of a group whose truth is as labelled is kept."""
     mesh = robot.scene.mesh
@@ -237,18 +255,10 @@ def _library_specs(robot: SimRobot, D: NDArray[np.float64]) -> list[list[_Spec]]
         return [_Spec(name, "near_miss", "left", s_left, v) for v in vertices[:8]]
 
     def both(name: str, holder: Arm, own: int, other: int) -> list[_Spec]:
-        # the shoulder vertices first, then the nearest pairs within 6.5 cm of them (a pinch at
-        # the shoulder vertex itself can graze the seam and slip)
-        def around(v: int) -> list[int]:
-            return sorted(
-                (u for u in range(D.shape[0]) if D[v, u] <= 0.065), key=lambda u: (D[v, u], u)
-            )
-
-        pairs = sorted(
-            ((h, g) for h in around(own) for g in around(other)),
-            key=lambda p: (D[own, p[0]] + D[other, p[1]], p),
-        )
-        return [_Spec(name, "both_held", holder, h, grasp=g) for h, g in pairs[:8]]
+        # the shoulder vertices first, then the nearest pairs (a pinch at the shoulder vertex
+        # itself can graze the seam and slip)
+        pairs = _shoulder_pairs(D, own, other)[:8]
+        return [_Spec(name, "both_held", holder, h, grasp=g) for h, g in pairs]
 
     hem_points = [int(hem[round(f * len(hem))]) for f in (0.25, 0.3, 0.2, 0.35, 0.15)]
     return [
@@ -429,19 +439,13 @@ def _verification_specs(robot: SimRobot, D: NDArray[np.float64]) -> dict[str, li
     sh = [int(s) for s in mesh.shoulder_vertices]
     arms: tuple[Arm, Arm] = ("left", "right")
 
-    def around(v: int, radius: float) -> list[int]:
-        near = [int(u) for u in np.flatnonzero(D[v] <= radius)]
-        return sorted(near, key=lambda u: (D[v, u], u))
-
     both: list[_Spec] = []
     near: list[_Spec] = []
     layers: list[_Spec] = []
     per_arm: list[list[_Spec]] = []
     for i, holder in enumerate(arms):
         own, other = sh[i], sh[1 - i]  # the holder's shoulder is the one on its side
-        hangs, grasps = around(own, 0.065), around(other, 0.065)
-        pairs = [(h, g) for h in hangs for g in grasps]
-        pairs.sort(key=lambda p: (D[own, p[0]] + D[other, p[1]], p))
+        pairs = _shoulder_pairs(D, own, other)
         per_arm.append(
             [
                 _Spec(f"both_held_{holder}_{k:02d}", "both_held", holder, h, g)
