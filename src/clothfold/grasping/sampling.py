@@ -336,10 +336,10 @@ def _adjust(
     R0 = np.stack([a, y0, z0], axis=2)
     tcp = c + a * (L / 2)
     backs = np.zeros(1) if backoffs is None else np.asarray(backoffs, dtype=np.float64)
-    Rt = np.ascontiguousarray(R0.transpose(0, 2, 1), dtype=np.float32).reshape(S * 3, 3)
-    local = (Rt @ crop_t).reshape(S, 3, -1)  # (S, 3, M), float32
-    local -= np.einsum("pk,pkj->pj", tcp - origin, R0).astype(np.float32)[:, :, None]
-    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    Rt = np.ascontiguousarray(R0.transpose(2, 0, 1), dtype=np.float32).reshape(3 * S, 3)
+    local = (Rt @ crop_t).reshape(3, S, -1)  # (3, S, M), float32: coordinate-major
+    local -= np.einsum("pk,pkj->jp", tcp - origin, R0).astype(np.float32)[:, :, None]
+    x, y, z = local
     m = clearance
     r2 = y * y + z * z
     b_max = backs.max()
@@ -350,103 +350,102 @@ def _adjust(
     r_p = np.hypot(omax / 2 + wp / 2 + m, hp / 2 + m)
     fingers_reach = (x >= -L - b_max) & (x <= 0.0) & (r2 <= r_f * r_f)
     palm_reach = (x >= -L - D - m - b_max) & (x <= -L) & (r2 <= r_p * r_p)
-    (xs, ys, zs), st_s, rep_s = _flat_kept(local, fingers_reach)
-    (xp, yp, zp), st_p, rep_p = _flat_kept(local, palm_reach)
-    nR = rolls.shape[0]
-    K = nR * backs.shape[0]  # (back-off, roll) pairs, back-off major
-    n_space = np.zeros((K, S), dtype=np.int64)
-    coll = np.zeros((K, S), dtype=bool)
-    ctrs = np.zeros((K, S))
-    opens = np.zeros((K, S))
+    (xs, ys, zs), st_s, rep_s, any_s = _flat_kept(local, fingers_reach)
+    (xp, yp, zp), st_p, rep_p, any_p = _flat_kept(local, palm_reach)
+    nR, nB = rolls.shape[0], backs.shape[0]
+    # per (back-off, roll) pair, back-off major: index b * nR + r
+    n_space = np.zeros((nB, nR, S), dtype=np.int64)
+    coll = np.zeros((nB, nR, S), dtype=bool)
+    ctrs = np.zeros((nB, nR, S))
+    opens = np.zeros((nB, nR, S))
     # The kept points of all samples in one array (each sample's run ends with a point far
-    # outside every box), per-sample results by segment reductions (`reduceat`). Masked
-    # extrema in arithmetic: a point off the mask is moved `far` away (exact: the others get 0
-    # added); random masks make branching selections slow.
+    # outside every box), per-sample results by segment reductions (`reduceat`), all back-offs
+    # at once (a leading axis). Masked extrema in arithmetic: a point off the mask is moved
+    # `far` away (exact: the others get 0 added); random masks make branching selections slow.
     far = np.float32(1e5)
     tm = np.float32(t + m)
     half_wp = np.float32(wp / 2 + m)
     # moving the gripper back by `back` moves the points forward: the x tests per back-off
-    b32 = [np.float32(b) for b in backs]
-    xbands = [(xs + b >= -L) & (xs + b <= 0.0) for b in b32]
-    xoffs = [np.multiply(~xb, far, dtype=np.float32) for xb in xbands]
-    xpalms = [(xp + b >= -L - D - np.float32(m)) & (xp + b <= -L) for b in b32]
+    b32 = backs.astype(np.float32)[:, None]
+    xband = (xs + b32 >= -L) & (xs + b32 <= 0.0)  # (nB, Ns)
+    xoff = np.multiply(~xband, far, dtype=np.float32)
+    xpalm = (xp + b32 >= -L - D - np.float32(m)) & (xp + b32 <= -L)  # (nB, Np)
     for r in range(nR):  # what depends on the roll only, once per roll
         cs, sn = np.float32(np.cos(rolls[r])), np.float32(np.sin(rolls[r]))
         yk = cs * ys + sn * zs
         azk = np.abs(cs * zs - sn * ys)
         z_space = azk <= h / 2
-        z_finger = azk <= h / 2 + m
         # in the space slab and between the fingers at full opening: `far` off otherwise
         roff = np.multiply(~(z_space & (np.abs(yk) <= omax / 2)), far, dtype=np.float32)
-        ylo, yhi = yk + roff, yk - roff
+        ymin = np.minimum.reduceat((yk + roff) + xoff, st_s, axis=1).astype(np.float64)
+        ymax = np.maximum.reduceat((yk - roff) - xoff, st_s, axis=1).astype(np.float64)
+        has = (ymin <= ymax) & any_s  # (nB, S): some point in the space box at full opening
+        ymin[~has] = 0.0
+        ymax[~has] = 0.0
+        ctr = 0.5 * (ymin + ymax)
+        o = np.where(has, np.minimum(ymax - ymin + 2 * margin, omax), omax)
+        ctr32 = ctr.astype(np.float32)
+        ho = np.repeat((o / 2).astype(np.float32), rep_s, axis=1)
+        # signed distance of a point from the pad (< 0: between the pads)
+        dpad = np.abs(yk - np.repeat(ctr32, rep_s, axis=1)) - ho
+        space = xband & z_space & (dpad <= 0.0)
+        n_space[:, r] = np.add.reduceat(space.view(np.uint8), st_s, axis=1, dtype=np.int32)
+        n_space[:, r] *= any_s
+        fingers = xband & (azk <= h / 2 + m) & (dpad >= 0.0) & (dpad <= tm)
         ykp = cs * yp + sn * zp
         z_palm = np.abs(cs * zp - sn * yp) <= hp / 2 + m
-        for b in range(backs.shape[0]):
-            k = b * nR + r
-            xband = xbands[b]
-            ymin = np.minimum.reduceat(ylo + xoffs[b], st_s).astype(np.float64)
-            ymax = np.maximum.reduceat(yhi - xoffs[b], st_s).astype(np.float64)
-            has = ymin <= ymax  # some point in the space box at full opening
-            ymin = np.where(has, ymin, 0.0)
-            ymax = np.where(has, ymax, 0.0)
-            ctr = 0.5 * (ymin + ymax)
-            o = np.where(has, np.minimum(ymax - ymin + 2 * margin, omax), omax)
-            ctr32 = ctr.astype(np.float32)
-            ayc = np.abs(yk - np.repeat(ctr32, rep_s))
-            ho = np.repeat((o / 2).astype(np.float32), rep_s)
-            space = xband & z_space & (ayc <= ho)
-            n_space[k] = np.add.reduceat(space.view(np.uint8), st_s, dtype=np.int32)
-            fingers = xband & z_finger & (ayc >= ho) & (ayc <= ho + tm)
-            palm = xpalms[b] & (np.abs(ykp - np.repeat(ctr32, rep_p)) <= half_wp) & z_palm
-            coll[k] = np.logical_or.reduceat(fingers, st_s) | np.logical_or.reduceat(palm, st_p)
-            ctrs[k] = ctr
-            opens[k] = o
-    key = np.where(coll, -1, n_space)  # (K, S)
+        palm = xpalm & z_palm & (np.abs(ykp - np.repeat(ctr32, rep_p, axis=1)) <= half_wp)
+        coll[:, r] = (np.logical_or.reduceat(fingers, st_s, axis=1) & any_s) | (
+            np.logical_or.reduceat(palm, st_p, axis=1) & any_p
+        )
+        ctrs[:, r] = ctr
+        opens[:, r] = o
+    K = nB * nR
+    key = np.where(coll, -1, n_space).reshape(K, S)
     best = np.argmax(key, axis=0)  # the most space points; smallest back-off, first roll, on ties
     idx = np.arange(S)
+    n_best = n_space.reshape(K, S)[best, idx]
     th = rolls[best % nR]
     back = backs[best // nR][:, None]
     cs2, sn2 = np.cos(th)[:, None], np.sin(th)[:, None]
     ynew = cs2 * y0 + sn2 * z0
     znew = -sn2 * y0 + cs2 * z0
     R = np.stack([a, ynew, znew], axis=2)
-    shift = ctrs[best, idx][:, None] * ynew - back * a
+    shift = ctrs.reshape(K, S)[best, idx][:, None] * ynew - back * a
     return _Adjusted(
         position=tcp + shift,
         rotation=R,
-        opening=opens[best, idx],
-        n_space=n_space[best, idx],
-        collision=np.asarray(coll.all(axis=0)),
+        opening=opens.reshape(K, S)[best, idx],
+        n_space=n_best,
+        collision=np.asarray(coll.reshape(K, S).all(axis=0)),
         centre=c + shift,
     )
 
 
 def _flat_kept(
     local: NDArray[np.float32], keep: NDArray[np.bool_]
-) -> tuple[list[NDArray[np.float32]], NDArray[np.int64], NDArray[np.int64]]:
+) -> tuple[list[NDArray[np.float32]], NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
     """The kept points of all samples in one array, for segment reductions.
 
-    ``local`` (S, 3, M): coordinates in each sample's frame; ``keep`` (S, M). Returns the three
-    coordinates, each 1-D: sample 0's kept points, then one point far outside every box
-    (1e3 m), then sample 1's, ...; the start of each sample's run (S,) and its length (S,), so
-    that no run is empty (``np.ufunc.reduceat`` needs that).
+    ``local`` (3, S, M): coordinates in each sample's frame, coordinate-major; ``keep`` (S, M).
+    Returns the three coordinates, each 1-D: sample 0's kept points, then sample 1's, ..., then
+    one point far outside every box (1e3 m); the start of each sample's run (S,), its length
+    (S,; the last run includes the far point) and whether it is not empty (S,). An empty run's
+    ``np.ufunc.reduceat`` value is its next element's: callers mask it with the last array.
     """
-    S, _, M = local.shape
     n = np.count_nonzero(keep, axis=1)
-    starts = np.concatenate([[0], np.cumsum(n + 1)[:-1]]).astype(np.int64)
-    src = np.flatnonzero(keep)  # row-major: each row's kept columns in order
-    rows = src // M
-    # a kept point's place: its row's start plus its rank in the row (rows before it hold
-    # starts[row] - row kept points)
-    dst = np.arange(src.size) + rows
-    flat = np.ascontiguousarray(local).reshape(-1)
-    at = src + rows * (2 * M)  # the x coordinate's index in local's (S, 3, M) memory
+    total = int(n.sum())
+    starts = np.concatenate([[0], np.cumsum(n)[:-1]]).astype(np.int64)
+    flat_keep = keep.reshape(-1)
     out = []
     for k in range(3):
-        v = np.full(src.size + S, 1e3, dtype=local.dtype)
-        v[dst] = flat[at + k * M]
+        v = np.empty(total + 1, dtype=local.dtype)
+        np.compress(flat_keep, local[k].reshape(-1), out=v[:total])
+        v[total] = 1e3
         out.append(v)
-    return out, starts, n + 1
+    rep = n.copy()
+    rep[-1] += 1
+    return out, starts, rep, n > 0
 
 
 def _kept(
