@@ -86,3 +86,78 @@ def test_fold_settings(coarse_mesh):
         SimConfig(fold_speed=0.0)
     with pytest.raises(InvalidInputError, match="fold_lay_back"):
         SimConfig(fold_lay_back=-0.1)
+    for bad in (-1, 21, 1.5):
+        with pytest.raises(InvalidInputError, match="fold_shakes"):
+            SimConfig(fold_shakes=bad)
+    with pytest.raises(InvalidInputError, match="fold_shake_drop"):
+        SimConfig(fold_shake_drop=0.0)
+    with pytest.raises(InvalidInputError, match="fold_shake_speed"):
+        SimConfig(fold_shake_speed=-1.0)
+
+
+@pytest.mark.parametrize("shakes", [0, 2])
+def test_shake_drops_and_catches_the_shirt(robot, shakes):
+    from clothfold.sim.fold import Fold
+
+    cfg = robot.config
+    robot.config = SimConfig(
+        mesh=cfg.mesh, image_width=160, image_height=120, fold_shakes=shakes, fold_shake_drop=0.1
+    )
+    try:
+        fold = Fold(robot.physics, robot.motion, robot.cameras)
+        width = 0.24
+        centre = np.array([0.7, 0.0, 1.15])
+        fold._path([centre], fold._turns([0.0]), width)
+        _, P = _track(robot, lambda: fold._shake(centre, width))
+    finally:
+        robot.config = cfg
+    if shakes == 0:
+        assert len(P) == 0
+        return
+    z = P[:, :, 2].mean(axis=1)
+    # down by the drop and back up, `shakes` times: one low point per shake
+    low = z < centre[2] - 0.09
+    assert z.min() == pytest.approx(centre[2] - 0.1, abs=0.004)
+    assert int(np.count_nonzero(np.diff(low.astype(int)) == 1)) + int(low[0]) == shakes
+    np.testing.assert_allclose(P[-1].mean(axis=0), centre, atol=0.003)
+    # both grippers keep their spacing; faster than the fold's motions, at most fold_shake_speed
+    # (1 m/s; the arms' joint speed limits bind first)
+    np.testing.assert_allclose(np.abs(P[:, 0, 1] - P[:, 1, 1]), width, atol=0.003)
+    v = np.linalg.norm(np.diff(P[:, 0], axis=0), axis=1) / cfg.timestep
+    assert 1.2 * cfg.fold_speed < v.max() <= 1.25 * cfg.fold_shake_speed
+
+
+def test_fold_hold_frames(robot):
+    """upright: the verification's frame leaned forwards about y; forward: tilted down."""
+    from clothfold.sim.fold import Fold, _turned_up
+    from clothfold.transforms import frame_from_axes
+
+    up = frame_from_axes([0.0, 0.0, 1.0], [1.0, 0.0, 0.0])  # the verification presents so
+    np.testing.assert_allclose(_turned_up(0.0), up, atol=1e-12)
+    end = _turned_up(np.pi / 2)
+    np.testing.assert_allclose(end[:, 0], [1.0, 0.0, 0.0], atol=1e-12)  # fingers forwards
+    np.testing.assert_allclose(end[:, 1], [0.0, 0.0, -1.0], atol=1e-12)  # closing down
+    for ang in (0.3, 1.0):
+        R = _turned_up(ang)
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+        assert np.linalg.det(R) == pytest.approx(1.0)
+        # a turn about y: the axis along the fold line is unchanged, the approach leans forwards
+        np.testing.assert_allclose(R[:, 2], up[:, 2], atol=1e-12)
+        np.testing.assert_allclose(R[:, 0], [np.sin(ang), 0.0, np.cos(ang)], atol=1e-12)
+    cfg = robot.config
+    fold = Fold(robot.physics, robot.motion, robot.cameras)
+    try:
+        robot.config = SimConfig(mesh=cfg.mesh, fold_hold="upright")
+        turns = fold._turns([0.5])[0]
+        for a in ("left", "right"):
+            np.testing.assert_allclose(turns[a], _turned_up(0.5))
+        robot.config = SimConfig(mesh=cfg.mesh, fold_hold="forward")
+        turns = fold._turns([0.5])[0]
+        np.testing.assert_allclose(turns["left"], _tilted("left", 0.5))
+        np.testing.assert_allclose(turns["right"], _tilted("right", 0.5))
+    finally:
+        robot.config = cfg
+    with pytest.raises(InvalidInputError, match="fold_hold"):
+        SimConfig(fold_hold="sideways")
+    with pytest.raises(InvalidInputError, match="fold_lean"):
+        SimConfig(fold_lean=95.0)

@@ -96,6 +96,12 @@ def _count(v: Any, name: str) -> None:
     check_int(v, name, 1)
 
 
+def _shakes(v: Any, name: str) -> None:
+    check_int(v, name, 0)
+    if v > 20:
+        raise InvalidInputError(f"{name}: expected 0 .. 20 shakes, got {v}")
+
+
 def _subdivision(v: Any, name: str) -> None:
     check_int(v, name, 0)
     if v > MAX_SUBDIVISION_LEVELS:
@@ -162,6 +168,21 @@ FOLD_STYLES = ("lay", "compact")
 def _fold_style(v: Any, name: str) -> None:
     if v not in FOLD_STYLES:
         raise InvalidInputError(f"{name}: expected one of {FOLD_STYLES}, got {v!r}")
+
+
+FOLD_HOLDS = ("upright", "forward")
+"""How the grippers are turned while the ``"lay"`` fold carries and lays the shirt
+(``SkillConfig.fold_hold``)."""
+
+
+def _lean(v: Any, name: str) -> None:
+    if not 0.0 <= float(v) <= 90.0:
+        raise InvalidInputError(f"{name}: expected degrees in [0, 90], got {float(v)!r}")
+
+
+def _fold_hold(v: Any, name: str) -> None:
+    if v not in FOLD_HOLDS:
+        raise InvalidInputError(f"{name}: expected one of {FOLD_HOLDS}, got {v!r}")
 
 
 GRASP_MODELS = ("pads", "space_box")
@@ -246,12 +267,17 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "fold_height": _positive,
     "fold_hem_height": _positive,
     "fold_style": _fold_style,
+    "fold_hold": _fold_hold,
+    "fold_lean": _lean,
     "fold_length": _positive_or_none,
     "fold_speed": _positive,
     "fold_settle_time": _positive,
     "fold_release_height": _positive,
     "fold_tilt": _degrees,
     "fold_lay_back": _nonnegative,
+    "fold_shakes": _shakes,
+    "fold_shake_drop": _positive,
+    "fold_shake_speed": _positive,
 }
 
 
@@ -477,6 +503,19 @@ class SkillConfig:
         upper half swung over it (``docs/simulator.md`` has the measurement against the other).
         ``"compact"``: sides turned inwards, the hem touched down at ``fold_x``, back to
         ``fold_near_x`` and forwards again low over it (clothfold's first fold).
+    fold_hold : {"upright", "forward"}
+        ``"lay"``: how the grippers are turned while they carry and lay the shirt.
+        ``"upright"``: as the verification presents it (fingers up, closing along x), leaning
+        forwards by ``fold_lean``, and turned on about the fold line on the last motion so that
+        the fingers point forwards at the end — a grasp holds its patch rigidly, so turning the
+        gripper turns the cloth that leaves it.
+        ``"forward"``: fingers forwards (+x), closing along y, tilted down by ``fold_tilt`` at
+        the end of the lay-out (the first lay fold: the shirt leaves the turned patches towards
+        the robot and hangs slanted). ``docs/simulator.md`` has the measurement.
+    fold_lean : float
+        ``"upright"``: how far the fingers lean forwards from vertical while the shirt is
+        carried and laid out [deg] (upright, the arms do not reach ``fold_x``; 30° reaches 0.8 m
+        from 0.9 to 1.35 m high).
     fold_x : float
         Where the hem comes down (x) [m]; the folded shirt lies between ``fold_x`` minus half its
         length and ``fold_x``.
@@ -497,6 +536,16 @@ class SkillConfig:
         ``"lay"``: how far the grippers draw back towards the robot while they lower the shirt by
         half its hanging length, as a share of that half (1: at 45°; less: steeper, the laid
         half is pushed together rather than the hem dragged along).
+    fold_shakes : int
+        ``"lay"``: how often the grippers drop the hanging shirt by ``fold_shake_drop`` and
+        catch it again before it comes to rest over ``fold_x`` (clothfold's, not the paper's).
+        Default 0: the drops swing a rolled-up shirt open, but on labelled states the folds
+        came out worse on average (``docs/simulator.md``).
+    fold_shake_drop : float
+        How far each shake drops the grippers [m].
+    fold_shake_speed : float
+        Largest peak TCP speed of a shake [m/s]; the arms' joint speed limits bind first (a
+        12 cm drop takes about half a second, peak about 0.4 m/s).
     fold_near_x, fold_height, fold_hem_height : float
         ``"compact"``: the near x, the grippers' height while the sides turn inwards, and their
         height above the table when the hem touches down [m].
@@ -532,6 +581,8 @@ class SkillConfig:
     hold_width: float | None = 0.24
     verify_hold_width: float | None = 0.24
     fold_style: str = "lay"
+    fold_hold: str = "upright"
+    fold_lean: float = 30.0
     fold_x: float = 0.8
     fold_length: float | None = None
     fold_speed: float = 0.25
@@ -539,6 +590,9 @@ class SkillConfig:
     fold_release_height: float = 0.03
     fold_tilt: float = 60.0
     fold_lay_back: float = 1.0
+    fold_shakes: int = 0
+    fold_shake_drop: float = 0.12
+    fold_shake_speed: float = 1.0
     fold_near_x: float = 0.5
     fold_height: float = 1.2
     fold_hem_height: float = 0.55

@@ -8,8 +8,13 @@ with one folding motion"; the motions are clothfold's (``SimConfig.fold_style``)
   (``fold_x``) and comes to rest; the head camera measures how far it hangs below the grippers;
   the hem is set down, the grippers draw back towards the robot and down at 45° by half that
   length, laying the lower half out from the hem, and swing the upper half over it on a quarter
-  circle about the fold line (one steady motion each, ``Motion.execute_path``). Deviation: the
-  sleeves and sides are not turned in.
+  circle about the fold line (one steady motion each, ``Motion.execute_path``). The grippers
+  keep the verification's orientation (fingers up, leaning forwards by ``fold_lean``) until the
+  swing, and turn with the upper half about the fold line during it (``fold_hold="upright"``):
+  a grasp holds its patch rigidly, and turning the fingers forwards first (``"forward"``, the
+  first version) made the shirt leave the patches towards the robot and hang slanted. Optional
+  shakes before it comes to rest (``fold_shakes``, off by default). Deviation: the sleeves and
+  sides are not turned in.
 * ``"compact"``: sides turned inwards (each gripper turns 60° towards the other while they close
   in), the hem touched down far out (``fold_x``, ``fold_hem_height``), back towards the robot
   and down (``fold_near_x``), forwards again just above the table.
@@ -71,20 +76,36 @@ class Fold:
         }
 
     def _path(
-        self, points: list[np.ndarray], tilts: list[float] | np.ndarray, width: float
+        self,
+        points: list[np.ndarray],
+        frames: list[dict[str, np.ndarray]],
+        width: float,
+        speed: float | None = None,
     ) -> None:
         """Both grippers through ``points`` (the pair's centre) without stopping.
 
-        At each point the fingers point forwards (+x), tilted down by that point's ``tilts``
-        [rad] (the tilt widens the arms' reach close to the robot).
+        ``frames``: each point's gripper rotations by arm (:meth:`_turns`). ``speed``: peak TCP
+        speed [m/s], default ``SimConfig.fold_speed``.
         """
         mo = self.motion
         off = np.array([0.0, width / 2, 0.0])
         plans = {}
         for a, sign in (("left", 1.0), ("right", -1.0)):
-            keys = [(c + sign * off, _tilted(a, t)) for c, t in zip(points, tilts, strict=True)]
+            keys = [(c + sign * off, f[a]) for c, f in zip(points, frames, strict=True)]
             plans[a] = mo.plan(a, keys[-1][0], keys[-1][1], via=keys[:-1] or None)
-        mo.execute_path(plans, self.p.config.fold_speed)
+        mo.execute_path(plans, self.p.config.fold_speed if speed is None else speed)
+
+    def _turns(self, turns: list[float] | np.ndarray) -> list[dict[str, np.ndarray]]:
+        """Gripper rotations by arm for each of ``turns`` [rad] (``SimConfig.fold_hold``).
+
+        ``"upright"``: the verification's frame (fingers up, closing along x) turned by the
+        angle about the fold line's direction (y), forwards: at π/2 the fingers point forwards
+        (+x) and the closing axis down. ``"forward"``: fingers forwards (+x), closing along ±y,
+        tilted down by the angle.
+        """
+        if self.p.config.fold_hold == "upright":
+            return [{a: _turned_up(float(t)) for a in ARMS} for t in turns]
+        return [{a: _tilted(a, float(t)) for a in ARMS} for t in turns]
 
     def _lay_and_fold(self) -> None:
         """Lay the shirt out on the table by its hem, then fold the upper half over it.
@@ -97,16 +118,25 @@ class Fold:
         lower half is laid flat from the hem back to the fold line, the upper half hangs straight
         up from it — and swing the upper half forwards over the lower one on a quarter circle
         about the fold line, so that the shoulders come down onto the hem. Each stage is one
-        steady motion at ``SimConfig.fold_speed``.
+        steady motion at ``SimConfig.fold_speed``; the grippers' orientation is
+        ``SimConfig.fold_hold``'s (:meth:`_turns`; upright, leaning further where the arms do not
+        reach, :meth:`_leaning_path`). With ``SimConfig.fold_shakes`` the shirt is shaken
+        (:meth:`_shake`) before it comes to rest.
         """
         ph = self.p
         cfg = ph.config
         top = cfg.table_top
         width = hold_width(ph)
         far = cfg.fold_x
+        upright = cfg.fold_hold == "upright"
         tilt = np.deg2rad(cfg.fold_tilt)
-        above = np.array([far, 0.0, top + fold_length(ph) + 0.08])
-        self._path([above], [0.0], width)
+        lean = np.deg2rad(cfg.fold_lean) if upright else 0.0
+        above = np.array([far, 0.0, top + fold_length(ph) + 0.02])
+        if upright:
+            lean = self._leaning_path([above], lean, width)
+        else:
+            self._path([above], self._turns([0.0]), width)
+        self._shake(above, width, lean)
         ph.settle(cfg.fold_settle_time, min_time=0.2, speed=cfg.hang_settle_speed, rms_window=0.2)
         hang = self._hanging_length(above)
         # the hem touches down, then the lower half is laid out towards the robot
@@ -116,7 +146,10 @@ class Fold:
         touch = np.array([far - (half - back), 0.0, top + hang - 0.01])
         d = np.linspace(0.0, 1.0, 7)
         lay = [touch - np.array([back * di, 0.0, half * di]) for di in d]
-        self._path([touch, *lay[1:]], tilt * d, width)
+        if upright:
+            lean = self._leaning_path([touch, *lay[1:]], lean, width)
+        else:
+            self._path([touch, *lay[1:]], self._turns(tilt * d), width)
         # the upper half over the lower: a quarter circle about the fold line
         pivot = np.array([touch[0] - back, 0.0, top])
         r = half - 0.01
@@ -125,7 +158,40 @@ class Fold:
             pivot + np.array([r * np.sin(ti), 0.0, max(r * np.cos(ti), cfg.fold_release_height)])
             for ti in t
         ]
-        self._path(arc, tilt * (1.0 - (t - t[0]) / (t[-1] - t[0])), width)
+        # upright: the grippers turn on with the upper half about the fold line, to forwards
+        u = (t - t[0]) / (t[-1] - t[0])
+        turns = lean + (np.pi / 2 - lean) * u if upright else tilt * (1.0 - u)
+        self._path(arc, self._turns(turns), width)
+
+    def _leaning_path(self, points: list[np.ndarray], lean: float, width: float) -> float:
+        """:meth:`_path` with the ``"upright"`` hold leaning forwards; the lean used [rad].
+
+        ``lean`` [rad] at every point, or the next of 45°, 60°, 75°, 90° that the arms reach.
+
+        Raises
+        ------
+        Unreachable
+            If no lean reaches every point.
+        """
+        for a in [lean, *(x for x in np.deg2rad([45.0, 60.0, 75.0, 90.0]) if x > lean)]:
+            try:
+                self._path(points, self._turns(np.full(len(points), a)), width)
+            except Unreachable:
+                continue
+            return float(a)
+        raise Unreachable("no lean of the upright hold reaches the fold's path")
+
+    def _shake(self, centre: np.ndarray, width: float, lean: float = 0.0) -> None:
+        """Drop the hanging shirt and catch it, ``SimConfig.fold_shakes`` times.
+
+        Each drop (``fold_shake_drop``) and return is one steady motion at ``fold_shake_speed``.
+        Extension (not in the paper); see ``SimConfig.fold_shakes``.
+        """
+        cfg = self.p.config
+        low = centre - np.array([0.0, 0.0, cfg.fold_shake_drop])
+        for _ in range(cfg.fold_shakes):
+            self._path([low], self._turns([lean]), width, cfg.fold_shake_speed)
+            self._path([centre], self._turns([lean]), width, cfg.fold_shake_speed)
 
     def _hanging_length(self, grippers: np.ndarray) -> float:
         """How far the shirt hangs below ``grippers`` (3,) [m], from the head camera's cloud.
@@ -204,6 +270,15 @@ class Fold:
             ph.set_collisions(a, fingers=True, palm=True)
         ph.settle(cfg.settle_time, min_time=0.2)
         ph.look_at(ph.table_point())
+
+
+def _turned_up(angle: float) -> np.ndarray:
+    """The verification's gripper frame (fingers up, closing along +x) turned about +y.
+
+    ``angle`` [rad]: at π/2 the fingers point forwards (+x), the closing axis down.
+    """
+    c, s = np.cos(angle), np.sin(angle)
+    return frame_from_axes([s, 0.0, c], [c, 0.0, -s])
 
 
 def _tilted(arm: str, tilt: float) -> np.ndarray:
