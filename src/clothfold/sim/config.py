@@ -170,7 +170,7 @@ def _fold_style(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected one of {FOLD_STYLES}, got {v!r}")
 
 
-FOLD_HOLDS = ("upright", "forward")
+FOLD_HOLDS = ("forward", "upright")
 """How the grippers are turned while the ``"lay"`` fold carries and lays the shirt
 (``SkillConfig.fold_hold``)."""
 
@@ -503,15 +503,16 @@ class SkillConfig:
         upper half swung over it (``docs/simulator.md`` has the measurement against the other).
         ``"compact"``: sides turned inwards, the hem touched down at ``fold_x``, back to
         ``fold_near_x`` and forwards again low over it (clothfold's first fold).
-    fold_hold : {"upright", "forward"}
+    fold_hold : {"forward", "upright"}
         ``"lay"``: how the grippers are turned while they carry and lay the shirt.
-        ``"upright"``: as the verification presents it (fingers up, closing along x), leaning
-        forwards by ``fold_lean``, and turned on about the fold line on the last motion so that
-        the fingers point forwards at the end — a grasp holds its patch rigidly, so turning the
-        gripper turns the cloth that leaves it.
-        ``"forward"``: fingers forwards (+x), closing along y, tilted down by ``fold_tilt`` at
-        the end of the lay-out (the first lay fold: the shirt leaves the turned patches towards
-        the robot and hangs slanted). ``docs/simulator.md`` has the measurement.
+        ``"forward"`` (default): fingers forwards (+x), closing along y, tilted down by
+        ``fold_tilt`` at the end of the lay-out. ``"upright"``: as the verification presents
+        it (fingers up, closing along x), leaning forwards by ``fold_lean``, and turned on
+        about the fold line on the last motion so that the fingers point forwards at the end
+        (a grasp holds its patch rigidly: turning the fingers forwards first turns the cloth
+        that leaves the patches towards the robot, and the shirt hangs slanted). Better on the
+        labelled both-held states, worse on the loop's own pre-fold states;
+        ``docs/simulator.md`` has both measurements.
     fold_lean : float
         ``"upright"``: how far the fingers lean forwards from vertical while the shirt is
         carried and laid out [deg] (upright, the arms do not reach ``fold_x``; 30° reaches 0.8 m
@@ -581,7 +582,7 @@ class SkillConfig:
     hold_width: float | None = 0.24
     verify_hold_width: float | None = 0.24
     fold_style: str = "lay"
-    fold_hold: str = "upright"
+    fold_hold: str = "forward"
     fold_lean: float = 30.0
     fold_x: float = 0.8
     fold_length: float | None = None

@@ -8,13 +8,13 @@ with one folding motion"; the motions are clothfold's (``SimConfig.fold_style``)
   (``fold_x``) and comes to rest; the head camera measures how far it hangs below the grippers;
   the hem is set down, the grippers draw back towards the robot and down at 45° by half that
   length, laying the lower half out from the hem, and swing the upper half over it on a quarter
-  circle about the fold line (one steady motion each, ``Motion.execute_path``). The grippers
-  keep the verification's orientation (fingers up, leaning forwards by ``fold_lean``) until the
-  swing, and turn with the upper half about the fold line during it (``fold_hold="upright"``):
-  a grasp holds its patch rigidly, and turning the fingers forwards first (``"forward"``, the
-  first version) made the shirt leave the patches towards the robot and hang slanted. Optional
-  shakes before it comes to rest (``fold_shakes``, off by default). Deviation: the sleeves and
-  sides are not turned in.
+  circle about the fold line (one steady motion each, ``Motion.execute_path``), the fingers
+  pointing forwards and tilting down (``fold_hold="forward"``). ``fold_hold="upright"`` keeps the
+  verification's orientation (fingers up, leaning forwards by ``fold_lean``) until the swing and
+  turns the grippers with the upper half about the fold line during it: a grasp holds its patch
+  rigidly, and turning the fingers forwards turns the cloth that leaves it (the shirt hangs
+  slanted). Optional shakes before it comes to rest (``fold_shakes``, off by default).
+  Deviation: the sleeves and sides are not turned in.
 * ``"compact"``: sides turned inwards (each gripper turns 60° towards the other while they close
   in), the hem touched down far out (``fold_x``, ``fold_hem_height``), back towards the robot
   and down (``fold_near_x``), forwards again just above the table.
@@ -131,7 +131,8 @@ class Fold:
         upright = cfg.fold_hold == "upright"
         tilt = np.deg2rad(cfg.fold_tilt)
         lean = np.deg2rad(cfg.fold_lean) if upright else 0.0
-        above = np.array([far, 0.0, top + fold_length(ph) + 0.02])
+        # upright, the arms reach fold_x up to about 1.35 m: the carry is 6 cm lower
+        above = np.array([far, 0.0, top + fold_length(ph) + (0.02 if upright else 0.08)])
         if upright:
             lean = self._leaning_path([above], lean, width)
         else:
