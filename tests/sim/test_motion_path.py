@@ -161,3 +161,28 @@ def test_fold_hold_frames(robot):
         SimConfig(fold_hold="sideways")
     with pytest.raises(InvalidInputError, match="fold_lean"):
         SimConfig(fold_lean=95.0)
+
+
+def test_upright_hold_leans_further_where_the_arms_do_not_reach(robot):
+    from clothfold.sim.fold import Fold, _turned_up
+    from clothfold.sim.physics import Unreachable
+
+    cfg = robot.config
+    robot.config = SimConfig(mesh=cfg.mesh, image_width=160, image_height=120, fold_hold="upright")
+    try:
+        fold = Fold(robot.physics, robot.motion, robot.cameras)
+        width = 0.24
+        low = np.array([0.8, 0.0, 0.8])  # out of reach leaning 30°, reached leaning 45°
+        with pytest.raises(Unreachable):
+            fold._path([low], fold._turns([np.deg2rad(30.0)]), width)
+        lean = fold._leaning_path([low], np.deg2rad(30.0), width)
+        assert lean == pytest.approx(np.deg2rad(45.0))
+        for a, s in (("left", 1.0), ("right", -1.0)):
+            pose = robot.gripper_pose(a)
+            want = low + np.array([0.0, s * width / 2, 0.0])
+            np.testing.assert_allclose(pose[:3, 3], want, atol=0.003)
+            np.testing.assert_allclose(pose[:3, :3], _turned_up(lean), atol=5e-3)  # IK: < 0.3°
+        with pytest.raises(Unreachable):
+            fold._leaning_path([np.array([1.4, 0.0, 0.8])], np.deg2rad(30.0), width)
+    finally:
+        robot.config = cfg
