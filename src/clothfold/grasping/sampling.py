@@ -353,15 +353,19 @@ def _adjust(
     (xs, ys, zs), st_s, rep_s, any_s = _flat_kept(local, fingers_reach)
     (xp, yp, zp), st_p, rep_p, any_p = _flat_kept(local, palm_reach)
     nR, nB = rolls.shape[0], backs.shape[0]
-    # per (back-off, roll) pair, back-off major: index b * nR + r
-    n_space = np.zeros((nB, nR, S), dtype=np.int64)
-    coll = np.zeros((nB, nR, S), dtype=bool)
-    ctrs = np.zeros((nB, nR, S))
-    opens = np.zeros((nB, nR, S))
-    # The kept points of all samples in one array (each sample's run ends with a point far
-    # outside every box), per-sample results by segment reductions (`reduceat`), all back-offs
-    # at once (a leading axis). Masked extrema in arithmetic: a point off the mask is moved
-    # `far` away (exact: the others get 0 added); random masks make branching selections slow.
+    # per (back-off, roll) pair, back-off major: row b * nR + r, written through (nB, nR, S) views
+    K = nB * nR
+    n_space = np.zeros((K, S), dtype=np.int64)
+    coll = np.zeros((K, S), dtype=bool)
+    ctrs = np.zeros((K, S))
+    opens = np.zeros((K, S))
+    n_space3, coll3 = n_space.reshape(nB, nR, S), coll.reshape(nB, nR, S)
+    ctrs3, opens3 = ctrs.reshape(nB, nR, S), opens.reshape(nB, nR, S)
+    # The kept points of all samples in one array (one point far outside every box at its end;
+    # empty runs masked with any_s / any_p), per-sample results by segment reductions
+    # (`reduceat`), all back-offs at once (a leading axis). Masked extrema in arithmetic: a
+    # point off the mask is moved `far` away (exact: the others get 0 added); random masks make
+    # branching selections slow.
     far = np.float32(1e5)
     tm = np.float32(t + m)
     half_wp = np.float32(wp / 2 + m)
@@ -389,35 +393,33 @@ def _adjust(
         # signed distance of a point from the pad (< 0: between the pads)
         dpad = np.abs(yk - np.repeat(ctr32, rep_s, axis=1)) - ho
         space = xband & z_space & (dpad <= 0.0)
-        n_space[:, r] = np.add.reduceat(space.view(np.uint8), st_s, axis=1, dtype=np.int32)
-        n_space[:, r] *= any_s
+        n_space3[:, r] = np.add.reduceat(space.view(np.uint8), st_s, axis=1, dtype=np.int32)
+        n_space3[:, r] *= any_s
         fingers = xband & (azk <= h / 2 + m) & (dpad >= 0.0) & (dpad <= tm)
         ykp = cs * yp + sn * zp
         z_palm = np.abs(cs * zp - sn * yp) <= hp / 2 + m
         palm = xpalm & z_palm & (np.abs(ykp - np.repeat(ctr32, rep_p, axis=1)) <= half_wp)
-        coll[:, r] = (np.logical_or.reduceat(fingers, st_s, axis=1) & any_s) | (
+        coll3[:, r] = (np.logical_or.reduceat(fingers, st_s, axis=1) & any_s) | (
             np.logical_or.reduceat(palm, st_p, axis=1) & any_p
         )
-        ctrs[:, r] = ctr
-        opens[:, r] = o
-    K = nB * nR
-    key = np.where(coll, -1, n_space).reshape(K, S)
+        ctrs3[:, r] = ctr
+        opens3[:, r] = o
+    key = np.where(coll, -1, n_space)
     best = np.argmax(key, axis=0)  # the most space points; smallest back-off, first roll, on ties
     idx = np.arange(S)
-    n_best = n_space.reshape(K, S)[best, idx]
     th = rolls[best % nR]
     back = backs[best // nR][:, None]
     cs2, sn2 = np.cos(th)[:, None], np.sin(th)[:, None]
     ynew = cs2 * y0 + sn2 * z0
     znew = -sn2 * y0 + cs2 * z0
     R = np.stack([a, ynew, znew], axis=2)
-    shift = ctrs.reshape(K, S)[best, idx][:, None] * ynew - back * a
+    shift = ctrs[best, idx][:, None] * ynew - back * a
     return _Adjusted(
         position=tcp + shift,
         rotation=R,
-        opening=opens.reshape(K, S)[best, idx],
-        n_space=n_best,
-        collision=np.asarray(coll.reshape(K, S).all(axis=0)),
+        opening=opens[best, idx],
+        n_space=n_space[best, idx],
+        collision=np.asarray(coll.all(axis=0)),
         centre=c + shift,
     )
 
