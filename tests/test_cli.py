@@ -408,6 +408,18 @@ def test_fold_reads_a_config_file_and_flags_given_override_it(tmp_path, capsys, 
     assert len(calls) == 2  # printing ran nothing
 
 
+def test_fold_paper_walk_flag_sets_the_papers_walk(tmp_path, monkeypatch):
+    from clothfold.procedure import ProcedureConfig
+
+    calls = _fake_fold(monkeypatch)
+    argv = ["fold", "--episodes", "1", "--quiet", "--max-grasps", "4"]
+    assert main([*argv, "--out", str(tmp_path / "a"), "--paper-walk"]) == 0
+    assert main([*argv, "--out", str(tmp_path / "b")]) == 0
+    paper, ours = calls[0][1], calls[1][1]
+    assert paper == ProcedureConfig.paper_walk(max_grasps=4)
+    assert ours == ProcedureConfig(max_grasps=4) and ours.keep_shoulder
+
+
 def test_fold_writes_the_resolved_config_into_the_records_and_the_report(
     tmp_path, capsys, monkeypatch
 ):

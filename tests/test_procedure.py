@@ -358,6 +358,63 @@ def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
     assert rec.reason == "no reachable valid grasp pose"
 
 
+def test_futile_cycles_are_bounded_by_a_hand_over():
+    # held at shoulder 0, vertices 1 and 2 visible, shoulder 3 not: keep_shoulder lets go of
+    # each new grasp; after max_futile_cycles of them the next one hands over (the paper's step)
+    def run(bound):
+        cfg = ProcedureConfig(
+            n_views=4,
+            shoulder_tolerance=0.01,
+            target_tolerance=0.01,
+            max_grasps=3,
+            max_futile_cycles=bound,
+        )
+        robot = FakeRobot(start=0, reach=2)
+        rec = make_procedure(robot, config=cfg).run(rng=0)
+        grasped = [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
+        released = [(s.info["arm"], s.info.get("why")) for s in rec.steps if s.kind == "release"]
+        return rec, grasped, released
+
+    rec, grasped, released = run(0)  # unbounded: both points given up, the shoulder kept
+    assert grasped == [2, 1] and released == [("right", None), ("right", None)]
+    assert rec.reason == "no reachable valid grasp pose"
+    rec, grasped, released = run(1)
+    assert grasped[:2] == [2, 1]
+    assert released[:2] == [("right", None), ("left", "hand over after 1 futile cycles")]
+    # the new holder (right, at vertex 1) sees the far shoulder: the walk goes on from there
+    assert len(grasped) == 3 and rec.reason == "grasp budget exhausted"
+    with pytest.raises(InvalidInputError, match="max_futile_cycles"):
+        ProcedureConfig(max_futile_cycles=-1)
+
+
+def test_a_point_whose_grasps_failed_is_not_aimed_at_again():
+    def aims(limit):
+        cfg = ProcedureConfig(
+            n_views=4,
+            shoulder_tolerance=0.01,
+            target_tolerance=0.01,
+            max_grasps=3,
+            max_point_failures=limit,
+        )
+        robot = FakeRobot(start=10, reach=3, fail_grasps={0, 1})
+        rec = make_procedure(robot, config=cfg).run(rng=0)
+        return [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
+
+    assert aims(0) == [7, 7, 7]  # the paper's rule: the nearest seen point, every time
+    assert aims(2) == [7, 7, 8]  # two failures at 7: the next best point
+    assert aims(1) == [7, 8, 9]
+    with pytest.raises(InvalidInputError, match="max_point_failures"):
+        ProcedureConfig(max_point_failures=1.5)
+
+
+def test_paper_walk_config():
+    cfg = ProcedureConfig.paper_walk(max_grasps=7)
+    assert (cfg.keep_shoulder, cfg.max_point_failures, cfg.max_grasps) == (False, 0, 7)
+    assert ProcedureConfig().keep_shoulder and ProcedureConfig().max_point_failures == 2
+    with pytest.raises(InvalidInputError, match="max_grasps"):
+        ProcedureConfig.paper_walk(max_grasps=0)
+
+
 # -- ProcedureConfig.reobserve: plan on what the camera sees now ---------------------------------
 
 

@@ -109,6 +109,7 @@ RUN_OPTIONS: dict[str, dict[str, Any]] = {
 }
 """The options of each command that ``[run]`` may set, with the command's defaults (the
 command-line flags of the same name with ``_`` for ``-``; a flag given explicitly wins). The other
-flags set config fields: ``fold --max-grasps`` / ``--views`` / ``--paper-release`` are
-``[procedure]`` ``max_grasps`` / ``n_views`` / ``keep_shoulder = false``, ``--edge-length``,
+flags set config fields: ``fold --max-grasps`` / ``--views`` / ``--paper-release`` /
+``--paper-walk`` are ``[procedure]`` ``max_grasps`` / ``n_views`` / ``keep_shoulder = false`` /
+``keep_shoulder = false, max_point_failures = 0``, ``--edge-length``,
 ``collect-grasps --image-size`` and ``--scan-rate`` are ``[sim]`` fields."""

@@ -367,6 +367,8 @@ def _resolve(args: argparse.Namespace, command: str) -> Any:
         changes["n_views"] = args.views
     if args.paper_release:
         changes["keep_shoulder"] = False
+    if args.paper_walk:
+        changes.update(keep_shoulder=False, max_point_failures=0)
     procedure = dataclasses.replace(file.procedure or ProcedureConfig(), **changes)
     return RunConfig(sim=sim, procedure=procedure, run=run)
 
@@ -612,6 +614,12 @@ def main(argv: list[str] | None = None) -> int:
         "--paper-release",
         "the paper's rule: after any grasp not at the other shoulder release the held one "
         "(ProcedureConfig.keep_shoulder=False)",
+    )
+    _add_flag(
+        p,
+        "--paper-walk",
+        "the paper's greedy walk: --paper-release, and failed grasp points are aimed at again "
+        "(ProcedureConfig.paper_walk())",
     )
     _add_flag(
         p,

@@ -73,6 +73,7 @@ _ELSEWHERE = {  # [run] keys that are config fields: where they belong
     "max_grasps": "[procedure] max_grasps",
     "n_views": "[procedure] n_views",
     "paper_release": "[procedure] keep_shoulder = false",
+    "paper_walk": "[procedure] keep_shoulder = false, max_point_failures = 0",
     "edge_length": "[sim] edge_length",
     "image_size": "[sim] image_width and image_height",
     "scan_rate": "[sim] scan_rate",

@@ -21,6 +21,10 @@ def _count(v: Any, name: str) -> None:
     check_int(v, name, 1)
 
 
+def _count0(v: Any, name: str) -> None:
+    check_int(v, name, 0)
+
+
 def _real(v: Any, name: str, want: str) -> float:
     if isinstance(v, bool | np.bool_) or not isinstance(v, Real):
         raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
@@ -80,6 +84,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "fresh_min_points": _count,
     "face_min_angle": _nonnegative,
     "keep_shoulder": _flag,
+    "max_futile_cycles": _count0,
+    "max_point_failures": _count0,
     "target_tolerance": _positive,
     "verify_model": _verify_model,
     "verify_threshold": _probability,
@@ -97,7 +103,8 @@ class ProcedureConfig:
     extensions of the paper's loop, on by default; ``docs/procedure.md`` says why.
 
     Every field is checked on construction (counts are integers >= 1, not bools; times,
-    distances and tolerances finite and > 0, ``face_min_angle`` >= 0; flags bools;
+    distances and tolerances finite and > 0, ``face_min_angle`` >= 0, ``max_futile_cycles`` and
+    ``max_point_failures`` integers >= 0; flags bools;
     ``turn_angles`` finite), raising :class:`~clothfold.errors.InvalidInputError` naming it.
     """
 
@@ -147,6 +154,17 @@ class ProcedureConfig:
     the other one, release the *new* grasp instead, keep the shoulder, and do not try that point
     again while the same gripper holds the shirt (an extension). ``False``: the paper, which
     releases the other gripper after every successful grasp."""
+    max_futile_cycles: int = 3
+    """``keep_shoulder``: at most this many cycles in a row that release the new grasp; the next
+    one hands over as the paper does (the shoulder is let go, the shirt hangs from the new grasp
+    and shows other points). It bounds the loop of near misses around a shoulder that cannot be
+    grasped from where the shirt hangs (the paper's future work, Sec. VIII: grasp points "that
+    make the target reachable"), and recovers from a holder wrongly believed at a shoulder.
+    0: no bound."""
+    max_point_failures: int = 2
+    """A grasp point whose grasps failed this many times while the same gripper holds the shirt
+    is not tried again until the holder changes (an extension: the greedy rule would aim at the
+    same unreachable point after every failed grasp). 0: no limit, the paper's rule."""
     target_tolerance: float = 0.15
     """While one gripper is believed at a shoulder, a successful grasp *aimed* within this
     geodesic distance [m] of the other shoulder goes to verification (Sec. III-B step 7), which
@@ -172,6 +190,21 @@ class ProcedureConfig:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             _RULES[f.name](getattr(self, f.name), f.name)
+
+    @classmethod
+    def paper_walk(cls, **changes: Any) -> ProcedureConfig:
+        """The paper's greedy walk (Sec. III-B steps 4-6), other fields default or ``changes``.
+
+        After every successful grasp not believed at the other shoulder the holding gripper lets
+        go (``keep_shoulder=False``), and a point is aimed at again however often its grasp failed
+        (``max_point_failures=0``); ``max_futile_cycles`` is then moot. For comparing the walk
+        with clothfold's bounded one on the same seeds (``clothfold fold --paper-walk``).
+
+        >>> ProcedureConfig.paper_walk(max_grasps=10).keep_shoulder
+        False
+        """
+        walk: dict[str, Any] = {"keep_shoulder": False, "max_point_failures": 0}
+        return cls(**{**walk, **changes})
 
 
 if {f.name for f in dataclasses.fields(ProcedureConfig)} != set(_RULES):  # pragma: no cover

@@ -41,7 +41,12 @@ class EpisodeState:
     targets: dict[Arm, int | None] = field(default_factory=dict)
     """The vertex each gripper aimed at when it grasped the shirt (None after a pick-up)."""
     futile: set[int] = field(default_factory=set)
-    """``keep_shoulder``: points not to grasp again while the same gripper holds the shirt."""
+    """Points not to grasp again while the same gripper holds the shirt (``keep_shoulder``,
+    ``max_point_failures``)."""
+    point_failures: dict[int, int] = field(default_factory=dict)
+    """Failed grasps by aimed point while the same gripper holds the shirt."""
+    futile_cycles: int = 0
+    """``keep_shoulder`` cycles in a row that released the new grasp."""
     failed_scans: int = 0
     """Scans in a row without a held-vertex estimate."""
     idle_cycles: int = 0
@@ -288,12 +293,18 @@ class FoldingProcedure:
         ep.idle_cycles = 0
         new_arm, both = outcome
         if not both:
+            bounded = cfg.max_futile_cycles > 0 and ep.futile_cycles >= cfg.max_futile_cycles
             if cfg.keep_shoulder and self._at_shoulder(d.held_vertex) is not None:
-                ep.futile.add(int(ep.targets.get(new_arm) or -1))
-                self._release(ep, new_arm)  # keep the shoulder
-                return arm
-            self._release(ep, arm)
-            ep.futile = set()
+                if not bounded:
+                    ep.futile_cycles += 1
+                    ep.futile.add(int(ep.targets.get(new_arm) or -1))
+                    self._release(ep, new_arm)  # keep the shoulder
+                    return arm
+                why = f"hand over after {ep.futile_cycles} futile cycles"
+                self._release(ep, arm, why=why)
+            else:
+                self._release(ep, arm)
+            self._new_holder(ep)
             return new_arm
         # Both grippers believed to hold the shoulders: verify (step 7).
         ep.verifications += 1
@@ -308,6 +319,10 @@ class FoldingProcedure:
         if ep.verifications >= cfg.max_verifications:
             return "verification failed", False
         self._release(ep, other_arm(keep))
+        if keep != arm:
+            self._new_holder(ep)
+        else:
+            ep.futile_cycles = 0
         return keep
 
     def verify(
@@ -472,16 +487,25 @@ class FoldingProcedure:
             with ep.recorder.step("pickup") as info:
                 arm = self.robot.pick_up_highest_point()
                 ep.targets = {}
-                ep.futile = set()
+                self._new_holder(ep)
                 info["arm"] = arm
             if arm is not None:
                 return arm
         return None
 
-    def _release(self, ep: EpisodeState, arm: Arm) -> None:
-        with ep.recorder.step("release", arm=arm):
+    def _release(self, ep: EpisodeState, arm: Arm, why: str | None = None) -> None:
+        with ep.recorder.step("release", arm=arm) as info:
+            if why:
+                info["why"] = why
             self.robot.release(arm)
             ep.targets[arm] = None
+
+    @staticmethod
+    def _new_holder(ep: EpisodeState) -> None:
+        """Another gripper holds the shirt (or it was picked up): what was futile is no longer."""
+        ep.futile = set()
+        ep.point_failures = {}
+        ep.futile_cycles = 0
 
     def _scan_estimate(
         self, ep: EpisodeState, arm: Arm, views: Sequence[View]
@@ -737,6 +761,10 @@ class FoldingProcedure:
                 info["truth"] = truth
         if not out.success:
             ep.record.failed_grasps += 1
+            n = ep.point_failures[vertex] = ep.point_failures.get(vertex, 0) + 1
+            limit = self.config.max_point_failures
+            if limit and n >= limit:
+                ep.futile.add(vertex)
             if self.robot.holding(free):
                 self.robot.release(free)
             return None
