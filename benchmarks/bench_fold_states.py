@@ -9,6 +9,12 @@ fold's settings run on the same states in one run (``--variant NAME key=value ..
 distributions compare side by side. ``--figures DIR`` writes a top view of every result
 (:func:`clothfold.experiments.fold_top_view`) beside the ideal outline.
 
+``--from-runs RUN [RUN ...]`` folds from the loop's own pre-fold states instead: in each
+``clothfold fold --save-states`` run directory, the state saved just before every ``fold`` step
+(after the verification that passed), the shirt as the loop hands it to the fold. The labelled
+set holds the shirt as the state library put it; the two sets need not agree, so a fold variant
+is to be judged on both. Each variant's summary counts the states where it beat ``default``.
+
 Prints one JSON object (per variant: IoU median/quartiles, share with IoU >= 0.6 and >= 0.7,
 coverage, share of the shirt on the table, robot time; per state rows) and writes it to ``--out``.
 
@@ -62,6 +68,7 @@ def _fold(
     ran = bool(robot.fold())
     row: dict[str, Any] = {
         "state": state.name,
+        "file": path,
         "variant": variant,
         "ran": ran,
         "robot_time_s": round(robot.time - t_robot, 2),
@@ -104,6 +111,19 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def pre_fold_states(runs: list[str]) -> list[Path]:
+    """The state saved just before each ``fold`` step of these run directories, by seed."""
+    files = []
+    for run in runs:
+        states = Path(run, "states")
+        if not states.is_dir():
+            raise SystemExit(f"--from-runs: {run} has no states/ (run it with --save-states)")
+        for sd in sorted(states.glob("seed_*"), key=lambda p: int(p.name[5:])):
+            saved = sorted(sd.glob("*.npz"))
+            files += [saved[i - 1] for i, f in enumerate(saved) if f.stem.endswith("_fold") and i]
+    return files
+
+
 def _value(text: str) -> Any:
     try:
         return ast.literal_eval(text)
@@ -126,6 +146,13 @@ def main() -> None:
         metavar="NAME [key=value ...]",
         help="a named variant with SimConfig overrides (repeatable); default: 'default' only",
     )
+    ap.add_argument(
+        "--from-runs",
+        nargs="+",
+        default=None,
+        metavar="RUN",
+        help="fold from the pre-fold states of these fold --save-states run directories",
+    )
     ap.add_argument("--limit", type=int, default=None, help="at most this many states")
     ap.add_argument("--figures", default=None, help="write a top view per result here")
     ap.add_argument("--jobs", type=int, default=1)
@@ -141,28 +168,39 @@ def main() -> None:
             k, _, v = p.partition("=")
             kv.append((k, _value(v)))
         variants[name] = tuple(sorted(kv))
-    index = library_index(None if args.states == "states" else args.states)
-    d = Path(index["directory"])
-    entries = [e for e in index["states"] if e.get("kind") == args.kind]
+    if args.from_runs:
+        files = pre_fold_states(args.from_runs)
+        source = ", ".join(args.from_runs)
+    else:
+        index = library_index(None if args.states == "states" else args.states)
+        d = Path(index["directory"])
+        files = [d / e["file"] for e in index["states"] if e.get("kind") == args.kind]
+        source = str(d)
     if args.limit is not None:
-        entries = entries[: args.limit]
+        files = files[: args.limit]
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
     with process_pool(max(1, args.jobs)) as pool:
         futures = [
-            pool.submit(_fold, str(d / e["file"]), name, ov, args.figures)
+            pool.submit(_fold, str(f), name, ov, args.figures)
             for name, ov in variants.items()
-            for e in entries
+            for f in files
         ]
         for f in futures:
             r = f.result()
             rows.append(r)
             print(json.dumps(r), flush=True)
+    summary = {n: _summary([r for r in rows if r["variant"] == n]) for n in variants}
+    base = {r["file"]: r.get("iou", 0.0) for r in rows if r["variant"] == "default"}
+    for n in variants:
+        if n != "default" and base:
+            paired = [(r.get("iou", 0.0), base[r["file"]]) for r in rows if r["variant"] == n]
+            summary[n]["better_than_default"] = f"{sum(a > b for a, b in paired)} of {len(paired)}"
     out = {
-        "states": str(d),
-        "kind": args.kind,
+        "states": source,
+        "kind": None if args.from_runs else args.kind,
         "variants": {n: dict(ov) for n, ov in variants.items()},
-        "summary": {n: _summary([r for r in rows if r["variant"] == n]) for n in variants},
+        "summary": summary,
         "wall_s": round(time.perf_counter() - t0, 1),
         "rows": rows,
     }
