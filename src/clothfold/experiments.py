@@ -318,14 +318,16 @@ def _fold_fit(
         return empty, None
     xy = V[:, :2]
     lo = xy[on].min(axis=0) - max(w, h)
-    extent = (xy[on].max(axis=0) + max(w, h) - lo) / res
-    if not float(extent[0]) * float(extent[1]) <= _MAX_QUALITY_PIXELS:
+    span = xy[on].max(axis=0) + max(w, h) - lo  # [m]
+    # compared in square metres: span / res overflows for a denormal resolution
+    if not float(span[0]) * float(span[1]) <= _MAX_QUALITY_PIXELS * float(res) * float(res):
         raise InvalidInputError(
             f"resolution: {res!r} m is too fine for the mask (cloth on the table spanning "
-            f"{(extent * res).tolist()} m with the outline_size margin would need "
-            f"{float(extent[0]) * float(extent[1]):.3g} pixels, at most "
+            f"{span.tolist()} m with the outline_size margin would need "
+            f"{float(span[0]) / res * float(span[1]) / res:.3g} pixels, at most "
             f"{_MAX_QUALITY_PIXELS:.3g}); check vertices and outline_size"
         )
+    extent = span / res
     size = np.ceil(extent).astype(int) + 1
     mask = np.zeros((size[1], size[0]), np.uint8)
     pix = np.round((xy - lo) / res).astype(np.int32)
