@@ -333,7 +333,7 @@ def test_fold_quality_known_answers():
         fold_quality(V, F + 10_000, table_height=0.75, outline_size=(0.5, 0.37))
     # a mask too fine to allocate is refused, down to denormal pixel sizes (no overflow)
     for res in (1e-7, 2.225073858507e-311, 5e-324):
-        with pytest.raises(InvalidInputError, match="resolution: .* too fine"):
+        with pytest.raises(InvalidInputError, match=r"resolution: .* too fine"):
             fold_quality(V, F, table_height=0.75, outline_size=(0.5, 0.37), resolution=res)
 
 
