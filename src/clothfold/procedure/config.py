@@ -158,9 +158,10 @@ class ProcedureConfig:
     """``keep_shoulder``: at most this many cycles in a row that release the new grasp; the next
     one hands over as the paper does (the shoulder is let go, the shirt hangs from the new grasp
     and shows other points). It bounds the loop of near misses around a shoulder that cannot be
-    grasped from where the shirt hangs (the paper's future work, Sec. VIII: grasp points "that
-    make the target reachable"), and recovers from a holder wrongly believed at a shoulder.
-    0: no bound."""
+    grasped from where the shirt hangs (Sec. VII-B: grasps "very close but not close enough to
+    the target positions" prevent them from being grasped; "grasping of points further away may
+    lead to a reduced number of regrasps"), and recovers from a holder wrongly believed at a
+    shoulder. An extension; 0: no bound."""
     max_point_failures: int = 2
     """A grasp point whose grasps failed this many times while the same gripper holds the shirt
     is not tried again until the holder changes (an extension: the greedy rule would aim at the
