@@ -358,19 +358,19 @@ def test_keep_shoulder_releases_the_new_grasp_and_does_not_retry_it():
     assert rec.reason == "no reachable valid grasp pose"
 
 
+def _three_grasps(robot, **changes):
+    """A run of at most three grasps with the strip's tight tolerances."""
+    cfg = ProcedureConfig(
+        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=3, **changes
+    )
+    return make_procedure(robot, config=cfg).run(rng=0)
+
+
 def test_futile_cycles_are_bounded_by_a_hand_over():
     # held at shoulder 0, vertices 1 and 2 visible, shoulder 3 not: keep_shoulder lets go of
     # each new grasp; after max_futile_cycles of them the next one hands over (the paper's step)
     def run(bound):
-        cfg = ProcedureConfig(
-            n_views=4,
-            shoulder_tolerance=0.01,
-            target_tolerance=0.01,
-            max_grasps=3,
-            max_futile_cycles=bound,
-        )
-        robot = FakeRobot(start=0, reach=2)
-        rec = make_procedure(robot, config=cfg).run(rng=0)
+        rec = _three_grasps(FakeRobot(start=0, reach=2), max_futile_cycles=bound)
         grasped = [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
         released = [(s.info["arm"], s.info.get("why")) for s in rec.steps if s.kind == "release"]
         return rec, grasped, released
@@ -389,15 +389,8 @@ def test_futile_cycles_are_bounded_by_a_hand_over():
 
 def test_a_point_whose_grasps_failed_is_not_aimed_at_again():
     def aims(limit):
-        cfg = ProcedureConfig(
-            n_views=4,
-            shoulder_tolerance=0.01,
-            target_tolerance=0.01,
-            max_grasps=3,
-            max_point_failures=limit,
-        )
         robot = FakeRobot(start=10, reach=3, fail_grasps={0, 1})
-        rec = make_procedure(robot, config=cfg).run(rng=0)
+        rec = _three_grasps(robot, max_point_failures=limit)
         return [s.info["vertex"] for s in rec.steps if s.kind == "grasp"]
 
     assert aims(0) == [7, 7, 7]  # the paper's rule: the nearest seen point, every time
