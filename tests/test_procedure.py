@@ -486,6 +486,31 @@ def test_reobserve_plans_on_the_last_stops_cloud_around_an_unseen_marker():
     assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
 
 
+def test_without_locate_by_cloud_an_unseen_marker_is_turned_to_the_camera_despite_cloud():
+    cloud = np.array([[8.0, 0.0, 0.0]]) + 0.005 * np.random.default_rng(0).standard_normal((12, 3))
+    robot = LookingRobot(start=10, reach=3)
+    cfg = ProcedureConfig(
+        n_views=4,
+        shoulder_tolerance=0.01,
+        target_tolerance=0.01,
+        max_grasps=1,
+        locate_by_cloud=False,
+    )
+    proc, plans = make_looking_procedure(robot, lambda ids: (ids[ids != 7], cloud), cfg)
+    rec = proc.run(rng=0)
+    # the cloud around 7's fused position is not taken for 7: turned by 180°, seen in the look
+    assert len(robot.turned) == 1 and abs(robot.turned[0]) == pytest.approx(np.pi)
+    assert plans == [("look", (8.0, 0.0, 0.01))]
+    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "seen"
+    # and when the look does not see it either, it is lost, not planned on the cloud
+    robot = LookingRobot(start=10, reach=3)
+    hide_7 = lambda ids: (ids[ids != 7], cloud)  # noqa: E731
+    proc, plans = make_looking_procedure(robot, hide_7, cfg, look=hide_7)
+    rec = proc.run(rng=0)
+    first = next(s for s in rec.steps if s.kind == "plan" and "vertex" in s.info)
+    assert first.info["vertex"] == 7 and first.info["located"] == "lost"
+
+
 def test_reobserve_turns_an_unseen_point_to_the_camera_and_looks_again():
     robot = LookingRobot(start=10, reach=3)
     proc, plans = make_looking_procedure(robot, lambda ids: (ids[:0], np.zeros((0, 3))))
@@ -662,6 +687,7 @@ def test_step_records_book_robot_time_per_step():
         ("turn_angles", ((1.0, 2.0),), r"turn_angles: expected shape \(N,\)"),
         ("turn_angles", 1.5, r"turn_angles: expected shape \(N,\)"),
         ("reobserve", 1, "reobserve: expected a bool, got 1"),
+        ("locate_by_cloud", "no", "locate_by_cloud: expected a bool, got 'no'"),
         ("keep_shoulder", "no", "keep_shoulder: expected a bool, got 'no'"),
     ],
 )

@@ -65,6 +65,8 @@ def test_stage_inputs_are_checked(both_held, sim_config, tmp_path, capsys):
         run_stage("verify", [], sim_config=sim_config)
     with pytest.raises(InvalidInputError, match="robot: expected a SimRobot"):
         run_stage("fold", [state], robot="sim")
+    with pytest.raises(InvalidInputError, match="config: expected a ProcedureConfig"):
+        run_stage("verify", [state], sim_config=sim_config, config={"n_views": 2})
     # the command builds the default scene: a state of the tests' (coarser) shirt is refused,
     # not run; with the same shirt it runs, though the cameras differ (the fingerprint covers
     # the physics)

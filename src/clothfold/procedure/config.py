@@ -80,6 +80,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "turn_angles": _angles,
     "max_reach_checks": _count,
     "reobserve": _flag,
+    "locate_by_cloud": _flag,
     "fresh_radius": _positive,
     "fresh_min_points": _count,
     "face_min_angle": _nonnegative,
@@ -142,6 +143,13 @@ class ProcedureConfig:
     nor covered is skipped (the step records ``located="lost"``). After a turn for reach
     (Sec. III-B step 6) the point is looked at and planned again. ``False``: the paper's single
     plan on the scan's observation."""
+    locate_by_cloud: bool = True
+    """``reobserve``: a point whose marker the last view does not see counts as located when
+    that view has cloud around its fused position (``fresh_radius``, ``fresh_min_points``).
+    ``False``: only a point whose marker is seen now is planned on; otherwise the shirt is
+    turned to face the camera and looked at, and a marker still unseen is ``"lost"``. Cloud
+    around a fused position is often another layer or part of the shirt that has swung there
+    since the scan stop that saw the marker (``docs/procedure.md`` has the measured rates)."""
     fresh_radius: float = 0.03
     """``reobserve``: the last view "covers" a point with ``fresh_min_points`` cloud points
     within this distance of it [m]."""

@@ -655,7 +655,9 @@ class FoldingProcedure:
         seen = _marker_position(sight.observation, marker)
         if seen is not None:
             return sight, seen, "seen"
-        if _covers(sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points):
+        if cfg.locate_by_cloud and _covers(
+            sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points
+        ):
             return sight, point, "cloud"
         angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
         if angle is not None and abs(angle) >= cfg.face_min_angle:

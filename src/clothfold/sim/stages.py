@@ -30,7 +30,7 @@ from typing import Any
 from clothfold.errors import InvalidInputError
 from clothfold.experiments import fold_quality, held_at_shoulders
 from clothfold.geodesic import mesh_geodesics
-from clothfold.procedure import build_procedure
+from clothfold.procedure import ProcedureConfig, build_procedure
 
 from .backend import SimRobot
 from .calibration import marker_estimator
@@ -51,6 +51,7 @@ def run_stage(
     sim_config: SimConfig | None = None,
     shoulder_tolerance: float = 0.05,
     robot: SimRobot | None = None,
+    config: ProcedureConfig | None = None,
 ) -> list[dict[str, Any]]:
     """Run ``stage`` from every state and return one row per state.
 
@@ -68,6 +69,9 @@ def run_stage(
     robot : SimRobot, optional
         Run in this simulator (its scene must be the states'; it is left in the state after the
         last stage) instead of a new one built from ``sim_config``.
+    config : ProcedureConfig, optional
+        The procedure's settings for ``"verify"``, ``"scan"`` and ``"regrasp"`` (default
+        ``ProcedureConfig()``), e.g. to compare two on the same states.
 
     Returns
     -------
@@ -88,6 +92,10 @@ def run_stage(
     items: Sequence[SimState | str | os.PathLike[str]] = list(states)
     if not items:
         raise InvalidInputError("states: expected at least one saved state, got none")
+    if config is not None and not isinstance(config, ProcedureConfig):
+        raise InvalidInputError(
+            f"config: expected a ProcedureConfig or None, got {type(config).__name__}"
+        )
     if robot is None:
         robot = SimRobot(sim_config)
     elif not isinstance(robot, SimRobot):
@@ -99,6 +107,7 @@ def run_stage(
         robot,
         mesh,
         geodesics=D,
+        config=config,
         scorer=None,
         truth=functools.partial(robot.truth, markers=False),
         estimator=marker_estimator(mesh, D),
