@@ -369,3 +369,40 @@ def test_run_episodes_fold_view_writes_the_picture(tmp_path):
     out = tmp_path / "views" / "seed_3.png"
     _write_fold_view(V, F, robot, "M", 3, out)  # an ideal fold: the picture, its IoU in the title
     assert out.stat().st_size > 1000
+
+
+def test_grasp_aims_score_successful_grasps_against_the_truly_held_vertices_by_location():
+    # a path of 5 vertices, 0.06 m apart
+    geo = 0.06 * np.abs(np.subtract.outer(np.arange(5), np.arange(5))).astype(float)
+
+    def plan(located, reachable=True):
+        return StepRecord("plan", 1.0, 0.1, {"reachable": reachable, "located": located})
+
+    def grasp(vertex, held, success=True):
+        info = {"vertex": vertex, "success": success}
+        if held is not None:
+            info["truth"] = {"held_vertices": held}
+        return StepRecord("grasp", 5.0, 0.1, info)
+
+    rec = _record(True, 5, 1, 600.0)
+    rec.steps += [
+        plan("seen"), grasp(0, [0, 1]),  # 0 m
+        plan("cloud"), grasp(0, [3]),  # 0.18 m: far
+        plan("lost", reachable=False), grasp(1, [2]),  # 0.06 m, still "cloud" (lost had no pose)
+        plan("seen"), grasp(2, [], success=True),  # held nothing recorded: not scored
+        plan("seen"), grasp(2, None, success=False),  # failed: not scored
+        plan("seen"), grasp(4, [4]),  # 0 m
+    ]  # fmt: skip
+    s = summarise_episodes([rec], geodesics=geo, hit_tolerance=0.05)
+    a = s["grasp_aims"]
+    assert a["n"] == 4 and a["far"] == 1 and a["within_tolerance"] == pytest.approx(0.5)
+    assert a["by_located"]["seen"]["n"] == 2 and a["by_located"]["seen"]["far"] == 0
+    assert a["by_located"]["cloud"]["n"] == 2 and a["by_located"]["cloud"]["far"] == 1
+    assert a["by_located"]["cloud"]["geodesic_error_m"]["median"] == pytest.approx(0.12)
+    md = format_report_markdown(s)
+    assert "more than 10 cm away: 1 (by how the point was located: cloud 1 of 2, seen 0 of 2)" in md
+    # without geodesics nothing is scored; a vertex outside the table is refused by name
+    assert summarise_episodes([rec])["grasp_aims"]["n"] == 0
+    rec.steps.append(grasp(9, [0]))
+    with pytest.raises(InvalidInputError, match=r"steps\[\d+\]\.info\.vertex"):
+        summarise_episodes([rec], geodesics=geo)

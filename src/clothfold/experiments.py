@@ -439,7 +439,9 @@ def summarise_episodes(
         JSON-friendly summary: ``episodes``, ``successes``, ``success_rate``, ``success_wilson95``,
         ``grasps_per_run``, ``failed_grasp_share`` (per run, and ``pooled``),
         ``robot_time_per_run_s``, ``wall_time_per_run_s``, ``scan_time_per_scan_s``,
-        ``failure_reasons``, ``estimation``, ``verification``, ``fold_quality``, and the strict
+        ``failure_reasons``, ``estimation``, ``verification``, ``grasp_aims`` (with ``geodesics``:
+        where the successful grasps truly held the shirt against their aimed vertex, overall and
+        by how the point was located), ``fold_quality``, and the strict
         count (:func:`strictly_folded`): ``strict_successes``, ``strict_success_rate``,
         ``strict_wilson95``, ``strict_definition``. ``successes`` counts the runs whose fold
         ran (the lenient count).
@@ -507,6 +509,7 @@ def summarise_episodes(
         "hit_tolerance_m": hit_tolerance,
     }
     out["verification"] = _verification_figures(recs, geodesics, shoulders, hit_tolerance)
+    out["grasp_aims"] = _grasp_aim_figures(recs, geodesics, hit_tolerance)
     strict = sum(
         strictly_folded(r, geodesics=geodesics, shoulders=shoulders, tolerance=hit_tolerance)
         for r in recs
@@ -618,6 +621,58 @@ def _verification_figures(
     return out
 
 
+FAR_GRASP = 0.10
+"""A successful grasp holding no cloth within this geodesic distance [m] of its aimed vertex
+counts as *far* in :func:`summarise_episodes`' ``grasp_aims``."""
+
+
+def _grasp_aim_figures(
+    recs: Sequence[Mapping[str, Any]], geodesics: NDArray[np.floating] | None, tol: float
+) -> dict[str, Any]:
+    """Where the successful grasps truly held the shirt against the vertex they aimed at.
+
+    Each ``grasp`` step that succeeded and recorded the truly held vertices (``truth``,
+    the simulator) is scored: the geodesic distance from its aimed ``vertex`` to the nearest
+    held vertex, overall and by how its point was located (the ``located`` of the last
+    reachable ``plan`` step before it: ``"seen"``, ``"cloud"``; ``"scan"`` without it).
+    """
+    out: dict[str, Any] = {"n": 0, "hit_tolerance_m": tol, "far_m": FAR_GRASP}
+    if geodesics is None:
+        return out
+    G = np.asarray(geodesics)
+    errors: list[float] = []
+    by: dict[str, list[float]] = {}
+    for i, r in enumerate(recs):
+        located = "scan"
+        for j, s in enumerate(r["steps"]):
+            info = s.get("info") or {}
+            if s["kind"] == "plan" and info.get("reachable"):
+                located = str(info.get("located", "scan"))
+            if s["kind"] != "grasp" or not info.get("success"):
+                continue
+            held = (info.get("truth") or {}).get("held_vertices")
+            if held is None or not len(held):
+                continue
+            where = f"records[{i}].steps[{j}]"
+            v = as_index(info.get("vertex"), f"{where}.info.vertex", len(G))
+            e = float(np.min(G[v, as_indices(held, f"{where}.info.truth.held_vertices", len(G))]))
+            errors.append(e)
+            by.setdefault(located, []).append(e)
+
+    def figures(e: list[float]) -> dict[str, Any]:
+        a = np.asarray(e)
+        return {
+            "n": len(e),
+            "geodesic_error_m": _stats(e),
+            "within_tolerance": float(np.mean(a <= tol)) if len(e) else None,
+            "far": int(np.count_nonzero(a > FAR_GRASP)),
+        }
+
+    out.update(figures(errors))
+    out["by_located"] = {k: figures(v) for k, v in sorted(by.items())}
+    return out
+
+
 def _fmt_time(seconds: float | None) -> str:
     if seconds is None:
         return "–"
@@ -690,6 +745,18 @@ def format_report_markdown(summary: Mapping[str, Any], *, title: str = "clothfol
                 f"{ver['passed_when_not']} of the other {ver['scored'] - t} passed"
             )
         lines += [line + ".", ""]
+    aims = summary.get("grasp_aims") or {}
+    if aims.get("n"):
+        parts = ", ".join(
+            f"{k} {b['far']} of {b['n']}" for k, b in (aims.get("by_located") or {}).items()
+        )
+        lines += [
+            f"Successful grasps scored against the truth: {aims['n']}; holding cloth within "
+            f"{100 * aims['hit_tolerance_m']:.0f} cm of the aimed point: "
+            f"{100 * aims['within_tolerance']:.0f} %; more than {100 * aims['far_m']:.0f} cm "
+            f"away: {aims['far']} (by how the point was located: {parts}).",
+            "",
+        ]
     fq = summary.get("fold_quality") or {}
     if fq:
         lines += [
