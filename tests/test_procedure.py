@@ -6,6 +6,7 @@ of the held one. Marker ``i`` is observed at (i + 1, 0, 0) in the gripper frame,
 coordinate (world = gripper frame here) minus one tells the fake robot which vertex it grasps.
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -494,7 +495,7 @@ def test_without_locate_by_cloud_an_unseen_marker_is_turned_to_the_camera_despit
         shoulder_tolerance=0.01,
         target_tolerance=0.01,
         max_grasps=1,
-        locate_by_cloud=False,
+        locate_by_cloud="off",
     )
     proc, plans = make_looking_procedure(robot, lambda ids: (ids[ids != 7], cloud), cfg)
     rec = proc.run(rng=0)
@@ -509,6 +510,36 @@ def test_without_locate_by_cloud_an_unseen_marker_is_turned_to_the_camera_despit
     rec = proc.run(rng=0)
     first = next(s for s in rec.steps if s.kind == "plan" and "vertex" in s.info)
     assert first.info["vertex"] == 7 and first.info["located"] == "lost"
+
+
+def test_locate_by_cloud_front_refuses_cloud_with_the_shirt_in_front_of_the_point():
+    rng = np.random.default_rng(0)
+    at = np.array([[8.0, 0.0, 0.0]]) + 0.005 * rng.standard_normal((12, 3))
+    # the camera is at x = -2 (gripper frame = world here): x = 7.9 is 0.1 in front of 7's 8.0
+    front = np.array([[7.9, 0.0, 0.0]]) + 0.005 * rng.standard_normal((12, 3))
+    behind = np.array([[8.1, 0.0, 0.0]]) + 0.005 * rng.standard_normal((12, 3))
+    beside = np.array([[7.9, 0.0, 0.5]]) + 0.005 * rng.standard_normal((12, 3))
+    cfg = ProcedureConfig(
+        n_views=4,
+        shoulder_tolerance=0.01,
+        target_tolerance=0.01,
+        max_grasps=1,
+        locate_by_cloud="front",
+        fresh_radius=0.05,
+    )
+    for cloud, located in ((np.r_[at, behind, beside], "cloud"), (np.r_[at, front], "seen")):
+        robot = LookingRobot(start=10, reach=3)
+        proc, _ = make_looking_procedure(robot, lambda ids, c=cloud: (ids[ids != 7], c), cfg)
+        rec = proc.run(rng=0)
+        assert next(s for s in rec.steps if s.kind == "plan").info["located"] == located
+        # in front: turned by 180° and planned on the look that sees it
+        assert len(robot.turned) == (located == "seen")
+    # a gap wider than the layers' distance sees nothing in front
+    robot = LookingRobot(start=10, reach=3)
+    wide = dataclasses.replace(cfg, occlusion_gap=0.2)
+    proc, _ = make_looking_procedure(robot, lambda ids: (ids[ids != 7], np.r_[at, front]), wide)
+    rec = proc.run(rng=0)
+    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
 
 
 def test_reobserve_turns_an_unseen_point_to_the_camera_and_looks_again():
@@ -687,7 +718,8 @@ def test_step_records_book_robot_time_per_step():
         ("turn_angles", ((1.0, 2.0),), r"turn_angles: expected shape \(N,\)"),
         ("turn_angles", 1.5, r"turn_angles: expected shape \(N,\)"),
         ("reobserve", 1, "reobserve: expected a bool, got 1"),
-        ("locate_by_cloud", "no", "locate_by_cloud: expected a bool, got 'no'"),
+        ("locate_by_cloud", False, "locate_by_cloud: expected 'near', 'front' or 'off', got False"),
+        ("occlusion_gap", 0.0, "occlusion_gap: expected a finite value > 0"),
         ("keep_shoulder", "no", "keep_shoulder: expected a bool, got 'no'"),
     ],
 )

@@ -50,6 +50,11 @@ def _flag(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected a bool, got {v!r}")
 
 
+def _locate_mode(v: Any, name: str) -> None:
+    if v not in ("near", "front", "off"):
+        raise InvalidInputError(f"{name}: expected 'near', 'front' or 'off', got {v!r}")
+
+
 def _verify_model(v: Any, name: str) -> None:
     if v not in ("pair", "single"):
         raise InvalidInputError(f"{name}: expected 'pair' or 'single', got {v!r}")
@@ -80,7 +85,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "turn_angles": _angles,
     "max_reach_checks": _count,
     "reobserve": _flag,
-    "locate_by_cloud": _flag,
+    "locate_by_cloud": _locate_mode,
+    "occlusion_gap": _positive,
     "fresh_radius": _positive,
     "fresh_min_points": _count,
     "face_min_angle": _nonnegative,
@@ -143,13 +149,19 @@ class ProcedureConfig:
     nor covered is skipped (the step records ``located="lost"``). After a turn for reach
     (Sec. III-B step 6) the point is looked at and planned again. ``False``: the paper's single
     plan on the scan's observation."""
-    locate_by_cloud: bool = True
-    """``reobserve``: a point whose marker the last view does not see counts as located when
-    that view has cloud around its fused position (``fresh_radius``, ``fresh_min_points``).
-    ``False``: only a point whose marker is seen now is planned on; otherwise the shirt is
-    turned to face the camera and looked at, and a marker still unseen is ``"lost"``. Cloud
-    around a fused position is often another layer or part of the shirt that has swung there
-    since the scan stop that saw the marker (``docs/procedure.md`` has the measured rates)."""
+    locate_by_cloud: str = "near"
+    """``reobserve``: when a point whose marker the last view does not see counts as located
+    there. ``"near"``: that view has cloud around its fused position (``fresh_radius``,
+    ``fresh_min_points``). ``"front"``: that, and no more than ``fresh_min_points`` of the view's
+    cloud lie in front of it towards the camera (within ``fresh_radius`` of the line of sight,
+    closer by more than ``occlusion_gap``): cloth between it and the camera is another layer or
+    part of the shirt that would be grasped instead. ``"off"``: only a point whose marker is seen
+    now is planned on. Otherwise the shirt is turned to face the camera and looked at, and a
+    marker still unseen is ``"lost"``. Cloud around a fused position is often something else
+    (``docs/procedure.md`` has the measured rates). An extension."""
+    occlusion_gap: float = 0.02
+    """``locate_by_cloud="front"``: cloud closer to the camera than the point by more than this
+    [m] is in front of it (the panels of the hanging shirt are 1-5 cm apart)."""
     fresh_radius: float = 0.03
     """``reobserve``: the last view "covers" a point with ``fresh_min_points`` cloud points
     within this distance of it [m]."""

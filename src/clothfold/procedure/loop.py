@@ -112,6 +112,37 @@ def _covers(obs: Observation, point: NDArray[np.float64], radius: float, min_poi
     return int(np.count_nonzero(near)) >= min_points
 
 
+def _occluded(
+    obs: Observation,
+    point: NDArray[np.float64],
+    views: Sequence[View],
+    radius: float,
+    gap: float,
+    min_points: int,
+) -> bool:
+    """Whether more than ``min_points`` of ``obs``'s cloud lie in front of ``point``.
+
+    In front: within ``radius`` of the line of sight from the camera of ``views`` (the first
+    with a ``camera_pose``) to ``point``, and closer to the camera by more than ``gap`` [m].
+    Points are in the holding gripper's frame (``obs.gripper_pose``). False without a camera.
+    """
+    cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+    pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
+    if cam is None or len(pts) == 0:
+        return False
+    T = np.asarray(obs.gripper_pose, dtype=float)
+    c = T[:3, :3].T @ (np.asarray(cam.camera_pose, dtype=float)[:3, 3] - T[:3, 3])
+    ray = np.asarray(point, dtype=float) - c
+    depth = float(np.linalg.norm(ray))
+    if depth < 1e-9:
+        return False
+    ray /= depth
+    rel = pts - c
+    t = rel @ ray
+    off = np.linalg.norm(rel - t[:, None] * ray, axis=1)
+    return int(np.count_nonzero((off <= radius) & (t < depth - gap))) > min_points
+
+
 def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | None:
     """The position of ``marker`` in ``obs`` (holding gripper frame), or None if not seen."""
     hit = np.flatnonzero(np.asarray(obs.marker_ids) == marker)
@@ -655,10 +686,18 @@ class FoldingProcedure:
         seen = _marker_position(sight.observation, marker)
         if seen is not None:
             return sight, seen, "seen"
-        if cfg.locate_by_cloud and _covers(
+        if cfg.locate_by_cloud != "off" and _covers(
             sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points
         ):
-            return sight, point, "cloud"
+            if cfg.locate_by_cloud == "near" or not _occluded(
+                sight.observation,
+                point,
+                sight.views,
+                cfg.fresh_radius,
+                cfg.occlusion_gap,
+                cfg.fresh_min_points,
+            ):
+                return sight, point, "cloud"
         angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
         if angle is not None and abs(angle) >= cfg.face_min_angle:
             with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
