@@ -93,6 +93,8 @@ def test_scan_and_regrasp_stages_score_the_estimate_and_the_grasp(hanging, sim_c
     # the same state, the same scan and estimate (the simulator and the stage are deterministic)
     assert (regrasp["n_markers"], regrasp["vertex"]) == (scan["n_markers"], scan["vertex"])
     assert regrasp["robot_time"] > scan["robot_time"]
+    # with a target, its point was located by one of the procedure's ways (reobserve is on)
+    assert (regrasp["target"] is None) or regrasp["located"] in ("seen", "cloud")
     if regrasp["success"]:
         assert regrasp["grasped"] and regrasp["target"] is not None
         want = min(D[regrasp["target"], v] for v in regrasp["grasped"])

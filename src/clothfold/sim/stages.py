@@ -83,8 +83,9 @@ def run_stage(
         for ``"scan"`` and ``"regrasp"``: ``arm`` (holding), ``n_markers``, ``vertex`` (the
         estimate or ``None``), ``error_m`` (its geodesic distance to the nearest truly held
         vertex), ``hit`` (error within ``shoulder_tolerance``), and for ``"regrasp"`` also
-        ``target`` (the vertex aimed at or ``None``), ``success``, ``grasped`` (the vertices the
-        other gripper truly holds), ``target_error_m`` and ``both_at_shoulders`` (truth after
+        ``target`` (the vertex aimed at or ``None``), ``located`` (how its point was located:
+        ``"seen"``, ``"cloud"``), ``success``, ``grasped`` (the vertices the other gripper truly
+        holds), ``target_error_m`` and ``both_at_shoulders`` (truth after
         the grasp). Every row has ``robot_time`` [s].
     """
     if stage not in STAGES:
@@ -189,8 +190,10 @@ def _regrasp_row(
         free = "right" if arm == "left" else "left"
         grasped = list(after.get(free) or [])
         target = None if g is None else g.get("vertex")
+        plans = [st.info for st in steps if st.kind == "plan" and st.info.get("reachable")]
         row.update(
             target=target,
+            located=plans[-1].get("located") if plans else None,
             success=bool(g and g.get("success")),
             grasped=grasped,
             target_error_m=_nearest(D, target, grasped),
