@@ -111,7 +111,8 @@ class ProcedureConfig:
 
     Every field is checked on construction (counts are integers >= 1, not bools; times,
     distances and tolerances finite and > 0, ``face_min_angle`` >= 0, ``max_futile_cycles`` and
-    ``max_point_failures`` integers >= 0; flags bools;
+    ``max_point_failures`` integers >= 0; flags bools; ``locate_by_cloud`` and ``verify_model``
+    one of their modes;
     ``turn_angles`` finite), raising :class:`~clothfold.errors.InvalidInputError` naming it.
     """
 
