@@ -431,13 +431,18 @@ class LookingRobot(FakeRobot):
         return [StopView("stop", n_views - 1 - k) for k in range(n_views)]
 
 
+def looking_config(**changes):
+    """The looking tests' settings: one grasp, tight tolerances, with ``changes``."""
+    base = dict(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=1)
+    return ProcedureConfig(**{**base, **changes})
+
+
 def make_looking_procedure(robot, last_stop, config=None, look=None):
     """``last_stop(ids) -> (ids, points)``: what the scan's last stop shows of the window;
     ``look`` the same for a one-stop look (default: the whole window, no cloud)."""
     proc = make_procedure(
         robot,
-        config=config
-        or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=1),
+        config=config or looking_config(),
     )
     plans = []
 
@@ -487,16 +492,10 @@ def test_reobserve_plans_on_the_last_stops_cloud_around_an_unseen_marker():
     assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
 
 
-def test_without_locate_by_cloud_an_unseen_marker_is_turned_to_the_camera_despite_cloud():
+def test_locate_by_cloud_off_turns_an_unseen_marker_to_the_camera_despite_cloud():
     cloud = np.array([[8.0, 0.0, 0.0]]) + 0.005 * np.random.default_rng(0).standard_normal((12, 3))
     robot = LookingRobot(start=10, reach=3)
-    cfg = ProcedureConfig(
-        n_views=4,
-        shoulder_tolerance=0.01,
-        target_tolerance=0.01,
-        max_grasps=1,
-        locate_by_cloud="off",
-    )
+    cfg = looking_config(locate_by_cloud="off")
     proc, plans = make_looking_procedure(robot, lambda ids: (ids[ids != 7], cloud), cfg)
     rec = proc.run(rng=0)
     # the cloud around 7's fused position is not taken for 7: turned by 180°, seen in the look
@@ -519,14 +518,7 @@ def test_locate_by_cloud_front_refuses_cloud_with_the_shirt_in_front_of_the_poin
     front = np.array([[7.9, 0.0, 0.0]]) + 0.005 * rng.standard_normal((12, 3))
     behind = np.array([[8.1, 0.0, 0.0]]) + 0.005 * rng.standard_normal((12, 3))
     beside = np.array([[7.9, 0.0, 0.5]]) + 0.005 * rng.standard_normal((12, 3))
-    cfg = ProcedureConfig(
-        n_views=4,
-        shoulder_tolerance=0.01,
-        target_tolerance=0.01,
-        max_grasps=1,
-        locate_by_cloud="front",
-        fresh_radius=0.05,
-    )
+    cfg = looking_config(locate_by_cloud="front", fresh_radius=0.05)
     for cloud, located in ((np.r_[at, behind, beside], "cloud"), (np.r_[at, front], "seen")):
         robot = LookingRobot(start=10, reach=3)
         proc, _ = make_looking_procedure(robot, lambda ids, c=cloud: (ids[ids != 7], c), cfg)
@@ -557,9 +549,7 @@ def test_reobserve_turns_an_unseen_point_to_the_camera_and_looks_again():
 
 def test_without_reobserve_the_scans_observation_is_planned_on():
     robot = LookingRobot(start=10, reach=3)
-    cfg = ProcedureConfig(
-        n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01, max_grasps=1, reobserve=False
-    )
+    cfg = looking_config(reobserve=False)
     proc, plans = make_looking_procedure(robot, lambda ids: (ids[:0], np.zeros((0, 3))), cfg)
     proc.run(rng=0)
     assert plans == [("scan", (8.0, 0.0, 0.0))] and robot.turned == []

@@ -122,11 +122,11 @@ def _occluded(
 ) -> bool:
     """Whether more than ``min_points`` of ``obs``'s cloud lie in front of ``point``.
 
-    In front: within ``radius`` of the line of sight from the camera of ``views`` (the first
-    with a ``camera_pose``) to ``point``, and closer to the camera by more than ``gap`` [m].
+    In front: within ``radius`` of the line of sight from the camera of ``views``
+    (:func:`_camera`) to ``point``, and closer to the camera by more than ``gap`` [m].
     Points are in the holding gripper's frame (``obs.gripper_pose``). False without a camera.
     """
-    cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+    cam = _camera(views)
     pts = np.asarray(obs.points, dtype=float).reshape(-1, 3)
     if cam is None or len(pts) == 0:
         return False
@@ -149,11 +149,16 @@ def _marker_position(obs: Observation, marker: int) -> NDArray[np.float64] | Non
     return None if len(hit) == 0 else np.asarray(obs.marker_positions, float)[int(hit[0])]
 
 
+def _camera(views: Sequence[View]) -> View | None:
+    """The first of ``views`` with a ``camera_pose`` (None: none has one)."""
+    return next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+
+
 def _face_angle(
     obs: Observation, point: NDArray[np.float64], views: Sequence[View]
 ) -> float | None:
     """Turn [rad] about the vertical bringing ``point`` (gripper frame) towards the camera."""
-    cam = next((v for v in views if getattr(v, "camera_pose", None) is not None), None)
+    cam = _camera(views)
     if cam is None:
         return None
     T_world_gripper = np.asarray(obs.gripper_pose, dtype=float)

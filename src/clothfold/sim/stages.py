@@ -85,8 +85,8 @@ def run_stage(
         vertex), ``hit`` (error within ``shoulder_tolerance``), and for ``"regrasp"`` also
         ``target`` (the vertex aimed at or ``None``), ``located`` (how its point was located:
         ``"seen"``, ``"cloud"``), ``success``, ``grasped`` (the vertices the other gripper truly
-        holds), ``target_error_m`` and ``both_at_shoulders`` (truth after
-        the grasp). Every row has ``robot_time`` [s].
+        holds), ``target_error_m`` and ``both_at_shoulders`` (truth after the grasp). Every row
+        has ``robot_time`` [s].
     """
     if stage not in STAGES:
         raise InvalidInputError(f"stage: expected one of {list(STAGES)}, got {stage!r}")
