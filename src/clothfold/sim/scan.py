@@ -5,7 +5,9 @@ arm reaches that height only so), and turns about the vertical through its TCP i
 ``n_views`` stops. At every stop the head camera captures an RGB view without shadows (markers)
 and, if ``SimConfig.scan_shadows``, one with shadows (folds); the free arm, moving up and down
 between stops while the shirt turns, points its forearm camera at the shirt and captures a view
-too.
+too. The capture comes ``SimConfig.view_settle_time`` after the holder's turn ends (or when the
+free arm arrives, if later); the free arm goes to its first view while the holder moves to the
+scan pose.
 """
 
 from __future__ import annotations
@@ -66,14 +68,18 @@ class Scan:
             return self.motion.plan_q(a, q)
         return self.motion.plan(a, T[:3, 3], rot_z(angle) @ T[:3, :3])
 
-    def rotate(self, a: str, angle: float, extra: dict[str, MotionPlan] | None = None) -> None:
+    def rotate(self, a: str, angle: float, extra: dict[str, MotionPlan] | None = None) -> float:
         """Turn gripper ``a`` by ``angle`` [rad] while the ``extra`` plans run.
 
-        The turn is no faster than ``SimConfig.scan_rate``.
+        The turn is no faster than ``SimConfig.scan_rate``. Returns how long the turn itself
+        takes [s] (the ``extra`` plans may run longer).
         """
-        plans = {a: self.rotation_plan(a, angle)}
+        turn = self.rotation_plan(a, angle)
+        plans = {a: turn}
         plans.update(extra or {})
-        self.motion.execute(plans, min_duration=abs(angle) / self.p.config.scan_rate)
+        least = abs(angle) / self.p.config.scan_rate
+        self.motion.execute(plans, min_duration=least)
+        return max(turn.duration, least)
 
     def scan(self, a: str, n: int) -> list[View]:
         """Scan the shirt held by ``a`` in ``n`` stops; the views in capture order.
@@ -83,18 +89,26 @@ class Scan:
         """
         ph = self.p
         cfg = ph.config
+        below = np.array([0.0, 0.0, cfg.scan_look_below])
         scan_p = np.asarray(cfg.scan_position, float)
+        free = other_arm(cast(Arm, a))
+        use_free = not ph.arms[free].closed
         T = ph.gripper_pose(a)
         if np.linalg.norm(T[:3, 3] - scan_p) > 0.02 or T[2, 0] < 0.999:
+            # the free arm goes to its first forearm view while the holder moves and the shirt
+            # comes to rest (no idle waiting)
             try:
-                self.motion.move(a, scan_p, scan_rotation(ph, a), roll_symmetric=True)
+                plans = {a: self.motion.plan(a, scan_p, scan_rotation(ph, a), roll_symmetric=True)}
+                if use_free:
+                    first = self._forearm_view_plan(free, scan_p - below, 0)
+                    if first is not None:
+                        plans[free] = first
+                self.motion.execute(plans)
             except Unreachable:
                 pass
             ph.settle_hanging()
-        centre = ph.gripper_pose(a)[:3, 3] - np.array([0.0, 0.0, cfg.scan_look_below])
+        centre = ph.gripper_pose(a)[:3, 3] - below
         ph.look_at(centre)
-        free = other_arm(cast(Arm, a))
-        use_free = not ph.arms[free].closed
         views: list[View] = []
         for k in range(n):
             extra: dict[str, MotionPlan] = {}
@@ -102,14 +116,21 @@ class Scan:
                 plan = self._forearm_view_plan(free, centre, k)
                 if plan is not None:
                     extra[free] = plan
+            turn = 0.0  # how long the holder's turn took [s]
             if k > 0:
-                self.rotate(a, 2 * np.pi / n, extra)
+                turn = self.rotate(a, 2 * np.pi / n, extra)
             elif extra:
                 self.motion.execute(extra)
-            ph.settle(cfg.view_settle_time, min_time=cfg.view_settle_time)
-            views.append(self.cameras.view("head", arm=a))
+            # the shirt rests view_settle_time after the holder's turn; the time the free arm
+            # went on moving after the turn counts towards it
+            moved = max([turn] + [p.duration for p in extra.values()])
+            rest = cfg.view_settle_time - (moved - turn)
+            if rest > 0:
+                ph.run(int(np.ceil(rest / cfg.timestep - 1e-9)))
             if cfg.scan_shadows:
-                views.append(self.cameras.view("head", shadows=True, arm=a))
+                views.extend(self.cameras.view_pair("head", arm=a))
+            else:
+                views.append(self.cameras.view("head", arm=a))
             if use_free:
                 views.append(self.cameras.view(f"{free}_forearm", arm=a))
         return views  # the last stop is (n - 1) / n of the turn: the closing step adds no view

@@ -8,6 +8,7 @@ observers (:mod:`clothfold.sim.truth`), never into the view.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from typing import Any, cast
 
@@ -88,16 +89,42 @@ class Cameras:
         The view's :attr:`~clothfold.interface.View.arm` is ``arm`` (default: the first arm
         that holds cloth, or none).
         """
+        frame = self._render(camera, shadows=shadows, shadowed_rgb=False, noise=noise)
+        assert frame.rgb is not None  # rendered with rgb=True
+        return self._as_view(frame, frame.rgb, camera, bool(shadows), arm)
+
+    def view_pair(
+        self, camera: str, *, noise: DepthNoise | None = None, arm: str | None = None
+    ) -> tuple[View, View]:
+        """The view of ``camera`` without and with cast shadows, at the same instant.
+
+        One depth and one segmentation render serve both (they do not depend on the lighting);
+        otherwise as two calls of :meth:`view` (``shadows=False``, then ``True``) without the
+        simulation moving in between.
+        """
+        frame = self._render(camera, shadows=False, shadowed_rgb=True, noise=noise)
+        assert frame.rgb is not None and frame.rgb_shadows is not None
+        plain = self._as_view(frame, frame.rgb, camera, False, arm)
+        # the shadowed view owns its arrays: a consumer editing one view leaves the other alone
+        own = dataclasses.replace(frame, depth=frame.depth.copy(), mask=frame.mask.copy())
+        return plain, self._as_view(own, frame.rgb_shadows, camera, True, arm)
+
+    def _render(
+        self, camera: str, *, shadows: bool, shadowed_rgb: bool, noise: DepthNoise | None
+    ) -> Frame:
         p = self.p
         mujoco.mj_fwdPosition(p.model, p.data)  # positions only: no solver warm start
-        frame = self.rig.render(
+        return self.rig.render(
             p.data,
             p.ids.cameras[camera],
             shadows=shadows,
+            shadowed_rgb=shadowed_rgb,
             depth_noise=p.config.depth_noise if noise is None else noise,
             rng=p.rng,
         )
-        assert frame.rgb is not None  # rendered with rgb=True
+
+    def _as_view(self, frame: Frame, rgb: Any, camera: str, shadows: bool, arm: str | None) -> View:
+        p = self.p
         holders: list[Arm] = [a for a in ARMS if p.arms[a].closed]
         holder = cast("Arm | None", arm)
         if holder is None:
@@ -106,7 +133,7 @@ class Cameras:
         if holder is not None and holder not in poses:  # the named arm, though not holding
             poses[holder] = p.gripper_pose(holder)
         view = View(
-            rgb=frame.rgb,
+            rgb=rgb,
             depth=frame.depth,
             mask=frame.mask,
             intrinsics=frame.intrinsics,
@@ -114,7 +141,7 @@ class Cameras:
             arm=holder,
             gripper_poses=poses,
             camera=camera,
-            shadows=bool(shadows),
+            shadows=shadows,
         )
         if self._observers:
             truth = self._truth.at_view(frame)
