@@ -1,6 +1,6 @@
-"""The scan's captures: ``view_settle_time`` after both arms stopped, the free arm moving while
-the holder goes to the scan pose; the plain and the shadowed head view of a stop rendered as one
-pair."""
+"""The scan's captures: ``view_settle_time`` after the holder's turn, never later than the free
+arm's motion needs, the free arm moving while the holder goes to the scan pose; the plain and
+the shadowed head view of a stop rendered as one pair."""
 
 from __future__ import annotations
 
@@ -40,7 +40,7 @@ def _instrument(robot):
     return motions, captures
 
 
-def test_scan_captures_a_settle_after_the_arms_stop(hanging, sim_config):
+def test_scan_captures_a_settle_after_the_turn(hanging, sim_config):
     robot = hanging.robot(sim_config)
     arm = hanging.arm
     free = other_arm(arm)
@@ -63,10 +63,13 @@ def test_scan_captures_a_settle_after_the_arms_stop(hanging, sim_config):
     turns = [m for m in motions[1:] if arm in m[1]]  # the n - 1 turns
     assert len(turns) == n - 1
     for (t0, durations, floor), t_capture in zip(turns, heads[1:], strict=True):
-        moving = max([floor, *durations.values()])
-        # the shirt rests view_settle_time once both arms have stopped (the settle runs in
-        # 25-step chunks, so up to a chunk more)
-        assert moving + settle - dt - 1e-9 <= t_capture - t0 <= moving + settle + 26 * dt
+        turn = max(durations[arm], floor)
+        free_motion = durations.get(free, 0.0)
+        waited = t_capture - t0
+        # the shirt rests view_settle_time after the turn ...
+        assert waited >= turn + settle - dt - 1e-9
+        # ... or until the free arm arrives, whichever is later, and no more than that
+        assert waited <= max(turn + settle, free_motion) + 2 * dt + 1e-9  # steps round up
 
 
 def test_view_pair_is_the_two_views_at_one_instant(hanging, sim_config):

@@ -431,7 +431,9 @@ class SkillConfig:
     max_motion_time : float
         Longest allowed single motion [s]; longer plans are refused.
     settle_time, hang_settle_time, view_settle_time : float
-        Time limits of the settling after a reset / lift / before each view [s].
+        Time limits of the settling after a reset / lift / before each view [s]. A scan view is
+        captured ``view_settle_time`` after the holder's turn ends (the free arm's motion after
+        the turn counts towards it).
     settle_speed : float
         A reset's settling ends when no cloth vertex is faster than this [m/s].
     hang_settle_speed : float

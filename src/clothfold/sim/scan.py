@@ -5,8 +5,9 @@ arm reaches that height only so), and turns about the vertical through its TCP i
 ``n_views`` stops. At every stop the head camera captures an RGB view without shadows (markers)
 and, if ``SimConfig.scan_shadows``, one with shadows (folds); the free arm, moving up and down
 between stops while the shirt turns, points its forearm camera at the shirt and captures a view
-too, each ``SimConfig.view_settle_time`` after both arms have stopped. The free arm goes to its
-first view while the holder moves to the scan pose and the shirt comes to rest.
+too. The capture comes ``SimConfig.view_settle_time`` after the holder's turn ends (or when the
+free arm arrives, if later); the free arm goes to its first view while the holder moves to the
+scan pose.
 """
 
 from __future__ import annotations
@@ -67,14 +68,18 @@ class Scan:
             return self.motion.plan_q(a, q)
         return self.motion.plan(a, T[:3, 3], rot_z(angle) @ T[:3, :3])
 
-    def rotate(self, a: str, angle: float, extra: dict[str, MotionPlan] | None = None) -> None:
+    def rotate(self, a: str, angle: float, extra: dict[str, MotionPlan] | None = None) -> float:
         """Turn gripper ``a`` by ``angle`` [rad] while the ``extra`` plans run.
 
-        The turn is no faster than ``SimConfig.scan_rate``.
+        The turn is no faster than ``SimConfig.scan_rate``. Returns how long the turn itself
+        takes [s] (the ``extra`` plans may run longer).
         """
-        plans = {a: self.rotation_plan(a, angle)}
+        turn = self.rotation_plan(a, angle)
+        plans = {a: turn}
         plans.update(extra or {})
-        self.motion.execute(plans, min_duration=abs(angle) / self.p.config.scan_rate)
+        least = abs(angle) / self.p.config.scan_rate
+        self.motion.execute(plans, min_duration=least)
+        return max(turn.duration, least)
 
     def scan(self, a: str, n: int) -> list[View]:
         """Scan the shirt held by ``a`` in ``n`` stops; the views in capture order.
@@ -111,12 +116,17 @@ class Scan:
                 plan = self._forearm_view_plan(free, centre, k)
                 if plan is not None:
                     extra[free] = plan
+            turn = 0.0  # how long the holder's turn took [s]
             if k > 0:
-                self.rotate(a, 2 * np.pi / n, extra)
+                turn = self.rotate(a, 2 * np.pi / n, extra)
             elif extra:
                 self.motion.execute(extra)
-            # both arms still: the views that locate grasp targets need the shirt at rest
-            ph.settle(cfg.view_settle_time, min_time=cfg.view_settle_time)
+            # the shirt rests view_settle_time after the holder's turn; the time the free arm
+            # went on moving after the turn counts towards it
+            moved = max([turn] + [p.duration for p in extra.values()])
+            rest = cfg.view_settle_time - (moved - turn)
+            if rest > 0:
+                ph.run(int(np.ceil(rest / cfg.timestep - 1e-9)))
             if cfg.scan_shadows:
                 views.extend(self.cameras.view_pair("head", arm=a))
             else:
