@@ -60,6 +60,9 @@ def test_scan_captures_a_settle_after_the_turn(hanging, sim_config):
     assert set(first) == {arm, free} and first[free] > 0
     heads = [t for t, c in captures if c == "head"]  # a pair (plain, shadowed) or one view
     assert len(heads) == n
+    # ... and, the holder at the scan pose, stays there for the first capture
+    assert np.linalg.norm(robot.gripper_pose(arm)[:3, 3] - scan_p) < 0.02
+    assert [m for m in motions[1:] if m[0] < heads[0]] == []
     turns = [m for m in motions[1:] if arm in m[1]]  # the n - 1 turns
     assert len(turns) == n - 1
     for (t0, durations, floor), t_capture in zip(turns, heads[1:], strict=True):

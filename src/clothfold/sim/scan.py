@@ -94,6 +94,7 @@ class Scan:
         free = other_arm(cast(Arm, a))
         use_free = not ph.arms[free].closed
         T = ph.gripper_pose(a)
+        placed = False  # the free arm is at its first view already
         if np.linalg.norm(T[:3, 3] - scan_p) > 0.02 or T[2, 0] < 0.999:
             # the free arm goes to its first forearm view while the holder moves and the shirt
             # comes to rest (no idle waiting)
@@ -104,15 +105,18 @@ class Scan:
                     if first is not None:
                         plans[free] = first
                 self.motion.execute(plans)
+                placed = free in plans
             except Unreachable:
                 pass
             ph.settle_hanging()
         centre = ph.gripper_pose(a)[:3, 3] - below
+        # a view planned for the scan pose serves if the holder got there
+        placed = placed and bool(np.linalg.norm(centre + below - scan_p) <= 0.02)
         ph.look_at(centre)
         views: list[View] = []
         for k in range(n):
             extra: dict[str, MotionPlan] = {}
-            if use_free:
+            if use_free and not (k == 0 and placed):
                 plan = self._forearm_view_plan(free, centre, k)
                 if plan is not None:
                     extra[free] = plan
