@@ -92,3 +92,11 @@ def test_view_pair_is_the_two_views_at_one_instant(hanging, sim_config):
     # each view owns its arrays
     assert not np.shares_memory(plain.depth, shadowed.depth)
     assert not np.shares_memory(plain.mask, shadowed.mask)
+
+
+def test_view_pair_refuses_an_unknown_camera(hanging, sim_config):
+    from clothfold.errors import InvalidInputError
+
+    robot = hanging.robot(sim_config)
+    with pytest.raises(InvalidInputError, match="camera: expected one of"):
+        robot.scanning.cameras.view_pair("wrist")

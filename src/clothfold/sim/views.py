@@ -98,9 +98,9 @@ class Cameras:
     ) -> tuple[View, View]:
         """The view of ``camera`` without and with cast shadows, at the same instant.
 
-        One depth and one segmentation render serve both (they do not depend on the lighting);
-        otherwise as two calls of :meth:`view` (``shadows=False``, then ``True``) without the
-        simulation moving in between.
+        One depth and one segmentation render serve both (they do not depend on the lighting),
+        so depth noise is drawn once; otherwise as two calls of :meth:`view` (``shadows=False``,
+        then ``True``) without the simulation moving in between.
         """
         frame = self._render(camera, shadows=False, shadowed_rgb=True, noise=noise)
         assert frame.rgb is not None and frame.rgb_shadows is not None
@@ -113,6 +113,10 @@ class Cameras:
         self, camera: str, *, shadows: bool, shadowed_rgb: bool, noise: DepthNoise | None
     ) -> Frame:
         p = self.p
+        if camera not in p.ids.cameras:
+            raise InvalidInputError(
+                f"camera: expected one of {sorted(p.ids.cameras)}, got {camera!r}"
+            )
         mujoco.mj_fwdPosition(p.model, p.data)  # positions only: no solver warm start
         return self.rig.render(
             p.data,
