@@ -109,9 +109,10 @@ class Scan:
             except Unreachable:
                 pass
             ph.settle_hanging()
-        centre = ph.gripper_pose(a)[:3, 3] - below
+        held_at = ph.gripper_pose(a)[:3, 3]
+        centre = held_at - below
         # a view planned for the scan pose serves if the holder got there
-        placed = placed and bool(np.linalg.norm(centre + below - scan_p) <= 0.02)
+        placed = placed and bool(np.linalg.norm(held_at - scan_p) <= 0.02)
         ph.look_at(centre)
         views: list[View] = []
         for k in range(n):
