@@ -260,6 +260,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "verify_position": _point3,
     "verify_width": _positive,
     "verify_angles": _sequence,
+    "verify_settle_time": _nonnegative,
     "hold_width": _positive_or_none,
     "verify_hold_width": _positive_or_none,
     "fold_x": _positive,
@@ -431,7 +432,7 @@ class SkillConfig:
     max_motion_time : float
         Longest allowed single motion [s]; longer plans are refused.
     settle_time, hang_settle_time, view_settle_time : float
-        Time limits of the settling after a reset / lift / before each view [s]. A scan view is
+        Time limits of the settling after a reset / lift / before each scan view [s]. A scan view is
         captured ``view_settle_time`` after the holder's turn ends (the free arm's motion after
         the turn counts towards it).
     settle_speed : float
@@ -487,6 +488,10 @@ class SkillConfig:
         Largest gripper spacing during verification and folding [m].
     verify_angles : tuple of float
         Yaw angles of the gripper pair at which verification views are taken [rad].
+    verify_settle_time : float
+        The shirt rests this long after the pair's turn before each verification view [s]
+        (its own setting: verification's operating point is calibrated with it, the scan's
+        ``view_settle_time`` can change without moving it).
     hold_width : float or None
         Gripper spacing for the fold [m], clipped to ``[0.08, verify_width]``; ``None`` keeps the
         spacing the grippers have after the last grasp (0.10–0.23 m on the labelled states). The
@@ -581,6 +586,7 @@ class SkillConfig:
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
     verify_angles: tuple[float, ...] = (-0.5, 0.0, 0.5)
+    verify_settle_time: float = 0.2
     hold_width: float | None = 0.24
     verify_hold_width: float | None = 0.24
     fold_style: str = "lay"

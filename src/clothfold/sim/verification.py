@@ -87,7 +87,7 @@ class Verification:
             ph.look_at(centre - np.array([0.0, 0.0, cfg.scan_look_below]))
             for ang in cfg.verify_angles:
                 mo.execute(mo.pair_plans(centre, width, float(ang), R))
-                ph.settle(cfg.view_settle_time, min_time=cfg.view_settle_time)
+                ph.settle(cfg.verify_settle_time, min_time=cfg.verify_settle_time)
                 views.append(self.cameras.view("head", arm="left"))
             mo.execute(mo.pair_plans(centre, back, 0.0, R))
         except Unreachable:
