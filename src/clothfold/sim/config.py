@@ -479,7 +479,8 @@ class SkillConfig:
     forearm_heights : tuple of float
         Heights of the free arm's forearm-camera target relative to the look point, cycled over
         the scan stops (the arm moves up and down, paper Sec. IV-B) [m]. The default moves it
-        every other stop: a stop without an arm motion only waits for the wrist.
+        once, down after the fourth of eight stops: a stop without an arm motion only waits for
+        the wrist and ``view_settle_time`` (``docs/simulator.md`` has the A/B).
     forearm_distance : float
         Lateral distance of the free gripper from the hanging shirt during a scan [m].
     verify_position : (3,) float
@@ -566,7 +567,7 @@ class SkillConfig:
     settle_speed: float = 0.03
     hang_settle_time: float = 1.0
     hang_settle_speed: float = 0.05
-    view_settle_time: float = 0.2
+    view_settle_time: float = 0.1
     gripper_time: float = 0.3
     success_opening: float = 0.004
     grasp_model: str = "pads"
@@ -581,7 +582,7 @@ class SkillConfig:
     scan_rate: float = 3.6
     scan_look_below: float = 0.25
     scan_shadows: bool = True
-    forearm_heights: tuple[float, ...] = (0.15, 0.15, -0.2, -0.2)
+    forearm_heights: tuple[float, ...] = (0.15, 0.15, 0.15, 0.15, -0.2, -0.2, -0.2, -0.2)
     forearm_distance: float = 0.45
     verify_position: tuple[float, float, float] = (0.6, 0.0, 1.35)
     verify_width: float = 0.3
