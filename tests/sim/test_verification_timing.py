@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from clothfold.errors import InvalidInputError
 from clothfold.sim import SimConfig
 from clothfold.sim.verification import Verification
 
@@ -63,8 +64,6 @@ def test_each_view_follows_its_own_settle(view_settle):
 
 
 def test_verify_settle_time_is_validated():
-    from clothfold.errors import InvalidInputError
-
     with pytest.raises(InvalidInputError, match="verify_settle_time"):
         SimConfig(verify_settle_time=-0.2)
     assert SimConfig().verify_settle_time == 0.2
