@@ -7,7 +7,11 @@ estimate), ``turn`` / ``look`` (turning a grasp point to the camera and looking 
 ``ProcedureConfig.reobserve``: simulation, rendering and perception), ``plan`` (segmentation, pose
 sampling, scoring, reachability), ``grasp`` / ``release`` / ``pickup`` / ``verify`` / ``fold``
 (simulation) — with medians over the seeds. Either runs the episodes or reads them from the
-``report.json`` of a ``clothfold fold`` run (e.g. the 20-episode Table I):
+``report.json`` of a ``clothfold fold`` run (e.g. the 20-episode Table I). The machine's speed
+varies between days (on the project's 2-core machine by up to a factor of two), so two runs'
+wall times compare across days through ``wall_per_robot_second_by_step``: the wall time per simulated
+second of each step kind, pooled over the runs; for the step kinds whose code did not change
+between the two runs (e.g. grasp, verify, pick-up) the ratio measures the machine:
 
     OMP_NUM_THREADS=1 python benchmarks/bench_episode.py --seeds 0 1 2 [--edge-length 0.06]
     python benchmarks/bench_episode.py --report runs/table1/report.json
@@ -83,6 +87,14 @@ def main(argv: list[str] | None = None) -> dict:
                 / sum(r["wall_time_s"] for r in runs)
             )
             for k in kinds
+        },
+        "wall_per_robot_second_by_step": {
+            k: float(
+                sum(r["wall_by_step_s"].get(k, 0.0) for r in runs)
+                / sum(r["robot_by_step_s"].get(k, 0.0) for r in runs)
+            )
+            for k in kinds
+            if sum(r["robot_by_step_s"].get(k, 0.0) for r in runs) > 0
         },
         "runs": runs,
     }
