@@ -13,6 +13,7 @@ from clothfold.estimation import (
     VertexEstimate,
     estimate_grasped_vertex,
     estimate_held_pair,
+    grasp_target_prior,
     shrink_grid,
     simulate_hanging_markers,
     verify_shoulder_grasp,
@@ -554,6 +555,46 @@ def test_pair_estimate_ignores_an_outlier_and_checks_its_inputs(grid_table):
         estimate_held_pair(X, markers, G, D, outlier_cost=-1)
 
 
+def test_pair_prior_decides_what_few_markers_cannot(grid_table):
+    # a presentation that shows few markers, all hanging from gripper b: gripper a's vertex is
+    # left open by them; a prior on it (e.g. from a scan made while a alone held the cloth)
+    # decides it, and a constant prior changes nothing
+    V, D = grid_table
+    rng = np.random.default_rng(5)
+    top = np.flatnonzero(np.isclose(V[:, 2], V[:, 2].max()))
+    a, b = int(top[0]), int(top[-1])
+    xa, xb = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.9 * D[a, b], 1.0])
+    near_b = np.flatnonzero(D[b] < 0.25)
+    markers = rng.choice(near_b[D[near_b, a] > D[near_b, b]], 5, replace=False)
+    X = _two_point_hang(D, a, b, markers, xa, xb, rng)
+    G = np.stack([xa, xb])
+    plain = estimate_held_pair(X, markers, G, D)
+    prior_a = grasp_target_prior(D[a], sigma=0.03, miss_rate=1e-3)
+    with_prior = estimate_held_pair(X, markers, G, D, prior_cost=(prior_a, None))
+    assert with_prior.vertices[0] == a and D[with_prior.vertices[1], b] <= 0.051
+    pa_plain, _ = plain.marginals()
+    pa_prior, _ = with_prior.marginals()
+    assert pa_prior[a] > 0.5 > pa_plain[a]
+    assert with_prior.mass_at([a, b], D, 0.06) > plain.mass_at([a, b], D, 0.06)
+    # the prior is the cost it adds: a constant prior (any level) leaves the posterior as it was
+    flat = estimate_held_pair(X, markers, G, D, prior_cost=(np.full(len(V), 7.0), None))
+    assert flat.vertices == plain.vertices
+    assert np.allclose(flat.posterior(), plain.posterior())
+    # the same prior on gripper b's side acts on the columns
+    swapped = estimate_held_pair(X, markers, G[::-1], D, prior_cost=(None, prior_a))
+    assert swapped.vertices[1] == a
+    for bad, match in (
+        ((prior_a,), "prior_cost: expected a pair"),
+        (prior_a, "prior_cost: expected a pair"),
+        ((prior_a[:-1], None), r"prior_cost\[0\]"),
+        ((None, np.full(len(V), np.nan)), r"prior_cost\[1\].*NaN"),
+        ((None, np.full(len(V), -np.inf)), r"prior_cost\[1\].*-inf"),
+        ((np.full(len(V), np.inf), None), r"prior_cost\[0\].*all inf"),
+    ):
+        with pytest.raises(InvalidInputError, match=match):
+            estimate_held_pair(X, markers, G, D, prior_cost=bad)
+
+
 def test_marker_estimator_estimates_the_pair_from_both_grippers_observations(tshirt_table):
     from clothfold.estimation import MarkerEstimator
     from clothfold.perception import Observation
@@ -583,3 +624,12 @@ def test_marker_estimator_estimates_the_pair_from_both_grippers_observations(tsh
     assert est.estimate_pair(obs(few, xa), obs(np.zeros(len(ids), bool), xb)) is None
     with pytest.raises(InvalidInputError, match="obs_b"):
         est.estimate_pair(obs(near_a, xa), object())
+    # a prior is checked, not mistaken for an overflow (which gives None)
+    with pytest.raises(InvalidInputError, match=r"prior_cost\[0\]"):
+        est.estimate_pair(obs(near_a, xa), obs(~near_a, xb), prior_cost=(np.zeros(3), None))
+    pinned = np.full(len(mesh.vertices), 50.0)
+    pinned[s0] = 0.0
+    assert (
+        est.estimate_pair(obs(near_a, xa), obs(~near_a, xb), prior_cost=(pinned, None)).vertices[0]
+        == s0
+    )

@@ -629,6 +629,59 @@ def test_a_grasp_aimed_near_the_other_shoulder_goes_to_verification():
         ProcedureConfig(verify_tolerance=-0.1)
 
 
+def _run_recording_the_pair_calls(on):
+    robot = FakeRobot(start=0, reach=2)
+    cfg = ProcedureConfig(
+        n_views=4,
+        shoulder_tolerance=0.01,
+        target_tolerance=0.06,
+        max_grasps=1,
+        verify_tolerance=0.01,
+        verify_prior=on,
+    )
+    proc = make_procedure(robot, config=cfg)
+    single = proc.estimate
+    scans, calls = [], []
+
+    class Pair:
+        vertices = (0, 2)
+
+        def mass_at(self, shoulders, geodesics, radius):
+            return 0.0
+
+    class Estimator:
+        def __call__(self, obs, target_vertex=None):
+            est = single(obs, target_vertex)
+            est.cost = np.full(V, float(len(scans)))  # one distinct cost per estimate
+            scans.append((obs.info["arm"], est.cost))
+            return est
+
+        def estimate_pair(self, obs_a, obs_b, **kw):
+            calls.append(kw)
+            return Pair()
+
+    proc.estimate = Estimator()
+    return proc.run(rng=0), scans, calls
+
+
+def test_verification_prior_is_the_holders_scan_estimate():
+    # verify_prior: the pair estimate gets, for the gripper that was scanned holding the shirt
+    # alone (left, after the pick-up at shoulder 0), that scan's estimate cost as its prior; the
+    # gripper that has just grasped (right) has none. Off: no prior is passed.
+    for on in (True, False):
+        rec, scans, calls = _run_recording_the_pair_calls(on)
+        v = next(s for s in rec.steps if s.kind == "verify")
+        assert len(calls) == 1 and scans and all(a == "left" for a, _ in scans)
+        if on:
+            prior = calls[0]["prior_cost"]
+            assert prior[0] is scans[-1][1] and prior[1] is None  # the latest scan of left
+            assert v.info["prior"] == ["left"]
+        else:
+            assert calls[0] == {} and "prior" not in v.info
+    with pytest.raises(InvalidInputError, match="verify_prior"):
+        ProcedureConfig(verify_prior=1)
+
+
 def test_verification_without_views_keeps_the_arm_the_walk_believed_at_a_shoulder():
     class Blind(FakeRobot):
         def present_for_verification(self):

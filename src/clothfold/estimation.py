@@ -762,13 +762,20 @@ class MarkerEstimator:
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
             )
 
-    def estimate_pair(self, obs_a: Observation, obs_b: Observation) -> PairEstimate | None:
+    def estimate_pair(
+        self,
+        obs_a: Observation,
+        obs_b: Observation,
+        *,
+        prior_cost: tuple[ArrayLike | None, ArrayLike | None] | None = None,
+    ) -> PairEstimate | None:
         """Both held vertices at once, from the two grippers' observations (verification).
 
         The observations are each gripper's part of one presentation (in its own frame; the
         markers nearer to it, :func:`~clothfold.perception.markers_nearer_to_holder`); together
         they are every marker seen. :func:`estimate_held_pair` with its own defaults scores every
-        pair of vertices.
+        pair of vertices; ``prior_cost`` is passed on (e.g. the scan estimate of the gripper
+        that held the shirt alone before).
 
         Returns
         -------
@@ -777,6 +784,7 @@ class MarkerEstimator:
         """
         from .transforms import transform_points
 
+        priors = _pair_priors(prior_cost, len(self.mesh.vertices))  # checked before the try
         ids, X = [], []
         grippers = []
         for name, obs in (("obs_a", obs_a), ("obs_b", obs_b)):
@@ -801,6 +809,7 @@ class MarkerEstimator:
                 self.mesh.marker_vertex_array(all_ids),
                 np.stack(grippers),
                 self.geodesics,
+                prior_cost=priors,
             )
         except InvalidInputError:  # overflow: no pair is more likely than another
             return None
@@ -975,6 +984,33 @@ PAIR_OUTLIER_COST = 4.5
 decode or a marker located on the wrong layer cannot outweigh the others."""
 
 
+def _pair_priors(
+    prior_cost: Any, n: int
+) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+    """``prior_cost`` of :func:`estimate_held_pair` checked: two (V,) arrays or ``None``."""
+    if prior_cost is None:
+        return (None, None)
+    if not isinstance(prior_cost, tuple | list) or len(prior_cost) != 2:
+        raise InvalidInputError(
+            f"prior_cost: expected a pair (prior of gripper a, prior of gripper b), got "
+            f"{type(prior_cost).__name__}"
+            + (f" of length {len(prior_cost)}" if isinstance(prior_cost, tuple | list) else "")
+        )
+    out: list[NDArray[np.float64] | None] = []
+    for k, p in enumerate(prior_cost):
+        if p is None:
+            out.append(None)
+            continue
+        a = as_array(p, f"prior_cost[{k}]", (n,), finite=False)
+        if np.isnan(a).any() or np.isneginf(a).any() or not np.isfinite(a).any():
+            raise InvalidInputError(
+                f"prior_cost[{k}]: expected costs in (-inf, inf], finite somewhere, got "
+                f"{'NaN' if np.isnan(a).any() else '-inf' if np.isneginf(a).any() else 'all inf'}"
+            )
+        out.append(a - a.min())
+    return out[0], out[1]
+
+
 def estimate_held_pair(
     marker_positions: ArrayLike,
     marker_vertices: ArrayLike,
@@ -986,6 +1022,7 @@ def estimate_held_pair(
     shrink: float | tuple[float, float] = DEFAULT_SHRINK_RANGE,
     stretch_sigma: float = 0.01,
     outlier_cost: float = PAIR_OUTLIER_COST,
+    prior_cost: tuple[ArrayLike | None, ArrayLike | None] | None = None,
 ) -> PairEstimate:
     """Maximum-likelihood pair of vertices held by two grippers, jointly (Sec. III-B step 7).
 
@@ -1022,6 +1059,11 @@ def estimate_held_pair(
         Scale [m] of the inextensibility penalties, > 0.
     outlier_cost : float
         Cap on one marker's cost, > 0.
+    prior_cost : (2,) tuple of (V,) array_like of float or None, optional
+        Negative log prior of gripper a's and of gripper b's held vertex (``None``: uniform),
+        added to the cost of every pair: e.g. the :attr:`VertexEstimate.cost` of a scan made
+        while that gripper alone held the shirt (its held vertex has not changed since). An
+        extension: maximum a posteriori.
 
     Returns
     -------
@@ -1053,6 +1095,7 @@ def estimate_held_pair(
     ss = check_positive(stretch_sigma, "stretch_sigma")
     cap = check_positive(outlier_cost, "outlier_cost")
     c = shrink_grid(shrink)
+    priors = _pair_priors(prior_cost, n)
     xa, xb = G
     spacing = float(np.linalg.norm(xb - xa))
     with np.errstate(over="ignore", invalid="ignore"):
@@ -1091,6 +1134,10 @@ def estimate_held_pair(
             per_c = np.where(np.isnan(per_c), np.inf, per_c)
             cost[lo:hi] = _marginalise(per_c)[0]
         cost += 0.5 * (np.maximum(spacing - D, 0.0) / ss) ** 2  # the grippers' spacing
+        if priors[0] is not None:
+            cost += priors[0][:, None]
+        if priors[1] is not None:
+            cost += priors[1][None, :]
     cost = np.where(np.isnan(cost), np.inf, cost)
     if not np.isfinite(cost).any():
         raise InvalidInputError(

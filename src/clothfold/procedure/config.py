@@ -97,6 +97,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "verify_model": _verify_model,
     "verify_threshold": _probability,
     "verify_tolerance": _positive,
+    "verify_prior": _flag,
 }
 """One check per field of :class:`ProcedureConfig` (as :mod:`clothfold.sim.config`)."""
 
@@ -208,6 +209,11 @@ class ProcedureConfig:
     held vertex as a shoulder: the ``"pair"`` posterior's mass and the ``"single"`` rule. Its
     own setting, calibrated with ``verify_threshold`` on labelled two-gripper states
     (``docs/procedure.md``); the walk's beliefs use ``shoulder_tolerance``."""
+    verify_prior: bool = False
+    """``verify_model="pair"``: the held vertex of a gripper that was scanned holding the shirt
+    alone, and has held it since, gets that scan's estimate as its prior (its cost,
+    :attr:`~clothfold.estimation.VertexEstimate.cost`): the scan saw the shirt from all sides,
+    the presentation from three (an extension; the paper estimates both anew)."""
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

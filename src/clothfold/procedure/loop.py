@@ -40,6 +40,9 @@ class EpisodeState:
     """Robot time at the start [s]."""
     targets: dict[Arm, int | None] = field(default_factory=dict)
     """The vertex each gripper aimed at when it grasped the shirt (None after a pick-up)."""
+    scan_estimates: dict[Arm, Any] = field(default_factory=dict)
+    """The latest scan estimate of each gripper's held vertex while it still holds the same
+    cloth (dropped when it lets go; ``ProcedureConfig.verify_prior``)."""
     futile: set[int] = field(default_factory=set)
     """Points not to grasp again while the same gripper holds the shirt (``keep_shoulder``,
     ``max_point_failures``)."""
@@ -523,6 +526,7 @@ class FoldingProcedure:
             with ep.recorder.step("pickup") as info:
                 arm = self.robot.pick_up_highest_point()
                 ep.targets = {}
+                ep.scan_estimates = {}
                 self._new_holder(ep)
                 info["arm"] = arm
             if arm is not None:
@@ -535,6 +539,7 @@ class FoldingProcedure:
                 info["why"] = why
             self.robot.release(arm)
             ep.targets[arm] = None
+            ep.scan_estimates.pop(arm, None)
 
     @staticmethod
     def _new_holder(ep: EpisodeState) -> None:
@@ -557,7 +562,9 @@ class FoldingProcedure:
                     **obs.info,
                 }
             )
+            ep.scan_estimates.pop(arm, None)
             if est is not None:
+                ep.scan_estimates[arm] = est
                 info["vertex"] = int(est.vertex)
                 truth = self._truth_held(arm)
                 ep.record.estimates.append(
@@ -582,7 +589,16 @@ class FoldingProcedure:
                 and self.config.verify_model == "pair"
                 and hasattr(self.estimate, "estimate_pair")
             ):
-                pair = self.estimate.estimate_pair(obs["left"], obs["right"])
+                priors = {a: ep.scan_estimates.get(a) for a in ARMS}
+                if self.config.verify_prior and any(e is not None for e in priors.values()):
+                    info["prior"] = [a for a in ARMS if priors[a] is not None]
+                    pair = self.estimate.estimate_pair(
+                        obs["left"],
+                        obs["right"],
+                        prior_cost=tuple(None if e is None else e.cost for e in priors.values()),
+                    )
+                else:
+                    pair = self.estimate.estimate_pair(obs["left"], obs["right"])
             if pair is not None:
                 held = {"left": int(pair.vertices[0]), "right": int(pair.vertices[1])}
                 p_both = pair.mass_at(self.shoulders, self.geodesics, self.config.verify_tolerance)
@@ -799,6 +815,7 @@ class FoldingProcedure:
         opening ``free`` if it holds something).
         """
         with ep.recorder.step("grasp") as info:
+            ep.scan_estimates.pop(free, None)  # whatever it held before, it holds anew now
             out = self.robot.grasp(free, pose)
             ep.record.grasps += 1
             info.update(arm=free, vertex=vertex, success=out.success, reason=out.reason)
