@@ -9,9 +9,9 @@ sampling, scoring, reachability), ``grasp`` / ``release`` / ``pickup`` / ``verif
 (simulation) — with medians over the seeds. Either runs the episodes or reads them from the
 ``report.json`` of a ``clothfold fold`` run (e.g. the 20-episode Table I). The machine's speed
 varies between days (on the project's 2-core machine by up to a factor of two), so two runs'
-wall times compare across days through ``wall_per_robot_second_by_step``: the wall time per simulated
-second of each step kind, pooled over the runs; for the step kinds whose code did not change
-between the two runs (e.g. grasp, verify, pick-up) the ratio measures the machine:
+wall times compare across days through ``wall_per_robot_second_by_step``: the wall time per
+simulated second of each step kind, pooled over the runs; for the step kinds whose code did not
+change between the two runs (e.g. grasp, verify, pick-up) the ratio measures the machine:
 
     OMP_NUM_THREADS=1 python benchmarks/bench_episode.py --seeds 0 1 2 [--edge-length 0.06]
     python benchmarks/bench_episode.py --report runs/table1/report.json
