@@ -131,6 +131,10 @@ def _run(job: dict[str, Any]) -> dict[str, Any]:
             else {
                 "held": [int(v) for v in pair.vertices],
                 "p_both": {str(t): float(pair.mass_at(shoulders, D, t)) for t in TOLERANCES},
+                # the run's own decision rule (its verify_tolerance and verify_threshold)
+                "ok": bool(
+                    pair.mass_at(shoulders, D, cfg.verify_tolerance) >= cfg.verify_threshold
+                ),
             }
         )
     row["wall_s"] = round(time.perf_counter() - t0, 1)
@@ -171,8 +175,7 @@ def main() -> None:
         "verifications": len(rows),
         "scan_replayed_as_recorded": replayed,
         "uniform_as_recorded": sum(
-            (r["uniform"] is not None and r["uniform"]["p_both"]["0.075"] >= 0.05)
-            == bool(r["recorded_ok"])
+            (r["uniform"] is not None and r["uniform"]["ok"]) == bool(r["recorded_ok"])
             for r in rows
         ),
         "rates": {name: _rates(rows, name) for name in ("uniform", "scan")},
