@@ -6,7 +6,12 @@ truly at a different shoulder) — the robot folds (``SimRobot.fold``) and the f
 against the ideal folded outline (:func:`clothfold.experiments.fold_quality`). Variants of the
 fold's settings run on the same states in one run (``--variant NAME key=value ...``, any
 :class:`~clothfold.sim.SimConfig` field; ``default`` is the shipped configuration), so their
-distributions compare side by side. ``--figures DIR`` writes a top view of every result
+distributions compare side by side. The pseudo-field ``stiffness_scale=k`` scales the cloth's
+stretch and bending stiffness on the loaded model by ``k`` (exactly what ``young`` times ``k``
+compiles to: MuJoCo's flex stiffness is linear in it), so that a saved state of the default scene
+can be folded with another cloth stiffness; the state's shape is the default cloth's, and the
+shirt settles into the new cloth's shape while it is carried (a state saved with another
+``young`` loads in a variant that sets it). ``--figures DIR`` writes a top view of every result
 (:func:`clothfold.experiments.fold_top_view`) beside the ideal outline.
 
 ``--from-runs RUN [RUN ...]`` folds from the loop's own pre-fold states instead: in each
@@ -43,12 +48,15 @@ _CTX: dict[str, Any] = {}
 
 
 def _robot(overrides: tuple[tuple[str, Any], ...]) -> Any:
-    """One simulator per process and variant."""
+    """One simulator per process and variant (``stiffness_scale`` is applied in :func:`_fold`)."""
     from clothfold.sim import SimConfig, SimRobot
 
     if overrides not in _CTX:
         _CTX.clear()  # one variant at a time per process keeps memory flat
-        _CTX[overrides] = SimRobot(SimConfig(**dict(overrides)))
+        fields = {k: v for k, v in overrides if k != "stiffness_scale"}
+        robot = SimRobot(SimConfig(**fields))
+        m = robot.model
+        _CTX[overrides] = (robot, m.flex_stiffness.copy(), m.flex_bending.copy())
     return _CTX[overrides]
 
 
@@ -59,11 +67,14 @@ def _fold(
     from clothfold.sim import SimState
     from clothfold.sim.episode import ideal_fold_outline
 
-    robot = _robot(overrides)
+    robot, stiffness, bending = _robot(overrides)
+    scale = float(dict(overrides).get("stiffness_scale", 1.0))
     mesh = robot.scene.mesh
     t0 = time.perf_counter()
     state = SimState.load(path)
     robot.load_state(state)
+    robot.model.flex_stiffness[:] = stiffness * scale
+    robot.model.flex_bending[:] = bending * scale
     t_robot = robot.time
     ran = bool(robot.fold())
     row: dict[str, Any] = {

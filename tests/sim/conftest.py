@@ -70,7 +70,7 @@ def _lowest_edge_pose(robot: SimRobot, arm: str) -> GraspPose | None:
     """
     X = robot.truth()["cloth_vertices"]
     faces = robot.scene.mesh.faces
-    for i in np.argsort(X[:, 2])[:30]:
+    for i in np.argsort(X[:, 2])[:150]:
         low = X[i]
         nb = X[np.linalg.norm(X - low, axis=1) < 0.1]
         nb = nb - nb.mean(axis=0)

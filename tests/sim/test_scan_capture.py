@@ -50,7 +50,8 @@ def test_scan_captures_a_settle_after_the_turn(hanging, sim_config):
     # hold the shirt 6 cm beside the scan pose: the scan moves it there first
     scan_p = np.asarray(robot.config.scan_position, float)
     R = robot.gripper_pose(arm)[:3, :3]
-    robot.scanning.motion.move(arm, scan_p + np.array([0.0, 0.06, 0.0]), R)
+    side = 1.0 if arm == "left" else -1.0  # towards the holder's own side: within its reach
+    robot.scanning.motion.move(arm, scan_p + np.array([0.0, side * 0.06, 0.0]), R)
     motions, captures = _instrument(robot)
     n = 4
     views = robot.scan(arm, n)

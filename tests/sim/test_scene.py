@@ -97,11 +97,12 @@ def test_variants_through_config(coarse_mesh, scene):
         )
     )
     assert sc.model.flex_selfcollide[0] == mujoco.mjtFlexSelf.mjFLEXSELF_NONE
-    # the elastic stiffness scales with Young's modulus (default 5e5)
+    # the elastic stiffness scales with Young's modulus
     k_new = np.array(sc.model.flex_stiffness)
     k_old = np.array(scene.model.flex_stiffness)
     nz = np.abs(k_old) > 1e-12
-    assert nz.any() and np.allclose(k_new[nz], 0.2 * k_old[nz], rtol=1e-6)
+    ratio = 1e5 / SimConfig().young
+    assert nz.any() and np.allclose(k_new[nz], ratio * k_old[nz], rtol=1e-6)
     assert len(sc.ids.slots["left"]) == 5
     assert sc.model.vis.global_.offwidth == 32
 

@@ -318,7 +318,11 @@ class SceneConfig:
         Build the shirt with ``clothfold.build_tshirt_mesh(edge_length=...)`` (coarser is faster;
         0.06 for tests).
     young, poisson, thickness, damping : float
-        Cloth elasticity (``<elasticity>``; Pa, -, m, s); see ``docs/simulator.md``.
+        Cloth elasticity (``<elasticity>``; Pa, -, m, s). ``young`` sets both the stretch
+        (``young * thickness``, 25 N/m) and the bending stiffness; 2.5e4 rather than the feasibility
+        study's 5e5, whose stretch stiffness locks the coarse mesh: a crumpled shirt on the table
+        then stands in a heap that bears several times its own weight (``docs/simulator.md``,
+        "The cloth's stiffness").
     mass : float
         Shirt mass [kg].
     radius : float
@@ -348,7 +352,7 @@ class SceneConfig:
 
     mesh: Any = None
     edge_length: float | None = None
-    young: float = 5e5
+    young: float = 2.5e4
     poisson: float = 0.3
     thickness: float = 1e-3
     damping: float = 0.01
