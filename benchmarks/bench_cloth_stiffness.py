@@ -37,23 +37,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-
-def final_fold_states(runs: list[str]) -> list[Path]:
-    """The state saved after each ``fold`` step of these run directories, by seed."""
-    files: list[Path] = []
-    for run in runs:
-        states = Path(run, "states")
-        if not states.is_dir():
-            raise SystemExit(f"--from-runs: {run} has no states/ (run it with --save-states)")
-        for sd in sorted(states.glob("seed_*"), key=lambda p: int(p.name[5:])):
-            files += sorted(sd.glob("*_fold.npz"))
-    return files
-
-
-def _edges(faces: np.ndarray) -> np.ndarray:
-    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [0, 2]]]), axis=1)
-    return np.unique(e, axis=0)
+import trimesh
+from bench_fold_states import fold_step_states  # the benchmarks' directory is on sys.path
 
 
 def main() -> None:
@@ -84,20 +69,20 @@ def main() -> None:
     m = robot.model
     stiffness, bending = m.flex_stiffness.copy(), m.flex_bending.copy()
     mesh = robot.scene.mesh
-    E = _edges(np.asarray(mesh.faces))
+    E = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False).edges_unique
     rest = np.linalg.norm(mesh.vertices[E[:, 0]] - mesh.vertices[E[:, 1]], axis=1)
     top = robot.config.table_top
     outline = ideal_fold_outline(getattr(mesh, "size", "M"))
-    jobs: list[tuple[str, Any]] = []
+    jobs: list[tuple[str, Path]] = []
     if not args.no_hanging:
         jobs += [("hanging", p) for p in library_states("hanging")]
     if args.from_runs:
-        jobs += [("heap", p) for p in final_fold_states(args.from_runs)]
+        jobs += [("heap", p) for p in fold_step_states(args.from_runs, after=True)]
     rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     for kind, path in jobs:
+        state = SimState.load(path)
         for k in args.scales:
-            state = SimState.load(path) if not isinstance(path, SimState) else path
             robot.load_state(state)
             m.flex_stiffness[:] = stiffness * (k if args.only != "bending" else 1.0)
             m.flex_bending[:] = bending * (k if args.only != "stretch" else 1.0)

@@ -122,8 +122,9 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def pre_fold_states(runs: list[str]) -> list[Path]:
-    """The state saved just before each ``fold`` step of these run directories, by seed."""
+def fold_step_states(runs: list[str], *, after: bool = False) -> list[Path]:
+    """The state saved just before (``after``: at the end of) each ``fold`` step of these run
+    directories (``clothfold fold --save-states``), by seed."""
     files = []
     for run in runs:
         states = Path(run, "states")
@@ -131,7 +132,9 @@ def pre_fold_states(runs: list[str]) -> list[Path]:
             raise SystemExit(f"--from-runs: {run} has no states/ (run it with --save-states)")
         for sd in sorted(states.glob("seed_*"), key=lambda p: int(p.name[5:])):
             saved = sorted(sd.glob("*.npz"))
-            files += [saved[i - 1] for i, f in enumerate(saved) if f.stem.endswith("_fold") and i]
+            for i, f in enumerate(saved):
+                if f.stem.endswith("_fold") and (after or i):
+                    files.append(f if after else saved[i - 1])
     return files
 
 
@@ -180,7 +183,7 @@ def main() -> None:
             kv.append((k, _value(v)))
         variants[name] = tuple(sorted(kv))
     if args.from_runs:
-        files = pre_fold_states(args.from_runs)
+        files = fold_step_states(args.from_runs)
         source = ", ".join(args.from_runs)
     else:
         index = library_index(None if args.states == "states" else args.states)
