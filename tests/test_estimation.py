@@ -205,7 +205,7 @@ def test_estimate_errors():
         call(sigma0=0.0)
     with pytest.raises(InvalidInputError, match="sigma_slope: expected a finite value >= 0"):
         call(sigma_slope=-0.1)
-    with pytest.raises(InvalidInputError, match=r"shrink: expected a value in \[0, 1\)"):
+    with pytest.raises(InvalidInputError, match=r"shrink: expected a value in \[-0.5, 1\)"):
         call(shrink=1.0)
 
 
@@ -283,8 +283,12 @@ def test_simulate_hanging_markers_errors(grid_table):
         simulate_hanging_markers(D, 169, [0, 1], rng=0)
     with pytest.raises(InvalidInputError, match="marker_vertices: expected at least 1 row"):
         simulate_hanging_markers(D, 0, [], rng=0)
-    with pytest.raises(InvalidInputError, match="slack: expected 0 <= lo <= hi < 1"):
+    with pytest.raises(InvalidInputError, match=r"slack: expected -0\.5 <= lo <= hi < 1"):
         simulate_hanging_markers(D, 0, [1], rng=0, slack=(0.2, 0.1))
+    with pytest.raises(
+        InvalidInputError, match=r"slack: expected -0.5 <= lo <= hi < 1, got \[-0.6"
+    ):
+        simulate_hanging_markers(D, 0, [1], rng=0, slack=(-0.6, 0.1))
     with pytest.raises(InvalidInputError, match="noise: expected a finite value >= 0"):
         simulate_hanging_markers(D, 0, [1], rng=0, noise=np.nan)
     with pytest.raises(InvalidInputError, match="cone: expected a half-angle"):
@@ -445,10 +449,39 @@ def test_shrink_range_holds_where_a_fixed_shrink_fails(tshirt_table):
     assert np.mean(shrinks[(0.0, 0.03)]) < 0.05 and np.mean(shrinks[(0.12, 0.15)]) > 0.1
 
 
+def test_a_range_reaching_into_stretch_holds_for_stretchy_cloth(tshirt_table):
+    # elastic cloth stretched 10-15 % by its weight (negative slack): the default range, which
+    # only shortens, and the paper's 0 miss often; a range that reaches into stretch does not,
+    # and its posterior shrink is the stretch
+    mesh, D = tshirt_table
+    edge = mesh.edge_length
+    rng = np.random.default_rng(5)
+    hits = {"default": 0, "paper": 0, "stretch": 0}
+    shrinks = []
+    for _ in range(60):
+        held = int(rng.integers(mesh.n_vertices))
+        seen = rng.choice(mesh.marker_vertex_ids, 8, replace=False)
+        obs = simulate_hanging_markers(D, held, seen, rng=rng, slack=(-0.15, -0.1))
+        for name, kw in (
+            ("default", {}),
+            ("paper", {"shrink": 0.0}),
+            ("stretch", {"shrink": (-0.2, 0.15)}),
+        ):
+            est = estimate_grasped_vertex(
+                obs.marker_positions, seen, obs.gripper_position, D[seen], **kw
+            )
+            hits[name] += D[est.vertex, held] <= edge + 1e-9
+            if name == "stretch":
+                shrinks.append(est.shrink)
+    assert hits["stretch"] >= 57  # 95 % (60 of 60 when written)
+    assert hits["default"] <= 45 and hits["paper"] <= 50  # 39 and 44
+    assert -0.15 < np.mean(shrinks) < -0.08
+
+
 def test_shrink_argument_is_checked():
     D = strip()
     X = [[0.0, 0.0, -0.2], [0.0, 0.01, -0.19], [0.0, 0.0, -0.1]]
-    for bad in ((0.2, 0.1), (0.0, 1.0), (-0.1, 0.1), 1.0, -0.1, (0.1,)):
+    for bad in ((0.2, 0.1), (0.0, 1.0), (-0.6, 0.1), 1.0, -0.6, (0.1,)):
         with pytest.raises(InvalidInputError, match="shrink"):
             estimate_grasped_vertex(X, [0, 4, 1], [0, 0, 0], D[[0, 4, 1]], shrink=bad)
     assert len(shrink_grid([0.0, 0.1])) == SHRINK_GRID and shrink_grid(0.05).tolist() == [0.05]

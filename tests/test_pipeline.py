@@ -462,7 +462,12 @@ def test_estimator_defaults_are_the_hanging_model_and_the_simulator_passes_its_o
         DEFAULT_SHRINK_RANGE,
     )
     sim = calibration.marker_estimator(mesh, geodesics)
-    assert (sim.sigma0, sim.sigma_slope, sim.shrink) == (0.01, 0.1, 0.15)
+    assert (sim.sigma0, sim.sigma_slope, sim.shrink, sim.stretch_tolerance) == (
+        calibration.SIM_SIGMA0,
+        calibration.SIM_SIGMA_SLOPE,
+        calibration.SIM_SHRINK,
+        calibration.SIM_STRETCH_TOLERANCE,
+    )
     assert (sim.max_residual, sim.max_rejected, sim.min_markers) == (3.0, 0.25, 4)
     assert calibration.marker_estimator(mesh).geodesics is mesh_geodesics(mesh)
     with pytest.raises(InvalidInputError, match="mesh: expected a TshirtMesh"):

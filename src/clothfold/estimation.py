@@ -71,6 +71,7 @@ __all__ = [
     "DEFAULT_SIGMA_SLOPE",
     "DEFAULT_SHRINK",
     "DEFAULT_SHRINK_RANGE",
+    "MIN_SHRINK",
     "DEFAULT_SHOULDER_TOLERANCE",
     "DEFAULT_TARGET_SIGMA",
     "DEFAULT_TARGET_MISS_RATE",
@@ -117,6 +118,11 @@ DEFAULT_SHRINK_RANGE = (0.0, 0.15)
 uniform on this range and marginalised, instead of one fixed value. The shortening depends on the
 garment, its fabric and how it hangs (0–5 % on a light, straight-hanging sheet; about 9 % on the
 simulated shirt); the range covers them without being tuned to one."""
+
+MIN_SHRINK = -0.5
+"""Smallest ``shrink`` accepted: a stretch of 50 %. Negative values model elastic fabric whose
+markers hang farther from the gripper than their geodesic distance on the unstretched mesh
+(an extension of the paper, whose cloth is inextensible)."""
 
 SHRINK_GRID = 16
 """Grid points on which a ``shrink`` range is marginalised (the cost varies smoothly with it)."""
@@ -383,7 +389,9 @@ def shrink_grid(shrink: Any) -> NDArray[np.float64]:
     Parameters
     ----------
     shrink : float or (2,) sequence of float
-        A value in ``[0, 1)``, or a range ``(lo, hi)`` with ``0 <= lo <= hi < 1``.
+        A value in ``[MIN_SHRINK, 1)``, or a range ``(lo, hi)`` with
+        ``MIN_SHRINK <= lo <= hi < 1``. A negative shrink is a stretch: the markers hang farther
+        from the gripper than their geodesic distance (elastic fabric under its own weight).
 
     Returns
     -------
@@ -393,15 +401,15 @@ def shrink_grid(shrink: Any) -> NDArray[np.float64]:
     """
     if isinstance(shrink, tuple | list | np.ndarray):
         lohi = as_array(shrink, "shrink", (2,))
-        if not 0.0 <= lohi[0] <= lohi[1] < 1.0:
+        if not MIN_SHRINK <= lohi[0] <= lohi[1] < 1.0:
             raise InvalidInputError(
-                f"shrink: expected a range 0 <= lo <= hi < 1, got {lohi.tolist()}"
+                f"shrink: expected a range {MIN_SHRINK} <= lo <= hi < 1, got {lohi.tolist()}"
             )
         edges = np.linspace(lohi[0], lohi[1], SHRINK_GRID + 1)
         return 0.5 * (edges[:-1] + edges[1:])
-    c = check_nonnegative(shrink, "shrink")
-    if c >= 1.0:
-        raise InvalidInputError(f"shrink: expected a value in [0, 1), got {shrink!r}")
+    c = check_real(shrink, "shrink")
+    if not MIN_SHRINK <= c < 1.0:
+        raise InvalidInputError(f"shrink: expected a value in [{MIN_SHRINK}, 1), got {shrink!r}")
     return np.array([c])
 
 
@@ -617,9 +625,10 @@ def simulate_hanging_markers(
 
     Each marker ``i`` hangs below the gripper in a direction drawn uniformly (by solid angle) from
     the vertical cone of half-angle ``cone`` around −z, at the Euclidean distance
-    ``(1 − u_i) · D[held, v_i]`` with ``u_i ~ U(slack)`` (cloth never stretches, it may bend:
-    "equal to, or a little less than" the geodesic distance), plus isotropic Gaussian noise of
-    standard deviation ``noise`` per axis.
+    ``(1 − u_i) · D[held, v_i]`` with ``u_i ~ U(slack)`` (the paper's cloth never stretches, it
+    may bend: "equal to, or a little less than" the geodesic distance; a negative ``u`` models
+    elastic fabric stretched by its weight), plus isotropic Gaussian noise of standard deviation
+    ``noise`` per axis.
 
     Parameters
     ----------
@@ -634,7 +643,8 @@ def simulate_hanging_markers(
     rng : numpy.random.Generator, int or None
         Randomness.
     slack : (2,) tuple of float, optional
-        Range ``[lo, hi]`` of the relative shortening ``u``, ``0 <= lo <= hi < 1``.
+        Range ``[lo, hi]`` of the relative shortening ``u``, ``MIN_SHRINK <= lo <= hi < 1``
+        (the paper's model: ``lo >= 0``).
     noise : float, optional
         Position noise [m], >= 0.
     cone : float, optional
@@ -650,8 +660,8 @@ def simulate_hanging_markers(
     mv = as_indices(marker_vertices, "marker_vertices", n, min_len=1)
     xg = as_vector(gripper_position, "gripper_position")
     sl = as_array(slack, "slack", (2,)) + 0.0  # -0.0 -> 0.0 (rng.uniform refuses -0.0 - 0.0)
-    if not (0.0 <= sl[0] <= sl[1] < 1.0):
-        raise InvalidInputError(f"slack: expected 0 <= lo <= hi < 1, got {sl.tolist()}")
+    if not (MIN_SHRINK <= sl[0] <= sl[1] < 1.0):
+        raise InvalidInputError(f"slack: expected {MIN_SHRINK} <= lo <= hi < 1, got {sl.tolist()}")
     sd = check_nonnegative(noise, "noise")
     half = check_nonnegative(cone, "cone")
     if half > np.pi / 2:

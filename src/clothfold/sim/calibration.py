@@ -16,7 +16,13 @@ from clothfold.estimation import MarkerEstimator
 from clothfold.garment import TshirtMesh
 from clothfold.geodesic import mesh_geodesics
 
-__all__ = ["SIM_SIGMA0", "SIM_SIGMA_SLOPE", "SIM_SHRINK", "marker_estimator"]
+__all__ = [
+    "SIM_SIGMA0",
+    "SIM_SIGMA_SLOPE",
+    "SIM_SHRINK",
+    "SIM_STRETCH_TOLERANCE",
+    "marker_estimator",
+]
 
 SIM_SIGMA0 = 0.01
 """``sigma0`` [m] of the Sec. V likelihood on the simulated hanging shirt: the residual
@@ -25,8 +31,17 @@ SIM_SIGMA0 = 0.01
 SIM_SIGMA_SLOPE = 0.1
 """``sigma_slope`` [m/m] on the simulated hanging shirt (see :data:`SIM_SIGMA0`)."""
 
-SIM_SHRINK = 0.15
-"""``shrink``: mean relative shortening of the marker distance on the simulated hanging shirt."""
+SIM_SHRINK = 0.0
+"""``shrink``: mean relative shortening of the marker distance on the simulated hanging shirt.
+
+The paper's model (the Euclidean distance equals the geodesic one): the simulated shirt hangs
+straight and stretches a little under its weight, which the shortening of its folds about cancels
+(measured on the loop's own scans, ``benchmarks/bench_estimation_states.py``)."""
+
+SIM_STRETCH_TOLERANCE = 0.06
+"""``stretch_tolerance`` [m] of the inextensibility check: the simulated fabric stretches (a few
+per cent when hanging) and two markers' located positions are each off by about 1.5 cm, so two
+consistent markers may be up to a few centimetres farther apart than their geodesic distance."""
 
 
 def marker_estimator(
@@ -34,8 +49,9 @@ def marker_estimator(
 ) -> MarkerEstimator:
     """The :class:`~clothfold.estimation.MarkerEstimator` of ``mesh``, simulator-calibrated.
 
-    Its noise model is :data:`SIM_SIGMA0`, :data:`SIM_SIGMA_SLOPE`, :data:`SIM_SHRINK`; the
-    other settings are the estimator's defaults.
+    Its noise model is :data:`SIM_SIGMA0`, :data:`SIM_SIGMA_SLOPE`, :data:`SIM_SHRINK`, its
+    inextensibility check :data:`SIM_STRETCH_TOLERANCE`; the other settings are the estimator's
+    defaults.
 
     Parameters
     ----------
@@ -47,5 +63,10 @@ def marker_estimator(
         raise InvalidInputError(f"mesh: expected a TshirtMesh, got {type(mesh).__name__}")
     D = mesh_geodesics(mesh) if geodesics is None else np.asarray(geodesics)
     return MarkerEstimator(
-        mesh, D, sigma0=SIM_SIGMA0, sigma_slope=SIM_SIGMA_SLOPE, shrink=SIM_SHRINK
+        mesh,
+        D,
+        sigma0=SIM_SIGMA0,
+        sigma_slope=SIM_SIGMA_SLOPE,
+        shrink=SIM_SHRINK,
+        stretch_tolerance=SIM_STRETCH_TOLERANCE,
     )
