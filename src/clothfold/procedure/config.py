@@ -200,10 +200,11 @@ class ProcedureConfig:
     two different shoulders (within ``verify_tolerance``) reaches ``verify_threshold``;
     ``"single"``: one Sec. V estimate per gripper from the markers nearer to it, passed when both
     are at different shoulders (an extension either way; the paper does not say how)."""
-    verify_threshold: float = 0.05
-    """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes.
-    Calibrated on labelled two-gripper states (``docs/procedure.md``): the posterior is sharp,
-    nearly every near miss's probability is below 0.05, most truly held pairs' above 0.5."""
+    verify_threshold: float = 0.5
+    """``verify_model="pair"``: the posterior probability of "both shoulders held" that passes:
+    more likely than not. Calibrated on labelled two-gripper states and on the loop's own
+    verifications (``docs/procedure.md``): 0.05 passed as many truly held pairs on both and more
+    near misses (7 against 2 of 28 labelled, 4 against 2 of 15 in the loop)."""
     verify_tolerance: float = 0.075
     """Geodesic distance [m] within which verification (Sec. III-B step 7) counts an estimated
     held vertex as a shoulder: the ``"pair"`` posterior's mass and the ``"single"`` rule. Its
