@@ -93,6 +93,29 @@ def test_fold_settings(coarse_mesh):
         SimConfig(fold_shake_drop=0.0)
     with pytest.raises(InvalidInputError, match="fold_shake_speed"):
         SimConfig(fold_shake_speed=-1.0)
+    for bad in (-1.0, 100.5, True):
+        with pytest.raises(InvalidInputError, match="fold_hang_percentile: expected a percentile"):
+            SimConfig(fold_hang_percentile=bad)
+    with pytest.raises(InvalidInputError, match="fold_hang_margin"):
+        SimConfig(fold_hang_margin=-0.01)
+
+
+def test_the_fold_measures_how_far_the_shirt_hangs_from_its_lowest_sensed_point():
+    # the packaged two-gripper states, against the truth's lowest vertex: the lowest sensed
+    # point (the default) is within 3 cm; the 2nd percentile (before) was 8-11 cm short, and the
+    # hem was pressed onto the table by that much
+    from clothfold.sim.scenarios import library_states
+
+    for path in library_states("both_held"):
+        errors = {}
+        for pct in (0.0, 2.0):
+            robot = SimRobot(SimConfig(fold_hang_percentile=pct, fold_hang_margin=0.0))
+            robot.load_state(path)
+            centre = np.mean([robot.gripper_pose(a)[:3, 3] for a in ("left", "right")], axis=0)
+            true = centre[2] - robot.truth()["cloth_vertices"][:, 2].min()
+            errors[pct] = robot.folding._hanging_length(centre) - true
+        assert abs(errors[0.0]) <= 0.03, (path.name, errors)
+        assert errors[2.0] <= -0.05, (path.name, errors)
 
 
 @pytest.mark.parametrize("shakes", [0, 2])

@@ -194,6 +194,11 @@ def _grasp_model(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected one of {GRASP_MODELS}, got {v!r}")
 
 
+def _percentile(v: Any, name: str) -> None:
+    if isinstance(v, bool) or not 0.0 <= float(v) <= 100.0:
+        raise InvalidInputError(f"{name}: expected a percentile in [0, 100], got {v!r}")
+
+
 def _share(v: Any, name: str) -> None:
     if isinstance(v, bool) or not 0.0 <= float(v) <= 1.0:
         raise InvalidInputError(f"{name}: expected a share in [0, 1], got {v!r}")
@@ -279,6 +284,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "fold_shakes": _shakes,
     "fold_shake_drop": _positive,
     "fold_shake_speed": _positive,
+    "fold_hang_percentile": _percentile,
+    "fold_hang_margin": _nonnegative,
 }
 
 
@@ -559,6 +566,19 @@ class SkillConfig:
     fold_shake_speed : float
         Largest peak TCP speed of a shake [m/s]; the arms' joint speed limits bind first (a
         12 cm drop takes about half a second, peak about 0.4 m/s).
+    fold_hang_percentile : float
+        ``"lay"``: the percentile of the sensed cloth heights the head camera takes for the
+        shirt's lowest point when it measures how far the shirt hangs (0: the lowest sensed
+        point; more for a noisy depth camera). The hem touches the table first where the shirt
+        hangs lowest: the 2nd percentile (the default until Dec 25 2026) put it 6–11 cm short,
+        and the grippers pressed that much cloth onto the spot it touched
+        (``docs/simulator.md``).
+    fold_hang_margin : float
+        ``"lay"``: added to the measured hanging length [m]: the camera does not see the
+        shirt's lowest point behind it (the lowest sensed point was 0.5–6 cm short), and a hem
+        set down a little above the table lays out better than one pushed onto it. With the
+        defaults (0 and 3 cm) the loop's folds from its own pre-fold states scored IoU median
+        0.70 against 0.65 with the 2nd percentile and no margin (``docs/simulator.md``).
     fold_near_x, fold_height, fold_hem_height : float
         ``"compact"``: the near x, the grippers' height while the sides turn inwards, and their
         height above the table when the hem touches down [m].
@@ -607,6 +627,8 @@ class SkillConfig:
     fold_shakes: int = 0
     fold_shake_drop: float = 0.12
     fold_shake_speed: float = 1.0
+    fold_hang_percentile: float = 0.0
+    fold_hang_margin: float = 0.03
     fold_near_x: float = 0.5
     fold_height: float = 1.2
     fold_hem_height: float = 0.55

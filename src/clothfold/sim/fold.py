@@ -197,16 +197,19 @@ class Fold:
     def _hanging_length(self, grippers: np.ndarray) -> float:
         """How far the shirt hangs below ``grippers`` (3,) [m], from the head camera's cloud.
 
-        The 2nd percentile of the sensed cloth heights (robust to a stray pixel); the model's
-        body length when the camera sees too little of the shirt.
+        The ``SimConfig.fold_hang_percentile`` of the sensed cloth heights (default the lowest
+        sensed point) plus ``fold_hang_margin``, at most the model's body length plus 15 cm;
+        the body length when the camera sees too little of the shirt.
         """
         ph = self.p
+        cfg = ph.config
         ph.look_at(grippers - np.array([0.0, 0.0, 0.45]))
         pts = cloud(self.cameras.head_frame())
         if len(pts) < 50:
             return fold_length(ph)
-        low = float(np.percentile(pts[:, 2], 2.0))
-        return float(np.clip(grippers[2] - low, 0.2, fold_length(ph) + 0.08))
+        low = float(np.percentile(pts[:, 2], cfg.fold_hang_percentile))
+        hang = grippers[2] - low + cfg.fold_hang_margin
+        return float(np.clip(hang, 0.2, fold_length(ph) + 0.15))
 
     def _compact(self) -> None:
         """The compact fold (``SimConfig.fold_style="compact"``), clothfold's first.
