@@ -92,7 +92,10 @@ def _fold(
         if figures:
             from clothfold.experiments import fold_top_view
 
-            out = Path(figures) / f"{variant}__{state.name}.png"
+            # the state's directory and file: unique for a labelled set and for loop runs,
+            # whose states all share a name ("after verify")
+            label = f"{Path(path).parent.name}_{Path(path).stem}"
+            out = Path(figures) / f"{variant}__{label}.png"
             out.parent.mkdir(parents=True, exist_ok=True)
             fold_top_view(
                 verts,
@@ -100,7 +103,7 @@ def _fold(
                 table_height=robot.config.table_top,
                 outline_size=size,
                 path=out,
-                title=f"{variant} {state.name}: IoU {q['iou']:.2f}",
+                title=f"{variant} {label}: IoU {q['iou']:.2f}",
             )
     row["wall_s"] = round(time.perf_counter() - t0, 1)
     return row
