@@ -666,3 +666,25 @@ def test_marker_estimator_estimates_the_pair_from_both_grippers_observations(tsh
         est.estimate_pair(obs(near_a, xa), obs(~near_a, xb), prior_cost=(pinned, None)).vertices[0]
         == s0
     )
+    # pair_model: the settings estimate_held_pair gets (here: a fixed shrink, a looser penalty)
+    from dataclasses import replace
+
+    from clothfold.estimation import estimate_held_pair
+
+    model = {"shrink": 0.0, "stretch_sigma": 0.03}
+    tuned = replace(est, pair_model=model).estimate_pair(obs(near_a, xa), obs(~near_a, xb))
+    order = np.r_[np.flatnonzero(near_a), np.flatnonzero(~near_a)]
+    direct = estimate_held_pair(
+        X[order], mesh.marker_vertex_array(ids[order]), np.stack([xa, xb]), D, **model
+    )
+    assert tuned.vertices == direct.vertices
+    np.testing.assert_allclose(tuned.cost, direct.cost, atol=1e-9)
+    assert not np.allclose(tuned.cost, pe.cost)  # not the defaults'
+    for bad, match in [
+        ({"sigma": 0.01}, "pair_model: expected keys"),
+        ({"sigma0": -1.0}, r"pair_model\['sigma0'\]"),
+        ({"shrink": (0.2, 0.1)}, "shrink"),
+        ([("shrink", 0.0)], "pair_model: expected a mapping"),
+    ]:
+        with pytest.raises(InvalidInputError, match=match):
+            MarkerEstimator(mesh, D, pair_model=bad)

@@ -112,8 +112,13 @@ class FakeRobot:
         }
 
 
-def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
+def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=(), metric=False):
+    """The procedure on the fake robot. Its marker positions encode vertices, not distances, so
+    the geometric consistency checks are off unless ``metric`` (the test then places markers)."""
     state = {"wrong": wrong_verification}
+    config = config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01)
+    if not metric:
+        config = dataclasses.replace(config, candidate_tolerance=None, relocate_tolerance=None)
 
     def perceive(views, arm):
         # views are the arm names (scan) or both arms (verification)
@@ -151,7 +156,7 @@ def make_procedure(robot, *, wrong_verification=0, config=None, plan_empty=()):
         estimate=estimate,
         plan=plan,
         policy=GreedyPolicy(near_tolerance=0.01),
-        config=config or ProcedureConfig(n_views=4, shoulder_tolerance=0.01, target_tolerance=0.01),
+        config=config,
         truth=robot.truth,
     )
 
@@ -826,3 +831,79 @@ def test_verification_uses_the_pair_model_when_the_estimator_has_one():
     for bad in ({"verify_model": "joint"}, {"verify_threshold": 0.0}, {"verify_threshold": 1.5}):
         with pytest.raises(InvalidInputError, match=next(iter(bad))):
             ProcedureConfig(**bad)
+
+
+# -- wrong markers: candidate_tolerance, relocate_tolerance --------------------------------------
+
+
+def make_metric_procedure(robot, scan_positions, last_positions=None, **changes):
+    """Markers at metric positions in the gripper frame: ``scan_positions(ids)`` for the scan,
+    ``last_positions(ids)`` for its last stop (default: the same). The plan aims at the marker
+    nearest the point and encodes its vertex in the pose for the fake grasp."""
+    proc = make_procedure(robot, config=looking_config(**changes), metric=True)
+
+    def perceive(views, arm):
+        v = robot.held.get(arm)
+        ids = np.arange(max(0, v - robot.reach), min(V, v + robot.reach + 1))
+        last = len(views) == 1 and last_positions is not None
+        pos = (last_positions if last else scan_positions)(ids)
+        return Observation(ids, np.asarray(pos, float), np.eye(4), info={"arm": arm})
+
+    def plan(obs, p, rng):
+        k = int(np.argmin(np.linalg.norm(obs.marker_positions - p, axis=1)))
+        pose = type("P", (), {})()
+        pose.position = np.array([obs.marker_ids[k] + 1.0, 0.0, 0.0])
+        pose.rotation, pose.opening = np.eye(3), 0.05
+        return [pose]
+
+    proc.perceive, proc.plan = perceive, plan
+    return proc
+
+
+def hanging(held):
+    """Markers straight below the gripper at their geodesic distance from ``held``."""
+    return lambda ids: np.c_[np.zeros((len(ids), 2)), -GEO[held, ids]]
+
+
+def first_aim(rec):
+    return next(s for s in rec.steps if s.kind == "grasp").info["vertex"]
+
+
+@pytest.mark.parametrize("tolerance, aimed", [(0.06, 8), (None, 7)])
+def test_a_marker_farther_than_the_cloth_reaches_is_not_a_grasp_point(tolerance, aimed):
+    # held 10 sees 7..10; 7 (the greedy choice) is seen 0.40 m from the gripper, 0.15 m of
+    # cloth away from the held vertex: a wrong decode, passed over for 8
+    def scan(ids):
+        pos = hanging(10)(ids)
+        pos[ids == 7] = (0.0, 0.0, -0.40)
+        return pos
+
+    proc = make_metric_procedure(FakeRobot(start=10, reach=3), scan, candidate_tolerance=tolerance)
+    assert first_aim(proc.run(rng=0)) == aimed
+
+
+@pytest.mark.parametrize("tolerance, aimed", [(0.05, 8), (None, 7)])
+def test_a_marker_seen_far_from_where_the_scan_located_it_is_not_planned_on(tolerance, aimed):
+    # the last stop decodes 7 0.1 m from its scan position: not taken for 7 (and, with no
+    # cloud and no camera to turn to, 7 is lost); 8 is seen where the scan had it
+    def last(ids):
+        pos = hanging(10)(ids)
+        pos[ids == 7] += (0.1, 0.0, 0.0)
+        return pos
+
+    proc = make_metric_procedure(
+        FakeRobot(start=10, reach=3), hanging(10), last, relocate_tolerance=tolerance
+    )
+    rec = proc.run(rng=0)
+    assert first_aim(rec) == aimed
+    plans = [s.info for s in rec.steps if s.kind == "plan"]
+    assert plans[-1]["located"] == "seen" and plans[-1]["vertex"] == aimed
+
+
+def test_consistency_tolerances_are_checked():
+    for name in ("candidate_tolerance", "relocate_tolerance"):
+        assert getattr(ProcedureConfig(**{name: None}), name) is None
+        with pytest.raises(InvalidInputError, match=name):
+            ProcedureConfig(**{name: -0.01})
+        with pytest.raises(InvalidInputError, match=name):
+            ProcedureConfig(**{name: True})

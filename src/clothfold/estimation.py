@@ -39,6 +39,7 @@ benchmark use it. ``docs/procedure.md`` lists how the defaults were chosen.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -85,6 +86,7 @@ __all__ = [
     "simulate_hanging_markers",
     "MarkerEstimator",
     "PAIR_OUTLIER_COST",
+    "PAIR_MODEL_KEYS",
     "PairEstimate",
     "estimate_held_pair",
 ]
@@ -727,6 +729,10 @@ class MarkerEstimator:
         Spread [m] of the prior around the vertex the holding gripper aimed at, when the caller
         passes ``target_vertex`` (:func:`grasp_target_prior`; an extension: maximum a
         posteriori). ``None`` ignores ``target_vertex`` (the paper's estimate).
+    pair_model : mapping or None
+        Keyword arguments of :func:`estimate_held_pair` for :meth:`estimate_pair` (any of
+        :data:`PAIR_MODEL_KEYS`); ``None`` or a missing key: that function's default. The
+        two-gripper model has its own noise: the shirt hangs between two grippers, not from one.
     """
 
     mesh: TshirtMesh
@@ -739,6 +745,7 @@ class MarkerEstimator:
     max_rejected: float = 0.25
     stretch_tolerance: float | None = 0.03
     target_sigma: float | None = DEFAULT_TARGET_SIGMA
+    pair_model: Mapping[str, Any] | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.mesh, TshirtMesh):
@@ -771,6 +778,8 @@ class MarkerEstimator:
             raise InvalidInputError(
                 f"max_rejected: expected a value in [0, 1), got {self.max_rejected!r}"
             )
+        if self.pair_model is not None:
+            self.pair_model = _check_pair_model(self.pair_model)
 
     def estimate_pair(
         self,
@@ -783,7 +792,7 @@ class MarkerEstimator:
 
         The observations are each gripper's part of one presentation (in its own frame; the
         markers nearer to it, :func:`~clothfold.perception.markers_nearer_to_holder`); together
-        they are every marker seen. :func:`estimate_held_pair` with its own defaults scores every
+        they are every marker seen. :func:`estimate_held_pair` with ``pair_model`` scores every
         pair of vertices; ``prior_cost`` is passed on (e.g. the scan estimate of the gripper
         that held the shirt alone before).
 
@@ -820,6 +829,7 @@ class MarkerEstimator:
                 np.stack(grippers),
                 self.geodesics,
                 prior_cost=priors,
+                **(self.pair_model or {}),
             )
         except InvalidInputError:  # overflow: no pair is more likely than another
             return None
@@ -992,6 +1002,31 @@ class PairEstimate:
 PAIR_OUTLIER_COST = 4.5
 """Most a single marker adds to :func:`estimate_held_pair`'s cost (a 3σ residual): a wrong
 decode or a marker located on the wrong layer cannot outweigh the others."""
+
+
+PAIR_MODEL_KEYS = ("sigma0", "sigma_slope", "shrink", "stretch_sigma", "outlier_cost")
+"""The settings of :func:`estimate_held_pair` that :attr:`MarkerEstimator.pair_model` may set."""
+
+
+def _check_pair_model(model: Any) -> dict[str, Any]:
+    """``pair_model`` as a dict of valid :func:`estimate_held_pair` settings."""
+    if not isinstance(model, Mapping):
+        raise InvalidInputError(
+            f"pair_model: expected a mapping of {PAIR_MODEL_KEYS} or None, "
+            f"got {type(model).__name__}"
+        )
+    bad = sorted(str(k) for k in model if k not in PAIR_MODEL_KEYS)
+    if bad:
+        raise InvalidInputError(f"pair_model: expected keys among {PAIR_MODEL_KEYS}, got {bad}")
+    out = dict(model)
+    for key in ("sigma0", "stretch_sigma", "outlier_cost"):
+        if key in out:
+            check_positive(out[key], f"pair_model[{key!r}]")
+    if "sigma_slope" in out:
+        check_nonnegative(out["sigma_slope"], "pair_model['sigma_slope']")
+    if "shrink" in out:
+        shrink_grid(out["shrink"])
+    return out
 
 
 def _pair_priors(

@@ -27,7 +27,14 @@ from .scoring import GraspScorer
 if TYPE_CHECKING:
     from clothfold.perception.scan import Observation
 
-__all__ = ["CloudGraspPlanner"]
+__all__ = ["CloudGraspPlanner", "PLANNER_OPENING_MARGIN"]
+
+PLANNER_OPENING_MARGIN = 0.015
+"""``opening_margin`` [m] of the planner's sampler: each pad 1.5 cm clear of the cloth it is to
+close on, not the sampler's 5 mm. Fingers that brush hanging cloth on the approach push it out of
+the jaw before the pads close (an extension: the paper does not give the opening; measured on the
+loop's regrasps replayed from saved states, ``benchmarks/bench_grasp_states.py``,
+``docs/procedure.md``)."""
 
 
 @dataclass
@@ -47,14 +54,17 @@ class CloudGraspPlanner:
         Drop poses the scorer predicts to fail at its operating point (the paper executes only
         predicted successes).
     sampler_options : SamplerOptions
-        Settings of :func:`~clothfold.grasping.sample_grasp_poses`.
+        Settings of :func:`~clothfold.grasping.sample_grasp_poses`; default its defaults with
+        ``opening_margin=``:data:`PLANNER_OPENING_MARGIN`.
     """
 
     scorer: GraspScorer | None = None
     gripper: GripperModel | None = None
     radius: float = 0.15
     only_predicted_successes: bool = True
-    sampler_options: SamplerOptions = field(default_factory=SamplerOptions)
+    sampler_options: SamplerOptions = field(
+        default_factory=lambda: SamplerOptions(opening_margin=PLANNER_OPENING_MARGIN)
+    )
 
     def __post_init__(self) -> None:
         if self.scorer is not None and not isinstance(self.scorer, GraspScorer):

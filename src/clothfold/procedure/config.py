@@ -45,6 +45,14 @@ def _nonnegative(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
 
 
+def _optional_nonnegative(v: Any, name: str) -> None:
+    if v is not None:
+        want = "a finite value >= 0 or None"
+        x = _real(v, name, want)
+        if not (np.isfinite(x) and x >= 0):
+            raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+
+
 def _flag(v: Any, name: str) -> None:
     if not isinstance(v, bool | np.bool_):
         raise InvalidInputError(f"{name}: expected a bool, got {v!r}")
@@ -90,6 +98,8 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "fresh_radius": _positive,
     "fresh_min_points": _count,
     "face_min_angle": _nonnegative,
+    "candidate_tolerance": _optional_nonnegative,
+    "relocate_tolerance": _optional_nonnegative,
     "keep_shoulder": _flag,
     "max_futile_cycles": _count0,
     "max_point_failures": _count0,
@@ -112,7 +122,8 @@ class ProcedureConfig:
 
     Every field is checked on construction (counts are integers >= 1, not bools; times,
     distances and tolerances finite and > 0, ``face_min_angle`` >= 0, ``max_futile_cycles`` and
-    ``max_point_failures`` integers >= 0; flags bools; ``locate_by_cloud`` and ``verify_model``
+    ``max_point_failures`` integers >= 0, ``candidate_tolerance`` and ``relocate_tolerance`` >= 0
+    or None; flags bools; ``locate_by_cloud`` and ``verify_model``
     one of their modes;
     ``turn_angles`` finite), raising :class:`~clothfold.errors.InvalidInputError` naming it.
     """
@@ -171,6 +182,17 @@ class ProcedureConfig:
     """``reobserve``: see ``fresh_radius``."""
     face_min_angle: float = np.deg2rad(20.0)
     """``reobserve``: smaller turns towards the camera are not worth a new look [rad]."""
+    candidate_tolerance: float | None = 0.06
+    """A seen marker farther from the holding gripper than its geodesic distance from the
+    estimated held vertex plus this [m] is not a grasp point (Sec. III-B step 4): cloth does not
+    stretch, so it is a wrong decode or a marker located on another surface, and the greedy rule
+    would prefer exactly the wrong decodes that claim a shoulder. An extension; ``None``: every
+    seen marker is a candidate (the paper)."""
+    relocate_tolerance: float | None = 0.05
+    """``reobserve``: a point's marker seen in the latest view farther than this [m] from where
+    the scan located it (both in the holding gripper's frame) is a wrong decode there; the point
+    is then located as if its marker were not seen. An extension; ``None``: every detection is
+    trusted."""
     keep_shoulder: bool = True
     """When the holding gripper is believed at a shoulder and the new grasp is not believed at
     the other one, release the *new* grasp instead, keep the shoulder, and do not try that point

@@ -627,7 +627,8 @@ class FoldingProcedure:
     ) -> list[_Candidate] | None:
         """Step 4: the seen markers' vertices ranked by the policy, at most ``max_candidates``.
 
-        None when no marker of the shirt is seen.
+        Markers farther from the holding gripper than the cloth reaches from the held vertex
+        (``candidate_tolerance``) are left out. None when no marker of the shirt is left.
         """
         ids = np.asarray(obs.marker_ids, dtype=np.int64)
         known = np.array([i in self.marker_vertices for i in ids.tolist()], dtype=bool)
@@ -635,6 +636,12 @@ class FoldingProcedure:
         if len(ids) == 0:
             return None
         vertices = np.array([self.marker_vertices[int(i)] for i in ids], dtype=np.int64)
+        tol = self.config.candidate_tolerance
+        if tol is not None:  # farther from the gripper than the cloth reaches: a wrong marker
+            ok = np.linalg.norm(positions, axis=1) <= self.geodesics[held_vertex, vertices] + tol
+            ids, positions, vertices = ids[ok], positions[ok], vertices[ok]
+            if len(ids) == 0:
+                return None
         ranking = self.policy.rank(vertices, held_vertex, self.shoulders, self.geodesics)
         order = [int(v) for v in ranking.vertices if int(v) not in ep.futile]
         out = []
@@ -699,13 +706,15 @@ class FoldingProcedure:
     ) -> tuple[_Sight, NDArray[np.float64], str]:
         """Where the grasp point is now: (the latest sight, the point, how it was located).
 
-        ``how`` is ``"seen"`` (its marker is in the current view), ``"cloud"`` (the current
+        ``how`` is ``"seen"`` (its marker is in the current view, within ``relocate_tolerance``
+        of ``point``), ``"cloud"`` (the current
         cloud is around its fused position) or ``"lost"`` (neither, also after turning it to the
         camera: not to be planned on).
         """
         cfg = self.config
         seen = _marker_position(sight.observation, marker)
-        if seen is not None:
+        tol = cfg.relocate_tolerance
+        if seen is not None and (tol is None or np.linalg.norm(seen - point) <= tol):
             return sight, seen, "seen"
         if cfg.locate_by_cloud != "off" and _covers(
             sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points

@@ -21,6 +21,7 @@ __all__ = [
     "SIM_SIGMA_SLOPE",
     "SIM_SHRINK",
     "SIM_STRETCH_TOLERANCE",
+    "SIM_PAIR_MODEL",
     "marker_estimator",
 ]
 
@@ -42,6 +43,10 @@ SIM_STRETCH_TOLERANCE = 0.06
 """``stretch_tolerance`` [m] of the inextensibility check: the simulated fabric stretches (a few
 per cent when hanging) and two markers' located positions are each off by about 1.5 cm, so two
 consistent markers may be up to a few centimetres farther apart than their geodesic distance."""
+
+SIM_PAIR_MODEL: dict[str, object] = {}
+"""``pair_model`` of the two-gripper estimate (verification,
+:func:`~clothfold.estimation.estimate_held_pair`); empty: that function's defaults."""
 
 
 def marker_estimator(
@@ -69,4 +74,5 @@ def marker_estimator(
         sigma_slope=SIM_SIGMA_SLOPE,
         shrink=SIM_SHRINK,
         stretch_tolerance=SIM_STRETCH_TOLERANCE,
+        pair_model=SIM_PAIR_MODEL or None,
     )
