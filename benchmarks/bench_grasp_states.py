@@ -11,8 +11,9 @@ again. Each variant sees the same views and draws the same random numbers.
 
 Every ``--variant NAME key=value ...`` is the procedure's planner
 (:class:`~clothfold.grasping.CloudGraspPlanner` with the default scorer) with those settings:
-fields of :class:`~clothfold.grasping.SamplerOptions` (``min_depth=0.02``, ``max_backoff=0.01``
-...), of the planner (``radius=0.1``, ``only_predicted_successes=False``) or ``scorer=None``;
+fields of :class:`~clothfold.grasping.SamplerOptions` (``min_depth=0.02``, ``opening_margin=0.005``
+...), of the planner (``radius=0.1``, ``only_predicted_successes=False``), ``scorer=None``, or of
+:class:`~clothfold.procedure.ProcedureConfig` (``relocate_tolerance=None`` ...);
 ``default`` is always included. Per variant, from the simulator's truth: grasps that hold
 (Wilson 95 %), why the others failed (``grazed``: cloth under half the pad area; ``empty``),
 the pad area covered at closing, the geodesic distance from the aimed vertex to the nearest
@@ -113,9 +114,11 @@ def _value(text: str) -> Any:
 
 def _variants(specs: list[list[str]]) -> dict[str, dict[str, Any]]:
     from clothfold.grasping import SamplerOptions
+    from clothfold.procedure import ProcedureConfig
 
     sampler_keys = {f.name for f in fields(SamplerOptions)}
     allowed = sampler_keys | {"radius", "only_predicted_successes", "scorer"}
+    allowed |= {f.name for f in fields(ProcedureConfig)}
     out: dict[str, dict[str, Any]] = {"default": {}}
     for name, *pairs in specs:
         kw: dict[str, Any] = {}
@@ -130,9 +133,13 @@ def _variants(specs: list[list[str]]) -> dict[str, dict[str, Any]]:
 
 def _planner(kw: dict[str, Any], scorer: Any) -> Any:
     from clothfold.grasping import CloudGraspPlanner, SamplerOptions
+    from clothfold.grasping.planner import PLANNER_OPENING_MARGIN
 
     sampler_keys = {f.name for f in fields(SamplerOptions)}
-    opts = SamplerOptions(**{k: v for k, v in kw.items() if k in sampler_keys})
+    opts = SamplerOptions(
+        **{"opening_margin": PLANNER_OPENING_MARGIN}
+        | {k: v for k, v in kw.items() if k in sampler_keys}
+    )
     extra = {k: v for k, v in kw.items() if k in ("radius", "only_predicted_successes")}
     return CloudGraspPlanner(
         scorer=None if kw.get("scorer", "default") is None else scorer,
@@ -157,11 +164,15 @@ def _context(variants: dict[str, dict[str, Any]]) -> dict[str, Any]:
         D = mesh_geodesics(mesh)
         driven = _ScannedRobot(robot)
         scorer = default_scorer()
+        from clothfold.procedure import ProcedureConfig
+
+        config_keys = {f.name for f in fields(ProcedureConfig)}
         procs = {
             name: build_procedure(
                 driven,
                 mesh,
                 geodesics=D,
+                config=ProcedureConfig(**{k: v for k, v in kw.items() if k in config_keys}),
                 planner=_planner(kw, scorer),
                 truth=functools.partial(robot.truth, markers=False),
                 estimator=marker_estimator(mesh, D),
