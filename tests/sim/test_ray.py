@@ -45,6 +45,10 @@ def _rows(path):
         return list(csv.DictReader(fh))
 
 
+# A renderer garbage-collected after Ray started in this process may fail to make its EGL context
+# current when it frees it (EGL_BAD_ACCESS in mujoco's Renderer.__del__, seen once in CI, Dec 25
+# 2026): teardown noise of the test process, not the behaviour under test.
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
 def test_fold_on_ray_gives_the_local_records_and_resumes_locally(short_episode, tmp_path):
     config = tmp_path / "tiny.toml"
     procedure = "\n".join(f"{k} = {v}" for k, v in SHORT_PROCEDURE.items())
