@@ -9,10 +9,12 @@ both grippers (``SimRobot.present_for_verification``) and two verifications deci
 views, as the procedure's verification (:meth:`clothfold.procedure.FoldingProcedure.verify`):
 each gripper's markers (those nearer to it), the one-gripper estimate of Sec. V, passed when both
 estimates are within the procedure's shoulder tolerance of different shoulders (``single``); and
-the two-gripper model (``pair``, :func:`clothfold.estimation.estimate_held_pair` on every
-marker), passed when the posterior probability that the grippers hold different shoulders
+the two-gripper model (``pair``: :meth:`clothfold.estimation.MarkerEstimator.estimate_pair` on
+both grippers' observations, every marker, as the loop does), passed when the posterior
+probability that the grippers hold different shoulders
 (:meth:`~clothfold.estimation.PairEstimate.mass_at` within ``--decision-tolerance``) is at least
-``--threshold``; its probabilities per kind are reported for choosing the threshold.
+``--threshold`` (default: the procedure's ``verify_threshold``); its probabilities per kind are
+reported for choosing the threshold.
 ``--verify-hold-width`` sets the grippers' spacing for the presentation
 (``SimConfig.verify_hold_width``).
 

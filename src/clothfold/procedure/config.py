@@ -38,8 +38,7 @@ def _positive(v: Any, name: str) -> None:
         raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
 
 
-def _nonnegative(v: Any, name: str) -> None:
-    want = "a finite value >= 0"
+def _nonnegative(v: Any, name: str, want: str = "a finite value >= 0") -> None:
     x = _real(v, name, want)
     if not (np.isfinite(x) and x >= 0):
         raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
@@ -47,10 +46,7 @@ def _nonnegative(v: Any, name: str) -> None:
 
 def _optional_nonnegative(v: Any, name: str) -> None:
     if v is not None:
-        want = "a finite value >= 0 or None"
-        x = _real(v, name, want)
-        if not (np.isfinite(x) and x >= 0):
-            raise InvalidInputError(f"{name}: expected {want}, got {v!r}")
+        _nonnegative(v, name, "a finite value >= 0 or None")
 
 
 def _flag(v: Any, name: str) -> None:

@@ -707,9 +707,8 @@ class FoldingProcedure:
         """Where the grasp point is now: (the latest sight, the point, how it was located).
 
         ``how`` is ``"seen"`` (its marker is in the current view, within ``relocate_tolerance``
-        of ``point``), ``"cloud"`` (the current
-        cloud is around its fused position) or ``"lost"`` (neither, also after turning it to the
-        camera: not to be planned on).
+        of ``point``), ``"cloud"`` (the current cloud is around its fused position) or
+        ``"lost"`` (neither, also after turning it to the camera: not to be planned on).
         """
         cfg = self.config
         seen = _marker_position(sight.observation, marker)
