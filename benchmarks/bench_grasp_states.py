@@ -17,9 +17,11 @@ fields of :class:`~clothfold.grasping.SamplerOptions` (``min_depth=0.02``, ``ope
 ``default`` is always included. Per variant, from the simulator's truth: grasps that hold
 (Wilson 95 %), why the others failed (``grazed``: cloth under half the pad area; ``empty``),
 the pad area covered at closing, the geodesic distance from the aimed vertex to the nearest
-vertex held, cycles without a grasp (no reachable pose), and cycles where both shoulders are held
-afterwards. Prints one JSON object and writes it to ``--out``; ``--cache`` keeps finished cycles
-(JSON lines) and is resumed.
+vertex held and, for points within 10 cm of a shoulder, from that shoulder (``shoulder_targets``,
+``..._held_within_5cm_of_it``), cycles without a grasp (no reachable pose), and cycles where both
+shoulders are held afterwards. ``--aimed V ...`` keeps the cycles whose grasp in the run aimed at
+one of these vertices (e.g. the shoulder markers' ``520 301 304 514``). Prints one JSON object
+and writes it to ``--out``; ``--cache`` keeps finished cycles (JSON lines) and is resumed.
 
     OMP_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/bench_grasp_states.py \\
         --runs runs/table1_0 --jobs 2 --variant deep min_depth=0.025 --out runs/grasps.json
@@ -227,6 +229,11 @@ def entries(runs: list[str]) -> list[dict[str, Any]]:
     return out
 
 
+def _nearest(D: np.ndarray, shoulders: list[int], vertex: int) -> int:
+    """Index of the shoulder nearest to ``vertex`` (geodesic)."""
+    return int(np.argmin(D[shoulders, int(vertex)]))
+
+
 def replay(entry: dict[str, Any], variants: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The cycle from the state before its scan, once per variant on the same scan."""
     from clothfold.experiments import held_at_shoulders
@@ -274,6 +281,14 @@ def replay(entry: dict[str, Any], variants: dict[str, dict[str, Any]]) -> dict[s
             "planned_target_error_m": None
             if target is None or not driven.planned.get("vertices")
             else round(float(D[int(target), driven.planned["vertices"]].min()), 4),
+            "shoulder_error_m": None
+            if target is None or not grasped
+            else round(
+                float(D[np.ix_(shoulders, grasped)].min(axis=1)[_nearest(D, shoulders, target)]), 4
+            ),
+            "target_shoulder_m": None
+            if target is None
+            else round(float(D[shoulders, int(target)].min()), 4),
             "both_at_shoulders": bool(held_at_shoulders(after, D, shoulders, 0.05)),
             "robot_time": round(sum(s.robot_time for s in steps), 2),
             "wall_s": round(time.perf_counter() - t1, 1),
@@ -319,6 +334,16 @@ def summarise(rows: list[dict[str, Any]], variants: dict[str, dict[str, Any]]) -
             "grasp_point_over_5cm_off": sum(e > 0.05 for e in pt_err),
             "target_error_cm_median": round(100 * float(np.median(errs)), 1) if errs else None,
             "held_within_5cm_of_target": sum(e <= 0.05 for e in errs),
+            "shoulder_targets": sum(
+                x["target_shoulder_m"] is not None and x["target_shoulder_m"] <= 0.1 for x in v
+            ),
+            "shoulder_targets_held_within_5cm_of_it": sum(
+                x.get("target_shoulder_m") is not None
+                and x["target_shoulder_m"] <= 0.1
+                and x.get("shoulder_error_m") is not None
+                and x["shoulder_error_m"] <= 0.05
+                for x in v
+            ),
             "both_at_shoulders_after": sum(x["both_at_shoulders"] for x in v),
             "robot_time_median": round(float(np.median([x["robot_time"] for x in v])), 2),
         }
@@ -330,12 +355,23 @@ def main() -> None:
     ap.add_argument("--runs", nargs="+", required=True, metavar="DIR")
     ap.add_argument("--variant", nargs="+", action="append", default=[], metavar="NAME KEY=VALUE")
     ap.add_argument("--limit", type=int, default=None, help="the first N cycles only")
+    ap.add_argument(
+        "--aimed",
+        type=int,
+        nargs="+",
+        default=None,
+        metavar="VERTEX",
+        help="only the cycles whose grasp in the run aimed at one of these vertices",
+    )
     ap.add_argument("--cache", type=Path, default=None, help="finished cycles (JSON lines)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     variants = _variants(args.variant)
-    todo = entries(args.runs)[: args.limit]
+    todo = entries(args.runs)
+    if args.aimed is not None:
+        todo = [e for e in todo if e["loop"]["vertex"] in set(args.aimed)]
+    todo = todo[: args.limit]
     done: dict[str, dict[str, Any]] = {}
     if args.cache is not None and args.cache.exists():
         for line in args.cache.read_text().splitlines():

@@ -10,8 +10,10 @@ from clothfold.interface import View
 from clothfold.perception import (
     detect_markers,
     fuse_marker_observations,
+    marker_corners_3d,
     marker_positions_3d,
     markers_from_views,
+    point_in_marker_frame,
     project_points,
 )
 from clothfold.perception.synthetic import (
@@ -240,3 +242,98 @@ def test_single_channel_image_with_a_channel_axis_is_grey():
     assert len(a.ids) > 0
     np.testing.assert_array_equal(a.ids, b.ids)
     np.testing.assert_array_equal(a.corners, b.corners)
+
+
+def _curtain_views(yaws=(0.0, 0.25, -0.25)):
+    cur = accordion_curtain(
+        3, panel_width=0.14, height=0.3, z_top=0.0, marker_ids=[5, 6, 7], marker_side=0.06
+    )
+    grip = np.array([0.0, 0.3, 1.2])
+    T_world_camera = look_at([0.0, -0.45, 1.1], grip + np.array([0, 0, -0.15]))
+    views = []
+    for yaw in yaws:
+        T_world_gripper = tf.make_pose(tf.rot_z(yaw), grip)
+        T_gripper_camera = tf.compose(tf.invert(T_world_gripper), T_world_camera)
+        v = render_accordion(cur, T_gripper_camera, shape=(240, 320), rng=0)
+        views.append(
+            View(v.rgb, v.depth, v.mask, v.intrinsics, T_world_camera, T_world_gripper, arm="left")
+        )
+    return cur, views
+
+
+def _unit(x):
+    return x / np.linalg.norm(x)
+
+
+def test_marker_corners_lie_on_the_tilted_panels_and_give_the_markers_orientation():
+    cur, views = _curtain_views((0.0,))
+    v = views[0]
+    det = detect_markers(v.rgb, known_ids=[5, 6, 7])
+    T_gripper_camera = tf.compose(tf.invert(v.gripper_pose), v.camera_pose)
+    C = marker_corners_3d(det, v.depth, v.intrinsics, T_gripper_camera)
+    assert C.shape == (3, 4, 3) and np.isfinite(C).all()
+    for k, j in enumerate(det.ids - 5):
+        a, b = cur.panel_point(j, 0.0, 0.0), cur.panel_point(j, 1.0, 0.0)
+        across = _unit(b - a)  # the panel's top edge (panels at +-30 degrees to x)
+        normal = np.cross(across, [0.0, 0.0, 1.0])
+        assert np.abs((C[k] - a) @ normal).max() < 0.006  # on the panel's plane
+        np.testing.assert_allclose(C[k].mean(axis=0), cur.panel_point(j), atol=0.003)
+        sides = np.linalg.norm(np.roll(C[k], -1, axis=0) - C[k], axis=1)
+        np.testing.assert_allclose(sides, 0.06, atol=0.008)
+        # the printed frame: u along the top edge, v straight down
+        assert _unit(C[k][1] - C[k][0]) @ across > np.cos(np.deg2rad(10))
+        assert _unit(C[k][3] - C[k][0]) @ [0.0, 0.0, -1.0] > np.cos(np.deg2rad(5))
+        # 15 cm up the panel from the marker's centre: the panel's top
+        top = point_in_marker_frame(C[k], [0.0, -0.15], C[k].mean(axis=0))
+        np.testing.assert_allclose(top, cur.panel_point(j, 0.5, 0.0), atol=0.01)
+    # a marker without depth at a corner has no corners; the others are unchanged
+    holes = v.depth.copy()
+    u, w = np.rint(det.corners[0, 2]).astype(int)
+    holes[w - 4 : w + 5, u - 4 : u + 5] = np.nan
+    C2 = marker_corners_3d(det, holes, v.intrinsics, T_gripper_camera)
+    assert np.isnan(C2[0]).all() and np.allclose(C2[1:], C[1:])
+
+
+def test_markers_from_views_fuses_the_corners_in_the_gripper_frame():
+    _, views = _curtain_views()
+    fused = markers_from_views(views, known_ids=[5, 6, 7])
+    assert fused.corners.shape == (3, 4, 3) and np.isfinite(fused.corners).all()
+    np.testing.assert_allclose(fused.corners.mean(axis=1), fused.positions, atol=0.004)
+    for k in range(3):
+        v_axis = _unit(fused.corners[k, 3] - fused.corners[k, 0])
+        assert v_axis @ [0.0, 0.0, -1.0] > np.cos(np.deg2rad(5))  # turned views agree
+
+
+def test_marker_corners_and_marker_frame_errors():
+    _, det, depth, T_world_camera = _plane_scene()
+    with pytest.raises(InvalidInputError, match="inset"):
+        marker_corners_3d(det, depth, K, T_world_camera, inset=1.0)
+    with pytest.raises(InvalidInputError, match="window"):
+        marker_corners_3d(det, depth, K, T_world_camera, window=-1)
+    assert marker_corners_3d(np.zeros((0, 4, 2)), depth, K, T_world_camera).shape == (0, 4, 3)
+    # the plane scene: every corner at z = 0.5, like the centres
+    C = marker_corners_3d(det, depth, K, T_world_camera)
+    np.testing.assert_allclose(C[..., 2], 0.5, atol=1e-9)
+    np.testing.assert_allclose(
+        project_points(C.reshape(-1, 3), K, T_world_camera), det.corners.reshape(-1, 2), atol=1e-6
+    )
+    with pytest.raises(InvalidInputError, match="corners: expected a marker with non-zero"):
+        point_in_marker_frame(np.zeros((4, 3)), [0.0, 0.01])
+    with pytest.raises(InvalidInputError, match=r"uv: expected shape \(2,\)"):
+        point_in_marker_frame(C[0], [0.0, 0.01, 0.0])
+    # fusion: corners must match the observations
+    with pytest.raises(InvalidInputError, match=r"corners: expected shape \(1, 4, 3\)"):
+        fuse_marker_observations([1], [[0, 0, 0]], np.eye(4)[None], corners=np.zeros((2, 4, 3)))
+
+
+def test_point_in_marker_frame_turns_with_the_marker():
+    rng = np.random.default_rng(3)
+    square = np.array([[-1, 1, 0], [1, 1, 0], [1, -1, 0], [-1, -1, 0]], float) * 0.025
+    uv = np.array([0.01, -0.04])
+    base = point_in_marker_frame(square, uv)
+    np.testing.assert_allclose(base, [0.01, 0.04, 0.0])
+    for _ in range(5):
+        R = tf.rotation_between([0.0, 0.0, 1.0], rng.normal(size=3)) @ tf.rot_z(rng.uniform(-3, 3))
+        T = tf.make_pose(R, rng.uniform(-1, 1, 3))
+        moved = point_in_marker_frame(tf.transform_points(T, square), uv)
+        np.testing.assert_allclose(moved, tf.transform_points(T, base[None])[0], atol=1e-12)

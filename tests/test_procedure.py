@@ -907,3 +907,90 @@ def test_consistency_tolerances_are_checked():
             ProcedureConfig(**{name: -0.01})
         with pytest.raises(InvalidInputError, match=name):
             ProcedureConfig(**{name: True})
+
+
+# -- aim_shift: the grasp point moved towards the shoulder along the marker's plane ----------------
+_U, _V = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, -1.0])  # markers upright, facing -x
+
+
+def _with_corners(perceive, half=0.025):
+    """``perceive`` whose observations carry every marker's corners (u along +y, v along -z)."""
+
+    def wrapped(views, arm):
+        obs = perceive(views, arm)
+        P = np.asarray(obs.marker_positions, float).reshape(-1, 3)
+        signs = [(-1, -1), (1, -1), (1, 1), (-1, 1)]  # TL, TR, BR, BL in (u, v)
+        C = np.stack([P + half * (a * _U + b * _V) for a, b in signs], axis=1)
+        return dataclasses.replace(obs, marker_corners=C)
+
+    return wrapped
+
+
+def _aimed_plan(shift, offsets, corners=True, located="seen"):
+    """The point planned on for the first grasp (held 10, greedy choice 7, seen or cloud)."""
+    robot = LookingRobot(start=10, reach=3)
+    if located == "seen":
+        last = lambda ids: (ids, np.zeros((0, 3)))  # noqa: E731
+    else:  # marker 7 unseen at the last stop, cloud around its fused position
+        cloud = np.array([[8.0, 0.0, 0.0]]) + 0.005 * np.random.default_rng(0).normal(size=(12, 3))
+        last = lambda ids: (ids[ids != 7], cloud)  # noqa: E731
+    proc, plans = make_looking_procedure(robot, last, looking_config(aim_shift=shift))
+    if corners:
+        proc.perceive = _with_corners(proc.perceive)
+    proc.marker_offsets = {7: np.asarray(offsets, float)}
+    rec = proc.run(rng=0)
+    return plans[0][1], next(s for s in rec.steps if s.kind == "plan").info
+
+
+# shoulder 0 (vertex 0) is 35 cm from vertex 7 along the strip, shoulder 1 (vertex 3) 20 cm: the
+# target is shoulder 1, 5 cm from marker 7's centre in its frame at (u, v) = (3, -4) cm
+NEAR = [[0.2, 0.0], [0.03, -0.04]]
+
+
+def test_aim_shift_moves_the_point_towards_the_target_shoulder_along_the_marker():
+    point, info = _aimed_plan(0.025, NEAR)
+    # half of the 5 cm offset: (u, v) = (1.5, -2) cm -> +1.5 cm along y, +2 cm along z
+    assert point == pytest.approx((8.0, 0.015, 0.02))
+    assert info["aim_shift"] == pytest.approx(0.025) and info["located"] == "seen"
+
+
+def test_aim_shift_stops_at_the_shoulder():
+    point, info = _aimed_plan(0.5, NEAR)
+    assert point == pytest.approx((8.0, 0.03, 0.04)) and info["aim_shift"] == pytest.approx(0.05)
+
+
+def test_aim_shift_uses_the_scans_corners_for_a_point_located_by_the_cloud():
+    point, info = _aimed_plan(0.025, NEAR, located="cloud")
+    assert info["located"] == "cloud" and point == pytest.approx((8.0, 0.015, 0.02))
+
+
+@pytest.mark.parametrize(
+    "shift, offsets, corners",
+    [
+        (0.0, NEAR, True),  # off: the paper's grasp at the marker
+        (0.025, NEAR, False),  # corners not measured
+        (0.025, [[0.0, -0.04], [0.2, 0.0]], True),  # the target shoulder is beyond the reach
+    ],
+)
+def test_aim_shift_leaves_the_point_at_the_marker(shift, offsets, corners):
+    point, info = _aimed_plan(shift, offsets, corners)
+    assert point == pytest.approx((8.0, 0.0, 0.0)) and "aim_shift" not in info
+
+
+def test_marker_offsets_are_validated():
+    proc = make_procedure(FakeRobot())
+    kw = dict(
+        shoulders=SHOULDERS,
+        geodesics=GEO,
+        marker_vertices=proc.marker_vertices,
+        perceive=proc.perceive,
+        estimate=proc.estimate,
+        plan=proc.plan,
+        policy=proc.policy,
+    )
+    with pytest.raises(InvalidInputError, match=r"marker_offsets\[7\]"):
+        FoldingProcedure(FakeRobot(), marker_offsets={7: [[0.0, 0.1, 0.2]]}, **kw)
+    with pytest.raises(InvalidInputError, match="marker_offsets: expected a mapping"):
+        FoldingProcedure(FakeRobot(), marker_offsets=[(7, [[0, 0], [0, 0]])], **kw)
+    with pytest.raises(InvalidInputError, match="aim_shift"):
+        ProcedureConfig(aim_shift=-0.01)

@@ -176,3 +176,25 @@ def test_marker_vertex_array(mesh):
         mesh.marker_vertex_array([1.5])
     with pytest.raises(InvalidInputError, match="ids: expected shape"):
         mesh.marker_vertex_array([[1, 2]])
+
+
+def test_marker_frame_coordinates_locate_the_shoulders_from_their_markers(mesh):
+    from clothfold.perception import point_in_marker_frame
+
+    shoulders = np.asarray(mesh.shoulder_vertices)
+    uv = mesh.marker_frame_coordinates(shoulders)
+    assert uv.shape == (len(mesh.marker_ids), 2, 2)
+    ids = np.asarray(mesh.marker_ids).tolist()
+    V = np.asarray(mesh.vertices)
+    for k in range(len(ids)):
+        for s in range(2):
+            # back on the rest shape: the shoulder, in the flat layout's x-z plane
+            p = point_in_marker_frame(mesh.marker_corners[k], uv[k, s], mesh.marker_positions[k])
+            np.testing.assert_allclose(p[[0, 2]], V[shoulders[s]][[0, 2]], atol=0.002)
+    # each shoulder marker is printed above-and-beside its shoulder: up (v < 0), 4-5 cm away
+    for mid in SHOULDER_MARKER_IDS:
+        d = np.linalg.norm(uv[ids.index(mid)], axis=1)
+        near = int(np.argmin(d))
+        assert 0.03 < d[near] < 0.05 and uv[ids.index(mid), near, 1] < 0
+    with pytest.raises(InvalidInputError, match="vertices"):
+        mesh.marker_frame_coordinates([mesh.n_vertices])

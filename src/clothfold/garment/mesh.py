@@ -14,7 +14,7 @@ import trimesh
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from clothfold._validation import as_array
+from clothfold._validation import as_array, as_indices
 from clothfold.errors import InvalidInputError
 
 __all__ = ["TshirtMesh", "readonly"]
@@ -117,6 +117,45 @@ class TshirtMesh:
             if len(xz) > 1:
                 nn.append(cKDTree(xz).query(xz, k=2)[0][:, 1])
         return float(np.median(np.concatenate(nn))) if nn else float("nan")
+
+    def marker_frame_coordinates(self, vertices: ArrayLike) -> NDArray[np.float64]:
+        """Where ``vertices`` lie in each marker's printed frame, on the rest shape [m].
+
+        A marker's frame has its origin at the marker's centre, ``u`` along its top edge
+        (top-left to top-right corner) and ``v`` down its left edge (top-left to bottom-left), as
+        the printed marker reads; a vertex's coordinates are the projections of its rest position
+        minus the centre onto ``u`` and ``v``. With a marker's corners as seen on the hanging
+        shirt (:func:`clothfold.perception.marker_corners_3d`,
+        :func:`clothfold.perception.point_in_marker_frame`) they locate a point next to the
+        marker (``ProcedureConfig.aim_shift``; an extension of the paper, which uses the marker
+        centres only).
+
+        Parameters
+        ----------
+        vertices : (n,) array_like of int
+            Mesh vertices.
+
+        Returns
+        -------
+        (K, n, 2) float64
+            ``(u, v)`` of each vertex in the frame of each marker, in the order of
+            :attr:`marker_ids`.
+
+        Examples
+        --------
+        >>> from clothfold.garment import load_tshirt_mesh
+        >>> mesh = load_tshirt_mesh()
+        >>> mesh.marker_frame_coordinates(mesh.shoulder_vertices).shape[1:]
+        (2, 2)
+        """
+        v = as_indices(vertices, "vertices", self.n_vertices)
+        C = np.asarray(self.marker_corners, dtype=float)
+        u = (C[:, 1] - C[:, 0]) + (C[:, 2] - C[:, 3])
+        w = (C[:, 3] - C[:, 0]) + (C[:, 2] - C[:, 1])
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        w /= np.linalg.norm(w, axis=1, keepdims=True)
+        d = np.asarray(self.vertices, dtype=float)[v][None, :, :] - self.marker_positions[:, None]
+        return np.stack([np.einsum("knj,kj->kn", d, u), np.einsum("knj,kj->kn", d, w)], axis=2)
 
     @property
     def marker_vertex_ids(self) -> NDArray[np.int64]:

@@ -40,9 +40,11 @@ from clothfold.perception.markers import (
     aruco_dictionary,
     detect_markers,
     fuse_marker_observations,
+    marker_corners_3d,
     marker_positions_3d,
     marker_vertices_of,
     markers_from_views,
+    point_in_marker_frame,
 )
 from clothfold.perception.print_colours import print_colours, print_grey_weights, weighted_grey
 from clothfold.perception.scan import (
@@ -74,6 +76,8 @@ __all__ = [
     "aruco_dictionary",
     "detect_markers",
     "marker_positions_3d",
+    "marker_corners_3d",
+    "point_in_marker_frame",
     "fuse_marker_observations",
     "markers_from_views",
     "marker_vertices_of",

@@ -12,8 +12,9 @@ float32 arrays; corner order is the marker's top-left, top-right, bottom-right, 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any, NamedTuple, cast
 
@@ -42,6 +43,8 @@ __all__ = [
     "aruco_dictionary",
     "detect_markers",
     "marker_positions_3d",
+    "marker_corners_3d",
+    "point_in_marker_frame",
     "fuse_marker_observations",
     "markers_from_views",
     "marker_vertices_of",
@@ -337,6 +340,134 @@ def marker_positions_3d(
     return MarkerPositions(positions, valid)
 
 
+def marker_corners_3d(
+    detections: MarkerDetections | ArrayLike,
+    depth: ArrayLike,
+    intrinsics: ArrayLike,
+    camera_pose: ArrayLike,
+    *,
+    max_range: float | None = 10.0,
+    mask: ArrayLike | None = None,
+    inset: float = 0.2,
+    window: int = 2,
+    min_pixels: int = 3,
+) -> NDArray[np.float64]:
+    """3D corners of each marker's black square from a depth image (an extension of Sec. IV-B).
+
+    The paper uses the marker centres only; the corners give the marker's orientation on the
+    cloth, so that a point next to a marker can be located from it (the folding procedure's
+    ``aim_shift``). A corner's depth is the median valid depth in a ``(2 window + 1)²`` pixel
+    window around the point ``inset`` of the way from the corner to the centre (on the printed
+    square rather than across its edge); the corner is its viewing ray at that depth.
+
+    Parameters
+    ----------
+    detections : MarkerDetections or (K, 4, 2) array_like of float
+        Detected markers (or just their corners [px], OpenCV order).
+    depth, intrinsics, camera_pose, max_range, mask
+        As :func:`marker_positions_3d`.
+    inset : float
+        Fraction of the way from a corner to the centre where its depth is read, in [0, 1).
+    window : int
+        Half-size of the depth window [px], >= 0.
+    min_pixels : int
+        A corner needs at least this many valid depth pixels in its window, >= 1.
+
+    Returns
+    -------
+    (K, 4, 3) ndarray of float64
+        Corners in the world frame [m], OpenCV order (top-left, top-right, bottom-right,
+        bottom-left as the marker reads); NaN rows for markers with a corner without depth.
+    """
+    if isinstance(detections, MarkerDetections):
+        corners, centres = detections.corners, detections.centres
+    else:
+        corners = _as_corners(detections, "detections")
+        centres = _quad_centres(corners)
+    d = _as_depth(depth)
+    K = _as_intrinsics(intrinsics)
+    T_world_camera = as_transform(camera_pose, "camera_pose")
+    r = _as_max_range(max_range)
+    a = float(inset)
+    if not (np.isfinite(a) and 0.0 <= a < 1.0):
+        raise InvalidInputError(f"inset: expected a value in [0, 1), got {inset!r}")
+    w = as_int(window, "window", min=0)
+    min_pixels = as_int(min_pixels, "min_pixels", min=1)
+    n = len(corners)
+    out = np.full((n, 4, 3), np.nan)
+    if n == 0:
+        return out
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(d) & (d > 0) & (d <= r)
+    if mask is not None:
+        ok &= as_mask(mask, "mask", d.shape)
+    h, wd = d.shape
+    at = corners + a * (centres[:, None, :] - corners)  # (K, 4, 2) where the depth is read
+    off = np.arange(-w, w + 1)
+    du, dv = np.meshgrid(off, off)
+    uu = np.rint(at[..., 0])[..., None] + du.ravel()  # (K, 4, P)
+    vv = np.rint(at[..., 1])[..., None] + dv.ravel()
+    inside = (uu >= 0) & (uu < wd) & (vv >= 0) & (vv < h)
+    ui = np.clip(uu, 0, wd - 1).astype(np.intp)
+    vi = np.clip(vv, 0, h - 1).astype(np.intp)
+    good = inside & ok[vi, ui]
+    z = np.where(good, d[vi, ui], np.nan)
+    enough = good.sum(axis=2) >= min_pixels
+    with warnings.catch_warnings():  # corners without depth: all-NaN windows, dropped below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        zc = np.nanmedian(z, axis=2)  # (K, 4)
+    valid = enough.all(axis=1)
+    if valid.any():
+        _, dirs_c = pixel_rays(corners[valid].reshape(-1, 2), K)
+        t = zc[valid].reshape(-1) / -dirs_c[:, 2]
+        out[valid] = transform_points(T_world_camera, dirs_c * t[:, None]).reshape(-1, 4, 3)
+    return out
+
+
+def point_in_marker_frame(
+    corners: ArrayLike, uv: ArrayLike, centre: ArrayLike | None = None
+) -> NDArray[np.float64]:
+    """The point at ``uv`` in a seen marker's printed frame (an extension of Sec. IV-B).
+
+    The frame of :meth:`clothfold.garment.TshirtMesh.marker_frame_coordinates`: ``u`` along the
+    marker's top edge, ``v`` down its left edge, here as the corners are seen (the mean of the
+    two opposite edges each, normalised); the point is ``centre + u û + v v̂``, in the frame of
+    ``corners``. Locally the cloth is the marker's plane, so the further ``uv`` is from the
+    centre, the less it holds on curved cloth.
+
+    Parameters
+    ----------
+    corners : (4, 3) array_like of float
+        The marker's corners [m], OpenCV order (:func:`marker_corners_3d`).
+    uv : (2,) array_like of float
+        Coordinates in the marker's frame [m].
+    centre : (3,) array_like of float, optional
+        The marker's centre (e.g. its fused position); default the corners' mean.
+
+    Returns
+    -------
+    (3,) float64
+
+    Examples
+    --------
+    >>> c = [[0, 0, 0.05], [0.05, 0, 0.05], [0.05, 0, 0], [0, 0, 0]]  # upright, facing -y
+    >>> point_in_marker_frame(c, [0.0, -0.045]).round(4).tolist()  # 4.5 cm above its centre
+    [0.025, 0.0, 0.07]
+    """
+    C = as_array(corners, "corners", (4, 3))
+    w = as_array(uv, "uv", (2,))
+    o = C.mean(axis=0) if centre is None else as_array(centre, "centre", (3,))
+    u = (C[1] - C[0]) + (C[2] - C[3])
+    v = (C[3] - C[0]) + (C[2] - C[1])
+    nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
+    if nu < 1e-9 or nv < 1e-9:
+        raise InvalidInputError(
+            f"corners: expected a marker with non-zero edges, got edge lengths {nu / 2:g}, "
+            f"{nv / 2:g} m"
+        )
+    return np.asarray(o + w[0] * u / nu + w[1] * v / nv, dtype=np.float64)
+
+
 # ----------------------------------------------------------------------------------------------
 # fusion over a scan
 # ----------------------------------------------------------------------------------------------
@@ -354,6 +485,10 @@ class FusedMarkers:
     """(K,) number of observations fused per marker."""
     spread: NDArray[np.float64]
     """(K,) median distance of the observations from the fused position [m]."""
+    corners: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4, 3)))
+    """(K, 4, 3) fused corners of each marker's square, gripper frame [m] (per-axis median of
+    the observations with corners, :func:`marker_corners_3d`); NaN rows for markers without;
+    empty when the fusion was given no corners."""
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -367,6 +502,7 @@ def fuse_marker_observations(
     view_index: ArrayLike | None = None,
     valid: ArrayLike | None = None,
     min_count: int = 1,
+    corners: ArrayLike | None = None,
 ) -> FusedMarkers:
     """Fuse marker observations of many views into one position per id (Sec. IV-B, V).
 
@@ -390,11 +526,15 @@ def fuse_marker_observations(
         Observations to use (e.g. :attr:`MarkerPositions.valid`).
     min_count : int
         Ids seen fewer times are dropped, >= 1.
+    corners : (M, 4, 3) array_like of float, optional
+        Corners of each observation, world frame [m] (:func:`marker_corners_3d`; NaN rows
+        where unknown); fused like the positions over the valid observations that have them.
 
     Returns
     -------
     FusedMarkers
-        ``ids``, ``positions`` (gripper frame), ``counts``, ``spread``.
+        ``ids``, ``positions`` (gripper frame), ``counts``, ``spread`` and, with ``corners``,
+        the fused ``corners``.
     """
     ids_a = as_indices(ids, "ids")
     m = len(ids_a)
@@ -425,6 +565,9 @@ def fuse_marker_observations(
             f"positions: {int(bad.sum())} observation(s) marked valid contain NaN or infinity"
         )
     min_count = as_int(min_count, "min_count", min=1)
+    C = None
+    if corners is not None:
+        C = as_array(corners, "corners", (m, 4, 3), finite=False)[ok]
     ids_a, P, vi = ids_a[ok], P[ok], vi[ok]
     R = T_world_gripper[vi, :3, :3]
     t = T_world_gripper[vi, :3, 3]
@@ -439,7 +582,20 @@ def fuse_marker_observations(
         fused[j] = np.median(group, axis=0)
         spread[j] = np.median(np.linalg.norm(group - fused[j], axis=1))
     keep = counts >= min_count
-    return FusedMarkers(uniq[keep], fused[keep], counts[keep].astype(np.int64), spread[keep])
+    fused_corners = np.zeros((0, 4, 3))
+    if C is not None:
+        with np.errstate(invalid="ignore"):  # NaN rows stay NaN
+            cl = np.einsum("nji,nkj->nki", R, C - t[:, None, :])[order]
+        fused_corners = np.full((len(uniq), 4, 3), np.nan)
+        for j, (s, c) in enumerate(zip(start, counts, strict=True)):
+            group = cl[s : s + c]
+            group = group[np.isfinite(group).all(axis=(1, 2))]
+            if len(group):
+                fused_corners[j] = np.median(group, axis=0)
+        fused_corners = fused_corners[keep]
+    return FusedMarkers(
+        uniq[keep], fused[keep], counts[keep].astype(np.int64), spread[keep], fused_corners
+    )
 
 
 def markers_from_views(
@@ -471,12 +627,13 @@ def markers_from_views(
     Returns
     -------
     FusedMarkers
-        Marker positions in the holding gripper's frame.
+        Marker positions (and corners, :func:`marker_corners_3d`) in the holding gripper's
+        frame.
     """
     views = list(views)
     if not views:
         raise InvalidInputError("views: expected at least 1 view, got 0")
-    all_ids, all_pos, all_valid, all_view, poses = [], [], [], [], []
+    all_ids, all_pos, all_valid, all_view, poses, all_corners = [], [], [], [], [], []
     for i, v in enumerate(views):
         for attr in ("rgb", "depth", "intrinsics", "camera_pose", "gripper_pose"):
             if not hasattr(v, attr):
@@ -494,6 +651,16 @@ def markers_from_views(
             max_range=max_range,
             mask=v.mask if use_mask else None,
         )
+        all_corners.append(
+            marker_corners_3d(
+                det,
+                v.depth,
+                v.intrinsics,
+                v.camera_pose,
+                max_range=max_range,
+                mask=v.mask if use_mask else None,
+            )
+        )
         all_ids.append(det.ids)
         all_pos.append(mp.positions)
         all_valid.append(mp.valid)
@@ -506,6 +673,7 @@ def markers_from_views(
         view_index=np.concatenate(all_view),
         valid=np.concatenate(all_valid),
         min_count=min_count,
+        corners=np.concatenate(all_corners),
     )
 
 

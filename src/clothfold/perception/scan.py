@@ -38,6 +38,7 @@ from .markers import (
     MarkerDetections,
     detect_markers,
     fuse_marker_observations,
+    marker_corners_3d,
     marker_positions_3d,
 )
 from .print_colours import print_colours, print_grey_weights, weighted_grey
@@ -74,6 +75,10 @@ class Observation:
     """(L, 2, 3) 3D fold lines ``(a_j, b_j)``, holding gripper frame."""
     info: dict[str, Any] = field(default_factory=dict)
     """Timings and counts of the perception steps."""
+    marker_corners: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 4, 3)))
+    """(K, 4, 3) fused corners of each marker's square, holding gripper frame [m], OpenCV order
+    (:func:`~clothfold.perception.marker_corners_3d`; an extension: the marker's orientation);
+    NaN rows where unknown; empty (0, 4, 3) when the perceiver does not measure them."""
 
 
 def views_for_arm(views: Sequence[View], arm: Arm) -> list[View]:
@@ -120,10 +125,12 @@ def markers_nearer_to_holder(obs: Observation, other_gripper_pose: ArrayLike) ->
     X = np.asarray(obs.marker_positions, dtype=float).reshape(-1, 3)
     near = np.linalg.norm(X, axis=1) <= np.linalg.norm(X - other, axis=1)
     info = {**obs.info, "markers_other_side": int(np.count_nonzero(~near))}
+    corners = np.asarray(obs.marker_corners, dtype=float)
     return replace(
         obs,
         marker_ids=np.asarray(obs.marker_ids)[near],
         marker_positions=X[near],
+        marker_corners=corners[near] if len(corners) == len(X) else corners,
         info=info,
     )
 
@@ -376,7 +383,7 @@ class ScanPerceiver:
         info: dict[str, Any] = {}
         use = [self.marker_cameras is None or v.camera in self.marker_cameras for v in views]
         dets: dict[int, MarkerDetections] = {}
-        ids, pos, valid, index = [], [], [], []
+        ids, pos, valid, index, corners = [], [], [], [], []
         for i, v in enumerate(views):
             if not use[i]:
                 continue
@@ -389,6 +396,11 @@ class ScanPerceiver:
                 max_range=self.max_range,
                 mask=v.mask,
             )
+            corners.append(
+                marker_corners_3d(
+                    det, v.depth, v.intrinsics, v.camera_pose, max_range=self.max_range, mask=v.mask
+                )
+            )
             ids.append(det.ids)
             pos.append(mp.positions)
             valid.append(mp.valid)
@@ -400,6 +412,7 @@ class ScanPerceiver:
             view_index=np.concatenate(index) if index else np.zeros(0, np.int64),
             valid=np.concatenate(valid) if valid else np.zeros(0, bool),
             min_count=self.min_count,
+            corners=np.concatenate(corners) if corners else np.zeros((0, 4, 3)),
         )
         info["markers_per_view"] = [len(dets[i]) if i in dets else -1 for i in range(len(views))]
         info["t_markers"] = time.perf_counter() - t0
@@ -433,6 +446,7 @@ class ScanPerceiver:
             normals=normals,
             fold_lines=lines,
             info=info,
+            marker_corners=fused.corners,
         )
         others = [
             p for a, p in (views[-1].gripper_poses or {}).items() if a != arm and p is not None

@@ -14,7 +14,7 @@ from clothfold._validation import as_array, check_int
 from clothfold.errors import InvalidInputError
 from clothfold.estimation import DEFAULT_SHOULDER_TOLERANCE
 
-__all__ = ["ProcedureConfig"]
+__all__ = ["AIM_SHIFT_REACH", "ProcedureConfig"]
 
 
 def _count(v: Any, name: str) -> None:
@@ -75,6 +75,11 @@ def _angles(v: Any, name: str) -> None:
     as_array(v, name, (None,))  # finite, one dimension; may be empty (no turns)
 
 
+AIM_SHIFT_REACH = 0.1
+"""``ProcedureConfig.aim_shift`` moves a grasp point at a marker only when the target shoulder lies
+within this distance [m] of the marker's centre on the rest shape (the shoulder markers: 4.4 cm;
+the grid's nearest: 12 cm), where the marker's plane still describes the cloth."""
+
 _RULES: dict[str, Callable[[Any, str], None]] = {
     "n_views": _count,
     "max_grasps": _count,
@@ -96,6 +101,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "face_min_angle": _nonnegative,
     "candidate_tolerance": _optional_nonnegative,
     "relocate_tolerance": _optional_nonnegative,
+    "aim_shift": _nonnegative,
     "keep_shoulder": _flag,
     "max_futile_cycles": _count0,
     "max_point_failures": _count0,
@@ -118,8 +124,8 @@ class ProcedureConfig:
 
     Every field is checked on construction (counts are integers >= 1, not bools; times,
     distances and tolerances finite and > 0, ``face_min_angle`` >= 0, ``max_futile_cycles`` and
-    ``max_point_failures`` integers >= 0, ``candidate_tolerance`` and ``relocate_tolerance`` >= 0
-    or None; flags bools; ``locate_by_cloud`` and ``verify_model``
+    ``max_point_failures`` integers >= 0, ``aim_shift`` >= 0, ``candidate_tolerance`` and
+    ``relocate_tolerance`` >= 0 or None; flags bools; ``locate_by_cloud`` and ``verify_model``
     one of their modes;
     ``turn_angles`` finite), raising :class:`~clothfold.errors.InvalidInputError` naming it.
     """
@@ -189,6 +195,18 @@ class ProcedureConfig:
     the scan located it (both in the holding gripper's frame) is a wrong decode there; the point
     is then located as if its marker were not seen. An extension; ``None``: every detection is
     trusted."""
+    aim_shift: float = 0.0
+    """Move the grasp point at a marker next to the walk's target shoulder this far [m] towards
+    the shoulder, along the marker's plane as its corners are seen now
+    (:attr:`~clothfold.perception.Observation.marker_corners`,
+    :meth:`~clothfold.garment.TshirtMesh.marker_frame_coordinates`), at most
+    to the shoulder itself. No marker is printed on the shoulder seam; the nearest are 4.4 cm
+    from it, so a pinch at the marker holds the shoulder only when it lands on the shoulder's
+    side. The corners are those of the view the grasp is planned on when it sees the marker,
+    else the scan's (a point located by the cloud, ``reobserve``); applied when they are known
+    and the shoulder is within :data:`AIM_SHIFT_REACH` of the marker on the rest shape; the
+    target is the shoulder nearest to the point other than the one the holder is believed at.
+    An extension; 0: the paper's grasp at the marker."""
     keep_shoulder: bool = True
     """When the holding gripper is believed at a shoulder and the new grasp is not believed at
     the other one, release the *new* grasp instead, keep the shoulder, and do not try that point

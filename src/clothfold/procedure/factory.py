@@ -95,4 +95,11 @@ def build_procedure(
         policy=policy or GreedyPolicy(near_tolerance=cfg.shoulder_tolerance),
         config=cfg,
         truth=truth,
+        marker_offsets=dict(
+            zip(
+                (int(i) for i in mesh.marker_ids),
+                mesh.marker_frame_coordinates(mesh.shoulder_vertices),
+                strict=True,
+            )
+        ),
     )

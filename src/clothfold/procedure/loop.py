@@ -3,20 +3,21 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from clothfold._validation import as_rng, check_choice
+from clothfold._validation import as_array, as_rng, check_choice
 from clothfold.errors import InvalidInputError
 from clothfold.interface import ARMS, Arm, PoseLike, Robot, View, other_arm
+from clothfold.perception.markers import point_in_marker_frame
 from clothfold.perception.scan import Observation
 from clothfold.policy import GraspPointPolicy
 
-from .config import ProcedureConfig
+from .config import AIM_SHIFT_REACH, ProcedureConfig
 from .protocols import GraspPlanner, HeldVertexEstimator, Perceiver
 from .reach import WorldPose, first_reachable_pose
 from .records import EpisodeRecord, StepRecord, StepRecorder
@@ -203,6 +204,10 @@ class FoldingProcedure:
         the record only; the decisions never read it. Called without arguments; read are
         ``held_vertices`` {arm: list of vertex ids} and ``grasp`` {arm: the truth of that
         arm's latest grasp attempt}.
+    marker_offsets : mapping, optional
+        Marker id → (2, 2) array: row ``k`` the coordinates [m] of shoulder ``k`` in the
+        marker's printed frame (:meth:`~clothfold.garment.TshirtMesh.marker_frame_coordinates`),
+        for ``ProcedureConfig.aim_shift``; markers without an entry are not shifted.
     """
 
     def __init__(
@@ -218,6 +223,7 @@ class FoldingProcedure:
         policy: GraspPointPolicy,
         config: ProcedureConfig | None = None,
         truth: Callable[[], dict[str, Any]] | None = None,
+        marker_offsets: Mapping[int, Any] | None = None,
     ) -> None:
         geodesics = np.asarray(geodesics)
         if geodesics.ndim != 2 or geodesics.shape[0] != geodesics.shape[1]:
@@ -238,6 +244,15 @@ class FoldingProcedure:
         self.policy = policy
         self.config = config or ProcedureConfig()
         self.truth = truth
+        if marker_offsets is not None and not isinstance(marker_offsets, Mapping):
+            raise InvalidInputError(
+                "marker_offsets: expected a mapping of marker id to a (2, 2) array or None, got "
+                f"{type(marker_offsets).__name__}"
+            )
+        self.marker_offsets = {
+            int(k): as_array(v, f"marker_offsets[{k}]", (2, 2))
+            for k, v in (marker_offsets or {}).items()
+        }
 
     # -- the loop ------------------------------------------------------------------------------
     def run(
@@ -677,22 +692,64 @@ class FoldingProcedure:
             info: dict[str, Any] = {"vertex": cand.vertex}
             plan_obs: Observation | None = obs
             point = cand.position
+            aim_obs: Observation | None = obs
             if sight is not None:
                 sight, point, how = self._locate(ep, arm, sight, cand.marker, point)
                 plan_obs = None if how == "lost" else sight.observation
+                aim_obs = {"seen": sight.observation, "cloud": obs}.get(how)
                 info["located"] = how
                 if self.robot.fault or not self.robot.holding(arm):
                     return None
-            chosen, angle = self._plan_point(ep, free, plan_obs, point, cfg.turn_angles, info)
+            target = self._aim(aim_obs, cand, held_vertex, point, info)
+            chosen, angle = self._plan_point(ep, free, plan_obs, target, cfg.turn_angles, info)
             if chosen is None:
                 continue
             if angle:
-                chosen = self._turn_for_reach(ep, arm, free, cand, point, chosen, angle)
+                chosen = self._turn_for_reach(
+                    ep, arm, free, cand, point, chosen, angle, held_vertex, obs
+                )
             return self._grasp(ep, arm, free, cand.vertex, chosen, held_vertex)
         # no candidate gave a reachable pose: one "plan" step says so
         with ep.recorder.step("plan", compute=True, arm=free, candidates_tried=tried, found=False):
             pass
         return None
+
+    def _aim(
+        self,
+        obs: Observation | None,
+        cand: _Candidate,
+        held_vertex: int,
+        point: NDArray[np.float64],
+        info: dict[str, Any],
+    ) -> NDArray[np.float64]:
+        """The point to plan the grasp of ``cand`` at (``ProcedureConfig.aim_shift``).
+
+        ``point``, or moved towards the target shoulder when ``obs`` shows the candidate's marker
+        with its corners (``info["aim_shift"]`` records how far).
+        """
+        shift = self.config.aim_shift
+        offsets = self.marker_offsets.get(cand.marker)
+        if obs is None or shift <= 0 or offsets is None:
+            return point
+        held_at = self._at_shoulder(held_vertex)
+        ks = [k for k in range(2) if k != held_at]
+        k = min(ks, key=lambda j: float(self.geodesics[self.shoulders[j], cand.vertex]))
+        uv = offsets[k]
+        dist = float(np.hypot(uv[0], uv[1]))
+        ids = np.asarray(obs.marker_ids)
+        corners = np.asarray(obs.marker_corners, dtype=float)
+        hit = np.flatnonzero(ids == cand.marker)
+        if not 0 < dist <= AIM_SHIFT_REACH or len(corners) != len(ids) or len(hit) == 0:
+            return point
+        C = corners[int(hit[0])]
+        if not np.isfinite(C).all():
+            return point
+        try:
+            target = point_in_marker_frame(C, uv * min(1.0, shift / dist), centre=point)
+        except InvalidInputError:  # a degenerate square: no orientation
+            return point
+        info["aim_shift"] = round(float(np.linalg.norm(target - point)), 4)
+        return target
 
     def _locate(
         self,
@@ -785,6 +842,8 @@ class FoldingProcedure:
         point: NDArray[np.float64],
         chosen: WorldPose,
         angle: float,
+        held_vertex: int,
+        scan_obs: Observation,
     ) -> WorldPose:
         """Step 6: turn the held shirt so that ``free`` reaches the pose.
 
@@ -796,13 +855,11 @@ class FoldingProcedure:
         if self.config.reobserve and not self.robot.fault and self.robot.holding(arm):
             sight = self._look(ep, arm, "after the turn for reach")
             sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, may_turn=False)
+            info: dict[str, Any] = {"vertex": cand.vertex, "located": how}
+            aim_obs = {"seen": sight.observation, "cloud": scan_obs}.get(how)
+            p2 = self._aim(aim_obs, cand, held_vertex, p2, info)
             again, _ = self._plan_point(
-                ep,
-                free,
-                None if how == "lost" else sight.observation,
-                p2,
-                (),
-                {"vertex": cand.vertex, "located": how},
+                ep, free, None if how == "lost" else sight.observation, p2, (), info
             )
             if again is not None:
                 return again
