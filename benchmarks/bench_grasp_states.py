@@ -12,8 +12,10 @@ again. Each variant sees the same views and draws the same random numbers.
 Every ``--variant NAME key=value ...`` is the procedure's planner
 (:class:`~clothfold.grasping.CloudGraspPlanner` with the default scorer) with those settings:
 fields of :class:`~clothfold.grasping.SamplerOptions` (``min_depth=0.02``, ``opening_margin=0.005``
-...), of the planner (``radius=0.1``, ``only_predicted_successes=False``), ``scorer=None``, or of
-:class:`~clothfold.procedure.ProcedureConfig` (``relocate_tolerance=None`` ...);
+...), of the planner (``radius=0.1``, ``only_predicted_successes=False``), ``scorer=None``, of
+:class:`~clothfold.procedure.ProcedureConfig` (``relocate_tolerance=None`` ...), or the
+simulator's skill settings (:class:`~clothfold.sim.config.SkillConfig`: ``approach_speed=0.1``
+...);
 ``default`` is always included. Per variant, from the simulator's truth: grasps that hold
 (Wilson 95 %), why the others failed (``grazed``: cloth under half the pad area; ``empty``),
 the pad area covered at closing, the geodesic distance from the aimed vertex to the nearest
@@ -114,6 +116,13 @@ def _value(text: str) -> Any:
         return None if text.lower() == "none" else text
 
 
+def _skill_keys() -> set[str]:
+    """The simulator's skill settings a variant may change (``SkillConfig`` fields)."""
+    from clothfold.sim.config import SkillConfig
+
+    return {f.name for f in fields(SkillConfig)}
+
+
 def _variants(specs: list[list[str]]) -> dict[str, dict[str, Any]]:
     from clothfold.grasping import SamplerOptions
     from clothfold.procedure import ProcedureConfig
@@ -121,6 +130,7 @@ def _variants(specs: list[list[str]]) -> dict[str, dict[str, Any]]:
     sampler_keys = {f.name for f in fields(SamplerOptions)}
     allowed = sampler_keys | {"radius", "only_predicted_successes", "scorer"}
     allowed |= {f.name for f in fields(ProcedureConfig)}
+    allowed |= _skill_keys()
     out: dict[str, dict[str, Any]] = {"default": {}}
     for name, *pairs in specs:
         kw: dict[str, Any] = {}
@@ -249,8 +259,14 @@ def replay(entry: dict[str, Any], variants: dict[str, dict[str, Any]]) -> dict[s
     scanned = robot.save_state()
     seed = int.from_bytes(entry["key"].encode()[-8:], "little") % (2**32)
     out: dict[str, Any] = {"key": entry["key"], "loop": entry["loop"], "variants": {}}
+    from dataclasses import replace
+
+    base_config = robot.config
+    skills = _skill_keys()
     for name, proc in ctx["procs"].items():
         t1 = time.perf_counter()
+        changes = {k: v for k, v in variants[name].items() if k in skills}
+        robot.config = replace(base_config, **changes) if changes else base_config
         robot.load_state(scanned)
         driven.cached = (entry["stops"], views)
         driven.planned = {}
@@ -293,6 +309,7 @@ def replay(entry: dict[str, Any], variants: dict[str, dict[str, Any]]) -> dict[s
             "robot_time": round(sum(s.robot_time for s in steps), 2),
             "wall_s": round(time.perf_counter() - t1, 1),
         }
+    robot.config = base_config
     out["wall_s"] = round(time.perf_counter() - t0, 1)
     return out
 

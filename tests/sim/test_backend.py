@@ -308,3 +308,26 @@ def test_invalid_arguments(sim_config):
         robot.render_view("tail")
     with pytest.raises(InvalidInputError, match="config"):
         SimRobot(config="big")
+
+
+def test_approach_speed_sets_the_approachs_peak_speed(sim_config):
+    from clothfold.sim.kinematics import QUINTIC_PEAK_VELOCITY
+
+    robot = SimRobot(sim_config)
+    start = robot.save_state()
+    home = robot.kinematics.fk("left", robot.kinematics.home_q("left"))
+    pose = GraspPose(home[:3, 3], home[:3, :3], 0.08)  # high above the shirt on the table
+    X = robot.truth()["cloth_vertices"]
+    assert np.linalg.norm(X - pose.position, axis=1).min() > 0.25 and robot.reachable("left", pose)
+    durations = {}
+    for speed in (None, 0.05):
+        robot.config = replace(sim_config, approach_speed=speed)
+        robot.load_state(start)
+        out = robot.grasp("left", pose)
+        assert not out.success and out.reason == "nothing between the pads"
+        durations[speed] = out.duration
+    # 10 cm at a peak of 5 cm/s in one quintic: 3.75 s instead of the joint-limited ~0.5 s
+    slow = QUINTIC_PEAK_VELOCITY * robot.config.pregrasp_distance / 0.05
+    assert durations[0.05] - durations[None] == pytest.approx(slow - 0.5, abs=0.35)
+    with pytest.raises(InvalidInputError, match="approach_speed"):
+        SimConfig(approach_speed=0.0)

@@ -252,6 +252,7 @@ _RULES: dict[str, Callable[[Any, str], None]] = {
     "min_pad_cover": _share,
     "pregrasp_distance": _positive,
     "pullback_distance": _nonnegative,
+    "approach_speed": _positive_or_none,
     "pickup_depths": _sequence,
     "pickup_candidates": _count,
     "pickup_attempts": _count,
@@ -470,6 +471,10 @@ class SkillConfig:
     pregrasp_distance, pullback_distance : float
         Pre-grasp offset back along the approach axis (paper: 10 cm) and the pull-back after
         closing [m].
+    approach_speed : float or None
+        Peak TCP speed of the approach from the pre-grasp pose to the grasp pose [m/s] (one
+        smooth motion, :meth:`~clothfold.sim.motion.Motion.execute_path`); ``None``: as fast as
+        the joint speed limits allow (about 0.4 m/s over the 10 cm).
     pickup_depths : tuple of float
         Candidate depths of the TCP below the sensed highest point [m].
     pickup_clearance, lift_height : float
@@ -598,6 +603,7 @@ class SkillConfig:
     min_pad_cover: float = 0.5
     pregrasp_distance: float = 0.10
     pullback_distance: float = 0.03
+    approach_speed: float | None = None
     pickup_depths: tuple[float, ...] = (0.03, 0.045, 0.06)
     pickup_candidates: int = 3
     pickup_attempts: int = 2

@@ -161,7 +161,10 @@ class Hands:
         Rg = plan.tcp_poses([plan.duration])[0][:3, :3]  # the roll-symmetric choice
         approach = mo.plan_from(a, plan, p, Rg)
         mo.execute({a: plan}, {a: (ph.arms[a].opening, o)})
-        mo.execute({a: approach})
+        if cfg.approach_speed is None:
+            mo.execute({a: approach})
+        else:
+            mo.execute_path({a: approach}, cfg.approach_speed)
         contents = self.close(a)
         # Pull back a little along the approach axis (the cloth comes along if held).
         T = ph.gripper_pose(a)
