@@ -29,12 +29,12 @@ if TYPE_CHECKING:
 
 __all__ = ["CloudGraspPlanner", "PLANNER_OPENING_MARGIN"]
 
-PLANNER_OPENING_MARGIN = 0.015
-"""``opening_margin`` [m] of the planner's sampler: each pad 1.5 cm clear of the cloth it is to
-close on, not the sampler's 5 mm. Fingers that brush hanging cloth on the approach push it out of
-the jaw before the pads close (an extension: the paper does not give the opening; measured on the
-loop's regrasps replayed from saved states, ``benchmarks/bench_grasp_states.py``,
-``docs/procedure.md``)."""
+PLANNER_OPENING_MARGIN = 0.025
+"""``opening_margin`` [m] of the planner's sampler: each pad 2.5 cm clear of the cloth it is to
+close on, not the sampler's 5 mm (the opening is capped at the gripper's 9 cm). Fingers that brush
+hanging cloth on the approach push it out of the jaw before the pads close (an extension: the
+paper does not give the opening; measured on the loop's regrasps replayed from saved states,
+``benchmarks/bench_grasp_states.py``, and on Table I, ``docs/procedure.md``)."""
 
 
 @dataclass

@@ -142,8 +142,10 @@ class ProcedureConfig:
     """Grasp points tried per cycle before rescanning (Sec. III-B step 5)."""
     max_pickups: int = 3
     """Pick-up attempts (first one and after drops)."""
-    max_verifications: int = 3
-    """Verification attempts before giving up."""
+    max_verifications: int = 6
+    """Verification attempts before giving up (an extension: the paper verified until folded).
+    A rejected pair costs the walk about two grasps, and about half the truly held pairs are
+    rejected (``docs/procedure.md``); within the grasp budget the walk tries again."""
     max_failed_scans: int = 3
     """Consecutive scans without an estimate before giving up."""
     max_idle_cycles: int = 3
