@@ -370,7 +370,10 @@ def test_planner_poses_are_near_the_grasp_point():
     poses = CloudGraspPlanner()(obs, fold.grasp_point, np.random.default_rng(0))
     assert len(poses) > 0
     d = np.linalg.norm(np.array([p.position for p in poses]) - fold.grasp_point, axis=1)
-    assert d.max() < 0.05
+    # the TCP lies half a finger (2.25 cm) beyond the space box's centre, which is drawn within
+    # 3 cm of the point and then centred between the cloth's outermost points (the planner's
+    # opening leaves 2.5 cm on each side)
+    assert np.median(d) < 0.04 and d.max() < 0.06
     again = CloudGraspPlanner()(obs, fold.grasp_point, np.random.default_rng(0))
     np.testing.assert_array_equal(poses[0].position, again[0].position)
     few = replace(obs, points=fold.points[:5], normals=fold.normals[:5])
