@@ -261,6 +261,42 @@ def _inside_quad(
     return vv[inside], uu[inside]
 
 
+def _depth_inputs(
+    detections: MarkerDetections | ArrayLike,
+    depth: ArrayLike,
+    intrinsics: ArrayLike,
+    camera_pose: ArrayLike,
+    max_range: float | None,
+    mask: ArrayLike | None,
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.bool_],
+]:
+    """The checked inputs of the depth lookups, and the mask of valid depth pixels.
+
+    ``(corners, centres, depth, K, T_world_camera, ok)``; ``ok`` is finite, > 0, within
+    ``max_range`` and in ``mask``.
+    """
+    if isinstance(detections, MarkerDetections):
+        corners, centres = detections.corners, detections.centres
+    else:
+        corners = _as_corners(detections, "detections")
+        centres = _quad_centres(corners)
+    d = _as_depth(depth)
+    K = _as_intrinsics(intrinsics)
+    T_world_camera = as_transform(camera_pose, "camera_pose")
+    r = _as_max_range(max_range)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(d) & (d > 0) & (d <= r)
+    if mask is not None:
+        ok &= as_mask(mask, "mask", d.shape)
+    return corners, centres, d, K, T_world_camera, ok
+
+
 def marker_positions_3d(
     detections: MarkerDetections | ArrayLike,
     depth: ArrayLike,
@@ -303,23 +339,13 @@ def marker_positions_3d(
     MarkerPositions
         ``positions`` (K, 3) world frame [m] and ``valid`` (K,).
     """
-    if isinstance(detections, MarkerDetections):
-        corners, centres = detections.corners, detections.centres
-    else:
-        corners = _as_corners(detections, "detections")
-        centres = _quad_centres(corners)
-    d = _as_depth(depth)
-    K = _as_intrinsics(intrinsics)
-    T_world_camera = as_transform(camera_pose, "camera_pose")
-    r = _as_max_range(max_range)
+    corners, centres, d, K, T_world_camera, ok = _depth_inputs(
+        detections, depth, intrinsics, camera_pose, max_range, mask
+    )
     frac = float(min_valid_fraction)
     if not (np.isfinite(frac) and 0 < frac <= 1):
         raise InvalidInputError(f"min_valid_fraction: expected a value in (0, 1], got {frac!r}")
     min_pixels = as_int(min_pixels, "min_pixels", min=1)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(d) & (d > 0) & (d <= r)
-    if mask is not None:
-        ok &= as_mask(mask, "mask", d.shape)
     n = len(corners)
     z = np.full(n, np.nan)
     for i in range(n):
@@ -379,15 +405,9 @@ def marker_corners_3d(
         Corners in the world frame [m], OpenCV order (top-left, top-right, bottom-right,
         bottom-left as the marker reads); NaN rows for markers with a corner without depth.
     """
-    if isinstance(detections, MarkerDetections):
-        corners, centres = detections.corners, detections.centres
-    else:
-        corners = _as_corners(detections, "detections")
-        centres = _quad_centres(corners)
-    d = _as_depth(depth)
-    K = _as_intrinsics(intrinsics)
-    T_world_camera = as_transform(camera_pose, "camera_pose")
-    r = _as_max_range(max_range)
+    corners, centres, d, K, T_world_camera, ok = _depth_inputs(
+        detections, depth, intrinsics, camera_pose, max_range, mask
+    )
     a = float(inset)
     if not (np.isfinite(a) and 0.0 <= a < 1.0):
         raise InvalidInputError(f"inset: expected a value in [0, 1), got {inset!r}")
@@ -397,10 +417,6 @@ def marker_corners_3d(
     out = np.full((n, 4, 3), np.nan)
     if n == 0:
         return out
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(d) & (d > 0) & (d <= r)
-    if mask is not None:
-        ok &= as_mask(mask, "mask", d.shape)
     h, wd = d.shape
     at = corners + a * (centres[:, None, :] - corners)  # (K, 4, 2) where the depth is read
     off = np.arange(-w, w + 1)
