@@ -659,24 +659,10 @@ def markers_from_views(
         det = detect_markers(
             v.rgb, dictionary=dictionary, known_ids=known_ids, parameters=parameters
         )
-        mp = marker_positions_3d(
-            det,
-            v.depth,
-            v.intrinsics,
-            v.camera_pose,
-            max_range=max_range,
-            mask=v.mask if use_mask else None,
-        )
-        all_corners.append(
-            marker_corners_3d(
-                det,
-                v.depth,
-                v.intrinsics,
-                v.camera_pose,
-                max_range=max_range,
-                mask=v.mask if use_mask else None,
-            )
-        )
+        seen = (det, v.depth, v.intrinsics, v.camera_pose)
+        mask = v.mask if use_mask else None
+        mp = marker_positions_3d(*seen, max_range=max_range, mask=mask)
+        all_corners.append(marker_corners_3d(*seen, max_range=max_range, mask=mask))
         all_ids.append(det.ids)
         all_pos.append(mp.positions)
         all_valid.append(mp.valid)

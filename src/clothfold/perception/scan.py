@@ -388,19 +388,9 @@ class ScanPerceiver:
             if not use[i]:
                 continue
             det = dets[i] = self.detect(v)
-            mp = marker_positions_3d(
-                det,
-                v.depth,
-                v.intrinsics,
-                v.camera_pose,
-                max_range=self.max_range,
-                mask=v.mask,
-            )
-            corners.append(
-                marker_corners_3d(
-                    det, v.depth, v.intrinsics, v.camera_pose, max_range=self.max_range, mask=v.mask
-                )
-            )
+            seen = (det, v.depth, v.intrinsics, v.camera_pose)
+            mp = marker_positions_3d(*seen, max_range=self.max_range, mask=v.mask)
+            corners.append(marker_corners_3d(*seen, max_range=self.max_range, mask=v.mask))
             ids.append(det.ids)
             pos.append(mp.positions)
             valid.append(mp.valid)
