@@ -22,7 +22,8 @@ the pad area covered at closing, the geodesic distance from the aimed vertex to 
 vertex held and, for points within 10 cm of a shoulder, from that shoulder (``shoulder_targets``,
 ``..._held_within_5cm_of_it``), cycles without a grasp (no reachable pose), and cycles where both
 shoulders are held afterwards. ``--aimed V ...`` keeps the cycles whose grasp in the run aimed at
-one of these vertices (e.g. the shoulder markers' ``520 301 304 514``). Prints one JSON object
+one of these vertices (e.g. the shoulder markers' ``520 301 304 514``), ``--located cloud``
+those whose grasp point was located so (``ProcedureConfig.locate_by_cloud``). Prints one JSON object
 and writes it to ``--out``; ``--cache`` keeps finished cycles (JSON lines) and is resumed.
 
     OMP_NUM_THREADS=1 MUJOCO_GL=egl .venv/bin/python benchmarks/bench_grasp_states.py \\
@@ -217,9 +218,12 @@ def entries(runs: list[str]) -> list[dict[str, Any]]:
             if len(files) != len(rec["steps"]):
                 continue
             scan = None
+            located = None
             for k, step in enumerate(rec["steps"]):
                 if step["kind"] == "scan":
-                    scan = k
+                    scan, located = k, None
+                elif step["kind"] == "plan":
+                    located = step.get("info", {}).get("located", located)
                 elif step["kind"] == "grasp" and scan is not None and scan > 0:
                     info = step.get("info", {})
                     out.append(
@@ -232,6 +236,7 @@ def entries(runs: list[str]) -> list[dict[str, Any]]:
                                 "success": info.get("success"),
                                 "cause": (info.get("truth") or {}).get("cause"),
                                 "vertex": info.get("vertex"),
+                                "located": located,
                             },
                         }
                     )
@@ -380,6 +385,13 @@ def main() -> None:
         metavar="VERTEX",
         help="only the cycles whose grasp in the run aimed at one of these vertices",
     )
+    ap.add_argument(
+        "--located",
+        nargs="+",
+        default=None,
+        choices=("seen", "cloud", "lost"),
+        help="only the cycles whose grasp in the run was planned on a point located so",
+    )
     ap.add_argument("--cache", type=Path, default=None, help="finished cycles (JSON lines)")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--out", type=Path, default=None)
@@ -388,6 +400,8 @@ def main() -> None:
     todo = entries(args.runs)
     if args.aimed is not None:
         todo = [e for e in todo if e["loop"]["vertex"] in set(args.aimed)]
+    if args.located is not None:
+        todo = [e for e in todo if e["loop"]["located"] in set(args.located)]
     todo = todo[: args.limit]
     done: dict[str, dict[str, Any]] = {}
     if args.cache is not None and args.cache.exists():

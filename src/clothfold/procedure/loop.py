@@ -766,26 +766,32 @@ class FoldingProcedure:
         ``how`` is ``"seen"`` (its marker is in the current view, within ``relocate_tolerance``
         of ``point``), ``"cloud"`` (the current cloud is around its fused position) or
         ``"lost"`` (neither, also after turning it to the camera: not to be planned on).
+        ``locate_by_cloud="look"`` turns the point to the camera and looks before it takes the
+        cloud (unless the turn is under ``face_min_angle``).
         """
         cfg = self.config
         seen = _marker_position(sight.observation, marker)
         tol = cfg.relocate_tolerance
         if seen is not None and (tol is None or np.linalg.norm(seen - point) <= tol):
             return sight, seen, "seen"
-        if cfg.locate_by_cloud != "off" and _covers(
+        by_cloud = cfg.locate_by_cloud != "off" and _covers(
             sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points
-        ):
-            if cfg.locate_by_cloud == "near" or not _occluded(
+        )
+        if by_cloud and cfg.locate_by_cloud == "front":
+            by_cloud = not _occluded(
                 sight.observation,
                 point,
                 sight.views,
                 cfg.fresh_radius,
                 cfg.occlusion_gap,
                 cfg.fresh_min_points,
-            ):
-                return sight, point, "cloud"
+            )
         angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
-        if angle is not None and abs(angle) >= cfg.face_min_angle:
+        if angle is not None and abs(angle) < cfg.face_min_angle:
+            angle = None  # not worth a new look
+        if by_cloud and (angle is None or cfg.locate_by_cloud != "look"):
+            return sight, point, "cloud"
+        if angle is not None:
             with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
                 self.robot.rotate_held(arm, angle)
             if self.robot.fault or not self.robot.holding(arm):
