@@ -516,30 +516,33 @@ def test_locate_by_cloud_off_turns_an_unseen_marker_to_the_camera_despite_cloud(
     assert first.info["vertex"] == 7 and first.info["located"] == "lost"
 
 
-def test_locate_by_cloud_look_turns_to_the_camera_before_it_takes_the_cloud():
+def test_locate_by_cloud_stop_takes_the_cloud_of_the_last_stop_but_not_after_a_turn():
     cloud = np.array([[8.0, 0.0, 0.0]]) + 0.005 * np.random.default_rng(0).standard_normal((12, 3))
     hide_7 = lambda ids: (ids[ids != 7], cloud)  # noqa: E731
-    cfg = looking_config(locate_by_cloud="look")
-    # the last stop has cloud around 7 but not its marker: turned by 180°, seen in the look
+    bare = lambda ids: (ids[ids != 7], np.zeros((0, 3)))  # noqa: E731
+    cfg = looking_config(locate_by_cloud="stop")
+    # the last stop has cloud around 7 but not its marker: planned there, as with "near"
     robot = LookingRobot(start=10, reach=3)
     proc, plans = make_looking_procedure(robot, hide_7, cfg)
     rec = proc.run(rng=0)
-    assert len(robot.turned) == 1 and abs(robot.turned[0]) == pytest.approx(np.pi)
-    assert plans == [("look", (8.0, 0.0, 0.01))]
-    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "seen"
-    # the look does not see it either but has cloud around it: planned on the look's cloud
-    robot = LookingRobot(start=10, reach=3)
-    proc, plans = make_looking_procedure(robot, hide_7, cfg, look=hide_7)
-    rec = proc.run(rng=0)
-    assert len(robot.turned) == 1 and plans == [("look", (8.0, 0.0, 0.0))]
-    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
-    # a turn smaller than face_min_angle is not made: the last stop's cloud, as with "near"
-    robot = LookingRobot(start=10, reach=3)
-    small = dataclasses.replace(cfg, face_min_angle=4.0)
-    proc, plans = make_looking_procedure(robot, hide_7, small)
-    rec = proc.run(rng=0)
     assert robot.turned == [] and plans == [("last", (8.0, 0.0, 0.0))]
     assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "cloud"
+    # no cloud there: turned to the camera; the look's cloud around 7 does not locate it
+    for mode, located in (("stop", "lost"), ("near", "cloud")):
+        robot = LookingRobot(start=10, reach=3)
+        proc, plans = make_looking_procedure(
+            robot, bare, dataclasses.replace(cfg, locate_by_cloud=mode), look=hide_7
+        )
+        rec = proc.run(rng=0)
+        assert len(robot.turned) == 1 and abs(robot.turned[0]) == pytest.approx(np.pi)
+        first = next(s for s in rec.steps if s.kind == "plan" and "vertex" in s.info)
+        assert first.info["vertex"] == 7 and first.info["located"] == located
+    # the look sees the marker: planned on it
+    robot = LookingRobot(start=10, reach=3)
+    proc, plans = make_looking_procedure(robot, bare, cfg)
+    rec = proc.run(rng=0)
+    assert plans == [("look", (8.0, 0.0, 0.01))]
+    assert next(s for s in rec.steps if s.kind == "plan").info["located"] == "seen"
 
 
 def test_locate_by_cloud_front_refuses_cloud_with_the_shirt_in_front_of_the_point():
@@ -795,7 +798,7 @@ def test_step_records_book_robot_time_per_step():
         (
             "locate_by_cloud",
             False,
-            "locate_by_cloud: expected 'near', 'front', 'look' or 'off', got False",
+            "locate_by_cloud: expected 'near', 'front', 'stop' or 'off', got False",
         ),
         ("occlusion_gap", 0.0, "occlusion_gap: expected a finite value > 0"),
         ("keep_shoulder", "no", "keep_shoulder: expected a bool, got 'no'"),

@@ -55,8 +55,8 @@ def _flag(v: Any, name: str) -> None:
 
 
 def _locate_mode(v: Any, name: str) -> None:
-    if v not in ("near", "front", "look", "off"):
-        raise InvalidInputError(f"{name}: expected 'near', 'front', 'look' or 'off', got {v!r}")
+    if v not in ("near", "front", "stop", "off"):
+        raise InvalidInputError(f"{name}: expected 'near', 'front', 'stop' or 'off', got {v!r}")
 
 
 def _verify_model(v: Any, name: str) -> None:
@@ -172,13 +172,13 @@ class ProcedureConfig:
     ``fresh_min_points``). ``"front"``: that, and no more than ``fresh_min_points`` of the view's
     cloud lie in front of it towards the camera (within ``fresh_radius`` of the line of sight,
     closer by more than ``occlusion_gap``): cloth between it and the camera is another layer or
-    part of the shirt that would be grasped instead. ``"look"``: the shirt is first turned to face
-    the camera and looked at (when the turn is at least ``face_min_angle``); the point is then
-    planned on its marker if that look sees it, else on the cloud around it as ``"near"``.
-    ``"off"``: only a point whose marker is seen now is planned on. Otherwise the shirt is
-    turned to face the camera and looked at, and a marker still unseen is ``"lost"``. Cloud
-    around a fused position is often something else (``docs/procedure.md`` has the measured
-    rates). An extension."""
+    part of the shirt that would be grasped instead. ``"stop"``: as ``"near"`` on the scan's
+    last stop, but after a turn (to face the camera, or for reach) only the marker itself
+    locates the point: the scan's positions do not say where the turned cloth hangs. ``"off"``:
+    only a point whose marker is seen now is planned on. Otherwise the shirt is turned to face
+    the camera and looked at, and a marker still unseen is ``"lost"``. Cloud around a fused
+    position is often something else (``docs/procedure.md`` has the measured rates). An
+    extension."""
     occlusion_gap: float = 0.02
     """``locate_by_cloud="front"``: cloud closer to the camera than the point by more than this
     [m] is in front of it (the panels of the hanging shirt are 1-5 cm apart)."""

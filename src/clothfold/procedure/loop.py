@@ -759,15 +759,15 @@ class FoldingProcedure:
         marker: int,
         point: NDArray[np.float64],
         *,
-        may_turn: bool = True,
+        turned: bool = False,
     ) -> tuple[_Sight, NDArray[np.float64], str]:
         """Where the grasp point is now: (the latest sight, the point, how it was located).
 
         ``how`` is ``"seen"`` (its marker is in the current view, within ``relocate_tolerance``
         of ``point``), ``"cloud"`` (the current cloud is around its fused position) or
         ``"lost"`` (neither, also after turning it to the camera: not to be planned on).
-        ``locate_by_cloud="look"`` turns the point to the camera and looks before it takes the
-        cloud (unless the turn is under ``face_min_angle``).
+        ``turned``: ``sight`` is a look after the shirt was turned (it is not turned again; with
+        ``locate_by_cloud="stop"`` its cloud does not locate the point).
         """
         cfg = self.config
         seen = _marker_position(sight.observation, marker)
@@ -777,6 +777,8 @@ class FoldingProcedure:
         by_cloud = cfg.locate_by_cloud != "off" and _covers(
             sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points
         )
+        if turned and cfg.locate_by_cloud == "stop":
+            by_cloud = False  # the scan's positions no longer say where the turned cloth is
         if by_cloud and cfg.locate_by_cloud == "front":
             by_cloud = not _occluded(
                 sight.observation,
@@ -786,18 +788,16 @@ class FoldingProcedure:
                 cfg.occlusion_gap,
                 cfg.fresh_min_points,
             )
-        angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
-        if angle is not None and abs(angle) < cfg.face_min_angle:
-            angle = None  # not worth a new look
-        if by_cloud and (angle is None or cfg.locate_by_cloud != "look"):
+        if by_cloud:
             return sight, point, "cloud"
-        if angle is not None:
+        angle = None if turned else _face_angle(sight.observation, point, sight.views)
+        if angle is not None and abs(angle) >= cfg.face_min_angle:
             with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
                 self.robot.rotate_held(arm, angle)
             if self.robot.fault or not self.robot.holding(arm):
                 return sight, point, "lost"
             sight = self._look(ep, arm, "face the camera")
-            return self._locate(ep, arm, sight, marker, point, may_turn=False)
+            return self._locate(ep, arm, sight, marker, point, turned=True)
         # Nothing current around the point: where it is now is not known.
         return sight, point, "lost"
 
@@ -860,7 +860,7 @@ class FoldingProcedure:
             self.robot.rotate_held(arm, angle)
         if self.config.reobserve and not self.robot.fault and self.robot.holding(arm):
             sight = self._look(ep, arm, "after the turn for reach")
-            sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, may_turn=False)
+            sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, turned=True)
             info: dict[str, Any] = {"vertex": cand.vertex, "located": how}
             aim_obs = {"seen": sight.observation, "cloud": scan_obs}.get(how)
             p2 = self._aim(aim_obs, cand, held_vertex, p2, info)
