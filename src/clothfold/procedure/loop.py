@@ -88,6 +88,8 @@ class _Sight:
 
     observation: Observation
     views: list[View]
+    turned: bool = False
+    """A look after the held shirt was turned (not the scan's last stop)."""
 
 
 def _last_stop(views: Sequence[View]) -> list[View]:
@@ -759,15 +761,14 @@ class FoldingProcedure:
         marker: int,
         point: NDArray[np.float64],
         *,
-        turned: bool = False,
+        may_turn: bool = True,
     ) -> tuple[_Sight, NDArray[np.float64], str]:
         """Where the grasp point is now: (the latest sight, the point, how it was located).
 
         ``how`` is ``"seen"`` (its marker is in the current view, within ``relocate_tolerance``
         of ``point``), ``"cloud"`` (the current cloud is around its fused position) or
         ``"lost"`` (neither, also after turning it to the camera: not to be planned on).
-        ``turned``: ``sight`` is a look after the shirt was turned (it is not turned again; with
-        ``locate_by_cloud="stop"`` its cloud does not locate the point).
+        With ``locate_by_cloud="stop"`` the cloud of a look after a turn does not locate it.
         """
         cfg = self.config
         seen = _marker_position(sight.observation, marker)
@@ -777,7 +778,7 @@ class FoldingProcedure:
         by_cloud = cfg.locate_by_cloud != "off" and _covers(
             sight.observation, point, cfg.fresh_radius, cfg.fresh_min_points
         )
-        if turned and cfg.locate_by_cloud == "stop":
+        if sight.turned and cfg.locate_by_cloud == "stop":
             by_cloud = False  # the scan's positions no longer say where the turned cloth is
         if by_cloud and cfg.locate_by_cloud == "front":
             by_cloud = not _occluded(
@@ -790,14 +791,14 @@ class FoldingProcedure:
             )
         if by_cloud:
             return sight, point, "cloud"
-        angle = None if turned else _face_angle(sight.observation, point, sight.views)
+        angle = _face_angle(sight.observation, point, sight.views) if may_turn else None
         if angle is not None and abs(angle) >= cfg.face_min_angle:
             with ep.recorder.step("turn", arm=arm, angle=angle, why="face the camera"):
                 self.robot.rotate_held(arm, angle)
             if self.robot.fault or not self.robot.holding(arm):
                 return sight, point, "lost"
             sight = self._look(ep, arm, "face the camera")
-            return self._locate(ep, arm, sight, marker, point, turned=True)
+            return self._locate(ep, arm, sight, marker, point, may_turn=False)
         # Nothing current around the point: where it is now is not known.
         return sight, point, "lost"
 
@@ -807,7 +808,7 @@ class FoldingProcedure:
             views = list(self.robot.scan(arm, 1))
             obs = self.perceive(views, arm)
             info["n_markers"] = len(obs.marker_ids)
-        return _Sight(obs, views)
+        return _Sight(obs, views, turned=True)
 
     def _plan_point(
         self,
@@ -860,7 +861,7 @@ class FoldingProcedure:
             self.robot.rotate_held(arm, angle)
         if self.config.reobserve and not self.robot.fault and self.robot.holding(arm):
             sight = self._look(ep, arm, "after the turn for reach")
-            sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, turned=True)
+            sight, p2, how = self._locate(ep, arm, sight, cand.marker, point, may_turn=False)
             info: dict[str, Any] = {"vertex": cand.vertex, "located": how}
             aim_obs = {"seen": sight.observation, "cloud": scan_obs}.get(how)
             p2 = self._aim(aim_obs, cand, held_vertex, p2, info)
