@@ -173,8 +173,9 @@ class ProcedureConfig:
     cloud lie in front of it towards the camera (within ``fresh_radius`` of the line of sight,
     closer by more than ``occlusion_gap``): cloth between it and the camera is another layer or
     part of the shirt that would be grasped instead. ``"stop"``: as ``"near"`` on the scan's
-    last stop, but after a turn (to face the camera, or for reach) only the marker itself
-    locates the point: the scan's positions do not say where the turned cloth hangs. ``"off"``:
+    last stop, but on a look after a turn only the marker itself locates the point: the scan's
+    positions do not say where the turned cloth hangs (after a turn for reach the turned first
+    plan is then kept). ``"off"``:
     only a point whose marker is seen now is planned on. Otherwise the shirt is turned to face
     the camera and looked at, and a marker still unseen is ``"lost"``. Cloud around a fused
     position is often something else (``docs/procedure.md`` has the measured rates). An
