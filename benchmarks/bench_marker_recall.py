@@ -55,13 +55,15 @@ LEGACY_MARKER_PARAMETERS = {
     "perspectiveRemoveIgnoredMarginPerCell": 0.2,
 }
 
-# a variant: SimConfig fields, and optionally "marker_parameters" for the detector
+# a variant: SimConfig fields, and optionally "marker_parameters" and "bent_markers" for the
+# perceiver (default_perceiver options)
 VARIANTS: dict[str, dict[str, Any]] = {
     "before": {"render_subdivision": 0, "marker_parameters": LEGACY_MARKER_PARAMETERS},
     "smooth_legacy": {"render_subdivision": 2, "marker_parameters": LEGACY_MARKER_PARAMETERS},
     "flat": {"render_subdivision": 0},  # the physics triangles
     "smooth1": {"render_subdivision": 1},
     "smooth": {"render_subdivision": 2},  # the default
+    "smooth_bent": {"render_subdivision": 2, "bent_markers": True},  # + the bent-marker pass
     "smooth3": {"render_subdivision": 3},
     "flat_1280": {"render_subdivision": 0, "image_width": 1280, "image_height": 960},
     "smooth_1280": {"render_subdivision": 2, "image_width": 1280, "image_height": 960},
@@ -127,6 +129,32 @@ def _score(
     }
 
 
+_TRUTH_KEYS = (
+    "marker_ids",
+    "marker_positions",
+    "marker_pixels",
+    "marker_visible",
+    "marker_facing",
+    "marker_whole_visible",
+    "marker_square_pixels",
+)
+
+
+def _save_view(root: Path, seed: int, k: int, cam: str, view: View, truth: dict[str, Any]) -> None:
+    """One rendered view and its marker truth, for ``bench_marker_detector.py``."""
+    root.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(
+        root / f"seed{seed:03d}_view{k:03d}.npz",
+        seed=seed,
+        camera=cam,
+        rgb=view.rgb,
+        depth=view.depth,
+        intrinsics=view.intrinsics,
+        camera_pose=view.camera_pose,
+        **{key: np.asarray(truth[key]) for key in _TRUTH_KEYS},
+    )
+
+
 def run_seed(seed: int, variants: list[str], args: argparse.Namespace) -> dict[str, Any]:
     base = SimRobot(SimConfig())
     mesh = base.scene.mesh
@@ -135,11 +163,12 @@ def run_seed(seed: int, variants: list[str], args: argparse.Namespace) -> dict[s
     for name in variants:
         fields = dict(VARIANTS[name])
         params = fields.pop("marker_parameters", None)
-        perceivers[name] = (
-            default_perceiver(mesh)
-            if params is None
-            else default_perceiver(mesh, marker_parameters=params)
-        )
+        options: dict[str, Any] = {}
+        if params is not None:
+            options["marker_parameters"] = params
+        if "bent_markers" in fields:
+            options["bent_markers"] = fields.pop("bent_markers")
+        perceivers[name] = default_perceiver(mesh, **options)
         robots[name] = SimRobot(SimConfig(**fields))
     truths: dict[str, list[dict[str, Any]]] = {name: [] for name in variants}
     for name, r in robots.items():
@@ -167,6 +196,8 @@ def run_seed(seed: int, variants: list[str], args: argparse.Namespace) -> dict[s
             s = _score(v, truths[name][-1], det, facing_cos, args.false_px * scale)
             s["camera"] = cam
             per_view[name].append(s)
+            if args.save_views is not None and name == variants[0]:
+                _save_view(args.save_views, seed, len(per_view[name]) - 1, cam, v, truths[name][-1])
 
     t = time.perf_counter()
     base.reset(seed)
@@ -253,6 +284,13 @@ def main() -> None:
         "--false-px", type=float, default=8.0, help="centre tolerance at 640 px width (8)"
     )
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    ap.add_argument(
+        "--save-views",
+        type=Path,
+        default=None,
+        help="save every marker view of the first variant with its truth here (one .npz each), "
+        "for bench_marker_detector.py",
+    )
     args = ap.parse_args()
     results = []
     partial = args.out.with_suffix(".partial.jsonl") if args.out else None

@@ -99,3 +99,17 @@ def test_marker_truth_on_the_flat_shirt_seen_from_above(sim_config):
     assert len(found) >= back.sum() - 2
     err = [np.linalg.norm(c - t["marker_pixels"][where[i]]) for i, c in found.items()]
     assert max(err) < 2.0
+    # the nine points of each printed square: the centre where the marker is, the corners where
+    # the detector finds them (its corners are the square's, in OpenCV order up to a rotation)
+    sq = t["marker_square_pixels"]
+    assert sq.shape == (len(t["marker_ids"]), 9, 2)
+    np.testing.assert_allclose(sq[back, 4], t["marker_pixels"][back], atol=0.5)
+    for i, corners in zip(det.ids, det.corners, strict=True):
+        truth_corners = sq[where[int(i)]][[0, 2, 8, 6]]
+        err = min(
+            np.abs(np.roll(truth_corners, r, axis=0) - corners).max() for r in range(-3, 4)
+        )
+        assert err < 4.0  # px
+    # the bent-marker pass adds nothing wrong on flat cloth
+    bent = default_perceiver(robot.scene.mesh, bent_markers=True).detect(view)
+    assert set(found) <= set(bent.ids.tolist()) <= {int(i) for i in t["marker_ids"][back]}

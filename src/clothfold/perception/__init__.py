@@ -10,6 +10,11 @@ ground truth live in :mod:`clothfold.perception.synthetic` (imported explicitly)
 
 from __future__ import annotations
 
+from clothfold.perception.bent_markers import (
+    BENT_THRESHOLD_WINDOWS,
+    decode_bent_marker,
+    find_bent_markers,
+)
 from clothfold.perception.cloud import (
     PointCloud,
     VoxelDownsample,
@@ -107,6 +112,10 @@ __all__ = [
     "perpendiculars",
     "select_cut_lines",
     "segment_by_fold_lines",
+    # markers bent on the cloth (Sec. IV-A, an extension)
+    "BENT_THRESHOLD_WINDOWS",
+    "decode_bent_marker",
+    "find_bent_markers",
     # print colours (Sec. VI-A, an extension)
     "print_colours",
     "print_grey_weights",

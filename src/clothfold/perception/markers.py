@@ -32,6 +32,7 @@ from clothfold._validation import (
     check_bool,
 )
 from clothfold.errors import InvalidInputError
+from clothfold.perception.bent_markers import find_bent_markers
 from clothfold.perception.cloud import _as_depth, _as_intrinsics, _as_max_range, pixel_rays
 from clothfold.transforms import transform_points
 
@@ -68,7 +69,8 @@ class MarkerDetections:
     corners: NDArray[np.float64]
     """(K, 4, 2) corner pixels ``(u, v)``: top-left, top-right, bottom-right, bottom-left."""
     centres: NDArray[np.float64]
-    """(K, 2) marker centre pixels (intersection of the diagonals, perspective-correct)."""
+    """(K, 2) marker centre pixels (intersection of the diagonals, perspective-correct; for a
+    bent marker the centre of its curved square)."""
     rejected_ids: NDArray[np.int64]
     """(R,) decoded ids that are not on the shirt (not in ``known_ids``); ignored."""
     rejected_corners: NDArray[np.float64]
@@ -170,6 +172,7 @@ def detect_markers(
     known_ids: Iterable[int] | ArrayLike | None = None,
     parameters: Mapping[str, Any] | None = None,
     refine_corners: bool = True,
+    bent: bool = False,
 ) -> MarkerDetections:
     """Detect ArUco markers in an image (Sec. IV-A).
 
@@ -187,6 +190,10 @@ def detect_markers(
         ``{"adaptiveThreshWinSizeMax": 33}``). Detectors are cached per dictionary and parameters.
     refine_corners : bool
         Sub-pixel corner refinement (``CORNER_REFINE_SUBPIX``), unless ``parameters`` overrides it.
+    bent : bool
+        Also read markers bent on the cloth, on the curved outlines of the dark blobs that hold
+        no ArUco detection (:func:`~clothfold.perception.bent_markers.find_bent_markers`; an
+        extension). Their centres are those of the curved square, not of the diagonals.
 
     Returns
     -------
@@ -197,6 +204,7 @@ def detect_markers(
     name = _check_dictionary(dictionary)
     known = _as_known_ids(known_ids)
     refine = check_bool(refine_corners, "refine_corners")
+    with_bent = check_bool(bent, "bent")
     detector = _detector(name, _params_key(parameters, refine))
     img = np.ascontiguousarray(img)
     grey = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) if img.ndim == 3 else img
@@ -207,13 +215,21 @@ def detect_markers(
     else:
         ids_arr = np.asarray(ids).reshape(-1).astype(np.int64)
         c_arr = np.asarray(corners, dtype=np.float64).reshape(-1, 4, 2)
+    centres = _quad_centres(c_arr)
+    if with_bent:
+        b_ids, b_corners, b_centres = find_bent_markers(
+            grey, _dictionary(name), known_ids=known, exclude=centres
+        )
+        ids_arr = np.concatenate([ids_arr, b_ids])
+        c_arr = np.concatenate([c_arr, b_corners])
+        centres = np.concatenate([centres, b_centres])
     order = np.argsort(ids_arr, kind="stable")
-    ids_arr, c_arr = ids_arr[order], c_arr[order]
+    ids_arr, c_arr, centres = ids_arr[order], c_arr[order], centres[order]
     keep = np.ones(len(ids_arr), bool) if known is None else np.isin(ids_arr, known)
     return MarkerDetections(
         ids=ids_arr[keep],
         corners=c_arr[keep],
-        centres=_quad_centres(c_arr[keep]),
+        centres=centres[keep],
         rejected_ids=ids_arr[~keep],
         rejected_corners=c_arr[~keep],
     )

@@ -26,7 +26,14 @@ from typing import Any, TypedDict, Unpack
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from clothfold._validation import as_array, as_image, as_indices, as_vector, check_positive
+from clothfold._validation import (
+    as_array,
+    as_image,
+    as_indices,
+    as_vector,
+    check_bool,
+    check_positive,
+)
 from clothfold.errors import InvalidInputError
 from clothfold.garment import MARKER_DICTIONARY, TshirtMesh
 from clothfold.interface import Arm, View
@@ -304,6 +311,9 @@ class ScanPerceiver:
     split_markers : bool
         When the views show both grippers holding (verification), keep for each gripper only
         the markers nearer to it (:func:`markers_nearer_to_holder`; an extension).
+    bent_markers : bool
+        Also read markers bent on the cloth (:func:`~clothfold.perception.detect_markers` with
+        ``bent=True``; an extension).
     """
 
     known_ids: Any
@@ -321,6 +331,7 @@ class ScanPerceiver:
     fold_options: FoldDetectorOptions | Mapping[str, Any] | None = CLOTH_FOLD_OPTIONS
     fold_grey_weights: Any = None
     split_markers: bool = True
+    bent_markers: bool = False
 
     def __post_init__(self) -> None:
         self.known_ids = as_indices(np.ravel(np.asarray(self.known_ids)), "known_ids")
@@ -345,6 +356,8 @@ class ScanPerceiver:
             )
         if self.fold_grey_weights is not None:
             self.fold_grey_weights = as_vector(self.fold_grey_weights, "fold_grey_weights")
+        self.split_markers = check_bool(self.split_markers, "split_markers")
+        self.bent_markers = check_bool(self.bent_markers, "bent_markers")
 
     def detect(self, view: View) -> MarkerDetections:
         """The markers of one view, with this perceiver's dictionary, ids and parameters.
@@ -357,6 +370,7 @@ class ScanPerceiver:
             dictionary=self.dictionary,
             known_ids=self.known_ids,
             parameters=self.marker_parameters,
+            bent=self.bent_markers,
         )
         keep = unique_detections(det)
         if len(keep) == len(det):
@@ -490,6 +504,7 @@ class ScanPerceiverOptions(TypedDict, total=False):
     fold_options: FoldDetectorOptions | Mapping[str, Any] | None
     fold_grey_weights: Any
     split_markers: bool
+    bent_markers: bool
 
 
 def default_perceiver(mesh: TshirtMesh, **options: Unpack[ScanPerceiverOptions]) -> ScanPerceiver:

@@ -115,7 +115,10 @@ class GroundTruth:
             ``marker_facing`` (M,): the cosine between the printed side's normal and the
             direction to the camera (1 facing it squarely, <= 0 turned away), and
             ``marker_whole_visible`` (M,): the centre and the corners and edge midpoints of the
-            printed square all pass that test (the whole marker is in view).
+            printed square all pass that test (the whole marker is in view), and
+            ``marker_square_pixels`` (M, 9, 2): those nine points' pixels, row by row on the
+            printed square (:func:`clothfold.garment.markers.marker_square_points`; (M, 1, 2), the
+            centre, for a mesh without squares).
         """
         ids, pos = self.marker_positions()
         uv, z = project_points(pos, frame.intrinsics, frame.camera_pose)
@@ -126,8 +129,10 @@ class GroundTruth:
                 np.asarray(squares @ self.p.vertices()), frame.intrinsics, frame.camera_pose
             )
             whole = self._unoccluded(sq_uv, sq_z, frame).reshape(len(ids), -1).all(axis=1)
+            sq_px = sq_uv.reshape(len(ids), -1, 2)
         else:
             whole = vis.copy()
+            sq_px = uv[:, None, :].copy()
         to_cam = frame.camera_pose[:3, 3] - pos
         dist = np.linalg.norm(to_cam, axis=1)
         facing = np.einsum("md,md->m", self.marker_normals(), to_cam) / np.maximum(dist, 1e-12)
@@ -139,6 +144,7 @@ class GroundTruth:
             "visible_marker_ids": ids[vis],
             "marker_facing": facing,
             "marker_whole_visible": whole & vis,
+            "marker_square_pixels": sq_px,
         }
 
     def _unoccluded(
