@@ -106,9 +106,7 @@ def test_marker_truth_on_the_flat_shirt_seen_from_above(sim_config):
     np.testing.assert_allclose(sq[back, 4], t["marker_pixels"][back], atol=0.5)
     for i, corners in zip(det.ids, det.corners, strict=True):
         truth_corners = sq[where[int(i)]][[0, 2, 8, 6]]
-        err = min(
-            np.abs(np.roll(truth_corners, r, axis=0) - corners).max() for r in range(-3, 4)
-        )
+        err = min(np.abs(np.roll(truth_corners, r, axis=0) - corners).max() for r in range(-3, 4))
         assert err < 4.0  # px
     # the bent-marker pass adds nothing wrong on flat cloth
     bent = default_perceiver(robot.scene.mesh, bent_markers=True).detect(view)
