@@ -12,7 +12,9 @@ named variants one after the other and keeps, per id, the first one's detection:
 detector; ``bent=1`` adds the bent-marker pass, ``detect_markers(bent=True)``). The scores are
 ``bench_marker_recall.py``'s: recall per view and camera, whole-square
 recall, recall per scan (unique ids decoded / decodable over the scan), wrong ids per view, and
-the median detection time per view.
+the median detection time per view; and per scan the recall of the ids whose whole square is in
+some view, and their share of the decodable ids — what a detector that needs the whole square
+can reach at most.
 
 Run:
 
@@ -137,7 +139,7 @@ def main() -> None:
         raise SystemExit(f"--views {args.views}: no .npz views")
     facing_cos = float(np.cos(np.deg2rad(args.facing)))
     counts = {n: defaultdict(lambda: defaultdict(int)) for n in variants}
-    scans = {n: defaultdict(lambda: [set(), set()]) for n in variants}
+    scans = {n: defaultdict(lambda: [set(), set(), set()]) for n in variants}
     cost: dict[str, list[float]] = {n: [] for n in variants}
     for f in files:
         z = np.load(f)
@@ -163,9 +165,13 @@ def main() -> None:
             sc = scans[name][int(z["seed"])]
             sc[0] |= set(s["decodable"])
             sc[1] |= set(s["decoded"])
+            facing = truth["marker_facing"] >= facing_cos
+            sc[2] |= {int(i) for i in truth["marker_ids"][truth["marker_whole_visible"] & facing]}
     summary: dict[str, Any] = {}
     for name, fields in variants.items():
-        per_scan = [len(ok & dec) / len(dec) for dec, ok in scans[name].values() if dec]
+        per_scan = [len(ok & dec) / len(dec) for dec, ok, _ in scans[name].values() if dec]
+        whole_scan = [len(ok & wh) / len(wh) for _, ok, wh in scans[name].values() if wh]
+        ceiling = [len(wh & dec) / len(dec) for dec, _, wh in scans[name].values() if dec]
         cams = {cam: dict(c) for cam, c in counts[name].items()}
         views = sum(c["views"] for c in cams.values())
         summary[name] = {
@@ -178,6 +184,8 @@ def main() -> None:
             },
             "recall_per_scan_mean": round(float(np.mean(per_scan)), 3),
             "recall_per_scan_min": round(float(np.min(per_scan)), 3),
+            "recall_whole_per_scan_mean": round(float(np.mean(whole_scan)), 3),
+            "whole_share_per_scan_mean": round(float(np.mean(ceiling)), 3),
             "wrong_ids_per_view": round(sum(c["wrong"] for c in cams.values()) / views, 3),
             "detect_s_median": round(float(np.median(cost[name])), 4),
             "counts_per_camera": cams,
@@ -186,7 +194,9 @@ def main() -> None:
         print(
             f"{name:>14}: per view {row['recall_per_view']}, whole {row['recall_whole_per_view']}, "
             f"per scan {row['recall_per_scan_mean']} (min {row['recall_per_scan_min']}), wrong "
-            f"{row['wrong_ids_per_view']}/view, {1000 * row['detect_s_median']:.1f} ms",
+            f"{row['wrong_ids_per_view']}/view, {1000 * row['detect_s_median']:.1f} ms; of the "
+            f"ids whole in some view {row['recall_whole_per_scan_mean']}, which are "
+            f"{row['whole_share_per_scan_mean']} of the decodable ones",
             flush=True,
         )
     report = {
