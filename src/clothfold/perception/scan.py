@@ -313,7 +313,7 @@ class ScanPerceiver:
         the markers nearer to it (:func:`markers_nearer_to_holder`; an extension).
     bent_markers : bool
         Also read markers bent on the cloth (:func:`~clothfold.perception.detect_markers` with
-        ``bent=True``; an extension).
+        ``bent=True``; an extension, default on; ``False``: ArUco alone).
     """
 
     known_ids: Any
@@ -331,7 +331,7 @@ class ScanPerceiver:
     fold_options: FoldDetectorOptions | Mapping[str, Any] | None = CLOTH_FOLD_OPTIONS
     fold_grey_weights: Any = None
     split_markers: bool = True
-    bent_markers: bool = False
+    bent_markers: bool = True
 
     def __post_init__(self) -> None:
         self.known_ids = as_indices(np.ravel(np.asarray(self.known_ids)), "known_ids")
