@@ -5,11 +5,12 @@ those it could see is a property of the rendered cloth *and* of the detector; th
 the cloth fixed and varies the detector. ``bench_marker_recall.py --save-views DIR`` saves every
 marker view of a scan (RGB, depth, camera, and the truth of each marker: pixel, visible, facing,
 whole square in view); here every ``--variant NAME key=value ...`` runs
-:func:`clothfold.perception.detect_markers` plus :func:`~clothfold.perception.unique_detections`
-— the scan's detection — with those :class:`cv2.aruco.DetectorParameters` overrides on top of
+the scan's detection (:meth:`clothfold.perception.ScanPerceiver.detect`: ArUco, one detection
+per id) with those :class:`cv2.aruco.DetectorParameters` overrides on top of
 :data:`clothfold.perception.CLOTH_MARKER_PARAMETERS` (``key=value`` pairs; ``passes=a,b`` runs the
 named variants one after the other and keeps, per id, the first one's detection: a multi-pass
-detector; ``bent=1`` adds the bent-marker pass, ``detect_markers(bent=True)``). The scores are
+detector; ``bent=1`` adds the bent-marker pass, ``detect_markers(bent=True)``, which the scan
+runs by default: a variant without it is ArUco alone). The scores are
 ``bench_marker_recall.py``'s: recall per view and camera, whole-square
 recall, recall per scan (unique ids decoded / decodable over the scan), wrong ids per view, and
 the median detection time per view; and per scan the recall of the ids whose whole square is in
@@ -40,12 +41,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_marker_recall import _score
 
 from clothfold.garment import MARKER_DICTIONARY
-from clothfold.perception import (
-    CLOTH_MARKER_PARAMETERS,
-    MarkerDetections,
-    detect_markers,
-    unique_detections,
-)
+from clothfold.perception import CLOTH_MARKER_PARAMETERS, MarkerDetections, ScanPerceiver
 
 
 def _value(text: str) -> Any:
@@ -73,19 +69,13 @@ def parse_variants(specs: list[list[str]]) -> dict[str, dict[str, Any]]:
 
 
 def _detect_once(rgb: np.ndarray, fields: dict[str, Any], known: np.ndarray) -> MarkerDetections:
+    """The scan's detection (:meth:`ScanPerceiver.detect`) with these settings."""
     params = {**CLOTH_MARKER_PARAMETERS, **fields}
     bent = bool(params.pop("bent", 0))
-    det = detect_markers(
-        rgb, dictionary=MARKER_DICTIONARY, known_ids=known, parameters=params, bent=bent
+    perceiver = ScanPerceiver(
+        known, dictionary=MARKER_DICTIONARY, marker_parameters=params, bent_markers=bent
     )
-    keep = unique_detections(det)
-    return MarkerDetections(
-        ids=det.ids[keep],
-        corners=det.corners[keep],
-        centres=det.centres[keep],
-        rejected_ids=det.rejected_ids,
-        rejected_corners=det.rejected_corners,
-    )
+    return perceiver.detect(SimpleNamespace(rgb=rgb))  # type: ignore[arg-type]
 
 
 def detect(
