@@ -38,7 +38,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_marker_recall import _score
+from bench_marker_recall import _score, add_counts
 
 from clothfold.garment import MARKER_DICTIONARY
 from clothfold.perception import CLOTH_MARKER_PARAMETERS, MarkerDetections, ScanPerceiver
@@ -145,13 +145,7 @@ def main() -> None:
             det = detect(z["rgb"], name, variants, known)
             cost[name].append(time.perf_counter() - t0)
             s = _score(view, truth, det, facing_cos, args.false_px * scale)  # type: ignore[arg-type]
-            c = counts[name][cam]
-            c["views"] += 1
-            c["decodable"] += len(s["decodable"])
-            c["decoded"] += len(s["decoded"])
-            c["whole"] += s["whole"]
-            c["whole_decoded"] += s["whole_decoded"]
-            c["wrong"] += s["wrong"]
+            add_counts(counts[name][cam], s)
             sc = scans[name][int(z["seed"])]
             sc[0] |= set(s["decodable"])
             sc[1] |= set(s["decoded"])

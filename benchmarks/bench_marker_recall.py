@@ -90,6 +90,16 @@ def _mirror(src: SimRobot, dst: SimRobot) -> None:
     mujoco.mj_forward(dst.model, dst.data)
 
 
+def add_counts(c: dict[str, int], s: dict[str, Any]) -> None:
+    """Add one view's :func:`_score` to the per-camera counts ``c`` (the keys of ``_COUNTS``)."""
+    c["views"] += 1
+    c["decodable"] += len(s["decodable"])
+    c["decoded"] += len(s["decoded"])
+    c["whole"] += s["whole"]
+    c["whole_decoded"] += s["whole_decoded"]
+    c["wrong"] += s["wrong"]
+
+
 def _score(
     view: View, truth: dict[str, Any], det: Any, facing_cos: float, false_px: float
 ) -> dict[str, Any]:
@@ -217,13 +227,7 @@ def run_seed(seed: int, variants: list[str], args: argparse.Namespace) -> dict[s
         for s in views:
             scan_dec |= set(s["decodable"])
             scan_ok |= set(s["decoded"])
-            c = by_cam.setdefault(s["camera"], dict.fromkeys(_COUNTS, 0))
-            c["views"] += 1
-            c["decodable"] += len(s["decodable"])
-            c["decoded"] += len(s["decoded"])
-            c["whole"] += s["whole"]
-            c["whole_decoded"] += s["whole_decoded"]
-            c["wrong"] += s["wrong"]
+            add_counts(by_cam.setdefault(s["camera"], dict.fromkeys(_COUNTS, 0)), s)
         out["variants"][name] = {
             "per_camera": by_cam,
             "scan_decodable": len(scan_dec),

@@ -8,9 +8,10 @@ wrong cells. Here each dark blob's outer contour (adaptive thresholds at several
 as ArUco does) is split at four corners — the vertices of its convex hull simplified to a
 quadrilateral — into four curved edges, and the 6 x 6 cells (one border cell, 4 x 4 bits) are
 sampled on the bilinearly blended (Coons) patch of those edges, so the grid follows the bend of
-the outline. A candidate is a marker when its border cells are dark (at most
-``max_border_errors`` light) and its bits are a dictionary word within the dictionary's
-correction distance whose id is printed on the shirt.
+the outline; when the cells read no marker, with either half of the square foreshortened (a
+half turned away across a fold). A candidate is a marker when its border cells are dark (at
+most ``max_border_errors`` light) and its bits are a dictionary word (exactly, by default:
+``correction_rate``) whose id is printed on the shirt.
 
 An extension of the paper (whose ARToolKitPlus reads flat squares); run after ArUco, on the
 blobs that hold none of its detections (:func:`detect_markers` with ``bent=True``). The
@@ -25,7 +26,7 @@ import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from clothfold._validation import as_array, as_image, as_int, check_positive
+from clothfold._validation import as_array, as_image, as_int, check_positive, check_real
 from clothfold.errors import InvalidInputError
 
 __all__ = [
@@ -39,17 +40,26 @@ BENT_THRESHOLD_WINDOWS: tuple[int, ...] = (7, 13, 23)
 
 _SAMPLES_PER_CELL = 6
 _CELL_MARGIN = 0.2  # sample the inner 60 % of each cell
-_EDGE_SAMPLES = 48
 _HULL_RATES = (0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15)
 _MIN_CONTRAST = 30.0  # grey levels between the lightest and the darkest cell
 
 
 def _check_rate(value: Any, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+    rate = check_real(value, name, "a number in [0, 1]")
+    if not 0.0 <= rate <= 1.0:
         raise InvalidInputError(f"{name}: expected a number in [0, 1], got {value!r}")
-    if not 0.0 <= float(value) <= 1.0:
-        raise InvalidInputError(f"{name}: expected a number in [0, 1], got {value!r}")
-    return float(value)
+    return rate
+
+
+def _check_image_and_dictionary(grey: ArrayLike, dictionary: Any) -> NDArray[np.uint8]:
+    g = as_image(grey, "grey")
+    if g.ndim != 2:
+        raise InvalidInputError(f"grey: expected an (H, W) image, got shape {tuple(g.shape)}")
+    if not isinstance(dictionary, cv2.aruco.Dictionary) or int(dictionary.markerSize) != 4:
+        raise InvalidInputError(
+            f"dictionary: expected a cv2.aruco.Dictionary of 4 x 4 bit markers, got {dictionary!r}"
+        )
+    return g
 
 
 def _polyline(contour: NDArray[np.float64], i0: int, i1: int) -> Any:
@@ -146,21 +156,10 @@ def decode_bent_marker(
         top-right, bottom-right, bottom-left) and the (2,) centre of the patch, in pixels;
         None when the outline is no quadrilateral or its cells are no dictionary word.
     """
-    g = as_image(grey, "grey")
-    if g.ndim != 2:
-        raise InvalidInputError(f"grey: expected an (H, W) image, got shape {tuple(g.shape)}")
+    g = _check_image_and_dictionary(grey, dictionary)
     c = as_array(contour, "contour")
     if c.ndim != 2 or c.shape[1] != 2 or len(c) < 8:
         raise InvalidInputError(f"contour: expected shape (N >= 8, 2), got {tuple(c.shape)}")
-    if not isinstance(dictionary, cv2.aruco.Dictionary):
-        raise InvalidInputError(
-            f"dictionary: expected a cv2.aruco.Dictionary, got {type(dictionary).__name__}"
-        )
-    if int(dictionary.markerSize) != 4:
-        raise InvalidInputError(
-            f"dictionary: expected 4 x 4 bit markers, got {int(dictionary.markerSize)} x "
-            f"{int(dictionary.markerSize)}"
-        )
     max_border = as_int(max_border_errors, "max_border_errors", min=0)
     rate = _check_rate(correction_rate, "correction_rate")
     return _decode(g, c.astype(np.float64), dictionary, max_border, rate)
@@ -276,13 +275,7 @@ def find_bent_markers(
     centres : (M, 2) float64
         The centre of each marker's patch [px].
     """
-    g = as_image(grey, "grey")
-    if g.ndim != 2:
-        raise InvalidInputError(f"grey: expected an (H, W) image, got shape {tuple(g.shape)}")
-    if not isinstance(dictionary, cv2.aruco.Dictionary) or int(dictionary.markerSize) != 4:
-        raise InvalidInputError(
-            f"dictionary: expected a cv2.aruco.Dictionary of 4 x 4 bit markers, got {dictionary!r}"
-        )
+    g = _check_image_and_dictionary(grey, dictionary)
     known = None if known_ids is None else {int(i) for i in np.ravel(np.asarray(known_ids))}
     ex = np.zeros((0, 2)) if exclude is None else as_array(exclude, "exclude")
     if ex.size == 0:
@@ -302,6 +295,7 @@ def find_bent_markers(
     scale = W / 640.0
     min_len = min_perimeter_rate * max(H, W)
     found: dict[int, tuple[NDArray[np.float64], NDArray[np.float64], float]] = {}
+    pts = ex  # the centres a blob must not hold: ArUco's and those found here so far
     for w in wins:
         block = max(3, 2 * round(w * scale / 2) + 1)
         binary = cv2.adaptiveThreshold(
@@ -320,8 +314,6 @@ def find_bent_markers(
             hull_area = cv2.contourArea(cv2.convexHull(cnt))
             if hull_area <= 0 or -area < solidity * hull_area:
                 continue
-            done = np.array([v[1] for v in found.values()]).reshape(-1, 2)
-            pts = np.concatenate([ex, done])
             inside = (
                 (pts[:, 0] >= x) & (pts[:, 0] <= x + bw) & (pts[:, 1] >= y) & (pts[:, 1] <= y + bh)
             )
@@ -335,6 +327,8 @@ def find_bent_markers(
                 continue
             if r[0] not in found or -area > found[r[0]][2]:
                 found[r[0]] = (r[1], r[2], -area)
+                done = np.array([v[1] for v in found.values()]).reshape(-1, 2)
+                pts = np.concatenate([ex, done])
     ids = np.array(sorted(found), dtype=np.int64)
     corners = np.array([found[i][0] for i in ids], dtype=np.float64).reshape(-1, 4, 2)
     centres = np.array([found[i][1] for i in ids], dtype=np.float64).reshape(-1, 2)
